@@ -17,6 +17,12 @@ option(GRANLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(GRANLAB_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# Rebuilds of several checkouts (worktrees, CI legs) reuse objects when ccache
+# is installed; without it nothing changes.
+find_program(GRANLAB_CCACHE ccache)
+if(GRANLAB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${GRANLAB_CCACHE})
+endif()
 if(GRANLAB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

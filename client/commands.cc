@@ -1,3 +1,4 @@
+#include "core/version.h"
 #include "client/commands.h"
 
 #include <sys/ioctl.h>
@@ -829,7 +830,7 @@ int run_export(const Connection& c, const ExportOptions& o) {
   return kExitOk;
 }
 
-std::string client_version() { return std::string(GRANLAB_VERSION) + " (" + GRANLAB_GIT + ")"; }
+std::string client_version() { return std::string(granlab::kVersion) + " (" + granlab::kGitDescribe + ")"; }
 
 std::string scene_fields_help() { return Scene::help(); }
 

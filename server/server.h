@@ -4,6 +4,7 @@
 // header is cheap to include (main.cc, tests).
 #pragma once
 
+#include "core/version.h"
 #include <memory>
 #include <string>
 
@@ -21,7 +22,7 @@ struct ServerOptions {
   std::string tls_cert_file, tls_key_file;  // PEM; both or neither
   QueueOptions queue;
   SweepLimits limits;
-  std::string code_version = GRANLAB_GIT;   // stamped on queued jobs; part of the de-duplication key
+  std::string code_version = granlab::kGitDescribe;   // stamped on queued jobs; part of the de-duplication key
   double watch_poll_s = 0.5;                // Watch polls the store this often
   // With TLS, also listen on a plaintext 127.0.0.1 port for the local pool's
   // workers (tokens are still required there). Without TLS the main port is

@@ -1,8 +1,8 @@
 # The DEM core: no gRPC, no SQLite (ARCHITECTURE principle 1).
 file(GLOB GRANLAB_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cc)
-add_library(granlab_core STATIC ${GRANLAB_CORE_SOURCES})
+configure_file(version.cc.in ${CMAKE_CURRENT_BINARY_DIR}/version.cc @ONLY)
+add_library(granlab_core STATIC ${GRANLAB_CORE_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/version.cc)
 target_include_directories(granlab_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(granlab_core PUBLIC GRANLAB_VERSION="${PROJECT_VERSION}" GRANLAB_GIT="${GRANLAB_GIT}")
 target_link_libraries(granlab_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen OpenSSL::Crypto)
 
 add_subdirectory(bench)

@@ -1,3 +1,4 @@
+#include "core/version.h"
 #include "rpc_client.h"
 
 #include <unistd.h>
@@ -90,7 +91,7 @@ Result<std::unique_ptr<WorkerClient>> WorkerClient::connect(const ChannelOptions
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 500);
   args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 500);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 10000);
-  args.SetString(GRPC_ARG_PRIMARY_USER_AGENT_STRING, "granlab-worker/" GRANLAB_GIT);
+  args.SetString(GRPC_ARG_PRIMARY_USER_AGENT_STRING, std::string("granlab-worker/") + granlab::kGitDescribe);
   auto ch = grpc::CreateCustomChannel(opt.server, creds, args);
   return std::unique_ptr<WorkerClient>(new WorkerClient(std::move(ch), opt.token));
 }

@@ -8,6 +8,7 @@
 // requeue, so nothing is lost or duplicated). A heartbeat thread keeps the
 // lease and learns about cancellation. SIGTERM/SIGINT are blocked in every
 // thread and taken by a sigwait thread, which wakes any backoff sleep.
+#include "core/version.h"
 #include "serve.h"
 
 #include <pthread.h>
@@ -321,7 +322,7 @@ class JobRun {
         {"checkpoints", checkpoints_},
         {"worker_host", host_},
         {"worker_id", worker_id_},
-        {"code_version", GRANLAB_GIT},
+        {"code_version", granlab::kGitDescribe},
     };
   }
 
