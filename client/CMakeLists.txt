@@ -7,14 +7,14 @@ add_library(granlab_client_lib STATIC
   args.cc
   commands.cc
   config.cc
+  gnuplot.cc
   progress.cc
   status_map.cc
   sweep_input.cc
   table_format.cc)
 target_include_directories(granlab_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(granlab_client_lib
-  PUBLIC granlab_proto nlohmann_json::nlohmann_json
-  PRIVATE granlab_core)
+  PUBLIC granlab_proto granlab_core nlohmann_json::nlohmann_json)
 
 add_executable(granlab main.cc)
 target_link_libraries(granlab PRIVATE granlab_client_lib CLI11::CLI11)

@@ -6,7 +6,8 @@ gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 
 # CLI units (argument parsing, table formatting, exit codes, progress bars).
 if(TARGET granlab_client_lib)
-  add_executable(client_tests ${CMAKE_CURRENT_SOURCE_DIR}/client/test_cli_args.cc)
+  file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cc)
+  add_executable(client_tests ${CLIENT_TEST_SOURCES})
   target_link_libraries(client_tests PRIVATE granlab_client_lib GTest::gtest_main)
   gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60)
 endif()
@@ -14,11 +15,8 @@ endif()
 # Server: store, queue, RPCs over a real in-process server on loopback, and an
 # end-to-end run of granlab-server with a local pool of real workers.
 if(TARGET granlab_server_lib)
-  add_executable(server_tests
-    ${CMAKE_CURRENT_SOURCE_DIR}/server/test_store.cc
-    ${CMAKE_CURRENT_SOURCE_DIR}/server/test_rpc.cc
-    ${CMAKE_CURRENT_SOURCE_DIR}/server/test_end_to_end.cc
-    ${CMAKE_CURRENT_SOURCE_DIR}/server/test_cli_tables.cc)
+  file(GLOB SERVER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*.cc)
+  add_executable(server_tests ${SERVER_TEST_SOURCES})
   target_link_libraries(server_tests PRIVATE granlab_server_lib GTest::gtest_main)
   target_compile_definitions(server_tests PRIVATE
     GRANLAB_SERVER_BIN="$<TARGET_FILE:granlab-server>"
