@@ -375,10 +375,10 @@ Layout layout_of(const System& sys) {
 // (the count of contacts per grain), porosity within 0.005, entropy within
 // 0.05 nats. A clump counted as up to 9 member contacts, or 9 member springs
 // in parallel, is far outside these.
-// KNOWN LIMITATION (open): at beta -> 0 each body pair touches through 9
-// coincident member contacts, so the clump law does not tend to the disk law
-// (stress ~9x). Fix: weight member-pair forces by 1/n_ab. Disabled until then.
-TEST(HardCaseClumps, DISABLED_NearlyRoundClumpsBehaveLikeDisks) {
+// Without the member-contact weights of clump_contacts.h this failed with
+// stress ~9x the disks' (each body pair touching through 9 coincident member
+// contacts).
+TEST(HardCaseClumps, NearlyRoundClumpsBehaveLikeDisks) {
   Scene disks = small_scene(0.5, 0.5, true);
   Scene clumps = disks;
   clumps.angularity = 1e-3;

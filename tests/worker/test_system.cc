@@ -84,6 +84,7 @@ TEST(Composition, ClumpsUseBodies) {
   EXPECT_EQ(sys.state().b.size(), 2u);
   EXPECT_EQ(sys.state().p.size(), 6u);
   EXPECT_EQ(sys.pipeline().rfind("bodies=clumps", 0), 0u);
+  EXPECT_NE(sys.pipeline().find("member_weights=1"), std::string::npos);
   EXPECT_TRUE(sys.state().pairs.empty()) << "members of one clump must never be paired";
 }
 

@@ -38,6 +38,7 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
   [[maybe_unused]] double* __restrict tq = F.rotation ? p.torque.data() : nullptr;
   [[maybe_unused]] double* __restrict hist = F.tangential ? s.history.data() : nullptr;
   [[maybe_unused]] const double* __restrict eta = F.tsuji ? s.eta.data() : nullptr;
+  [[maybe_unused]] const double* __restrict pw = F.weighted ? s.pair_w.data() : nullptr;
   const Pair* __restrict pairs = s.pairs.data();
   const double kn = c.cp.kn, gn = c.cp.gamma_n;
   [[maybe_unused]] const double ks = c.cp.ks, gs = c.cp.gamma_s, mu = c.cp.mu, dt = c.dt;
@@ -92,13 +93,20 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
         fn = sq * (kn * xi + gn * xidot);
         fn = fn > 0.0 ? fn : 0.0;
       }
+      [[maybe_unused]] double wk = 1.0;
+      if constexpr (F.weighted) wk = pw[k];
       double Fx = fn * nx, Fy = fn * ny;  // on j
+      if constexpr (F.weighted) {
+        Fx *= wk;
+        Fy *= wk;
+      }
       if constexpr (F.tangential) {
         const double tx = -ny, ty = nx;
         double xsdot = dvx * tx + dvy * ty;
         if constexpr (F.rotation) xsdot -= omi * ri + om[j] * r[j];
         const double damp = F.tsuji ? ts_ratio * eta[k] * q * xsdot : sq * gs * xsdot;
-        const double f = tangential_force(hist[k], xsdot, dt, sq, damp, fn, ks, mu);
+        double f = tangential_force(hist[k], xsdot, dt, sq, damp, fn, ks, mu);
+        if constexpr (F.weighted) f *= wk;
         Fx -= f * tx;
         Fy -= f * ty;
         if constexpr (F.rotation) {

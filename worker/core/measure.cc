@@ -5,6 +5,7 @@
 #include <map>
 #include <mutex>
 
+#include "core/clump_contacts.h"
 #include "core/contact_kernel.h"
 #include "core/entropy.h"
 
@@ -152,24 +153,36 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
   double sxx_line = 0, lxx = 0, lyy = 0, lxy = 0, ov_sum = 0;
   const double x_line = 0.5 * W;
 
+  // Clumps: member contacts carry their weights (forces, stresses) and are
+  // counted once per physical contact (Z, angles, overlaps); see clump_contacts.h.
+  std::vector<double> weight;
+  std::vector<char> counted;
+  if (clumps) clump_contact_weights(s, W, weight, &counted);
+
   for (std::size_t k = 0; k < s.pairs.size(); ++k) {
     const Pair& pr = s.pairs[k];
     const bool i_s = static_cast<std::size_t>(pr.i) < s.n_sample, j_s = static_cast<std::size_t>(pr.j) < s.n_sample;
     if (!i_s && !j_s) continue;
-    const ContactForce c = contact_force(sys, k);
+    ContactForce c = contact_force(sys, k);
     if (c.xi <= 0.0) continue;
-    ++m.contacts;
-    const double ratio = c.xi / pr.sumr;
-    ov_sum += ratio;
-    m.overlap_max = std::max(m.overlap_max, ratio);
-    const int ob = static_cast<int>(ratio / prm.overlap_hist_max * prm.overlap_bins);
-    if (ob < prm.overlap_bins) ++m.overlap_counts[ob];
-    else ++m.overlap_overflow;
-    if (Status st = hist.add_normal(c.nx, c.ny); !st.ok()) return st;
-    const std::int32_t gi = grain_of(pr.i), gj = grain_of(pr.j);
-    if (i_s) ++count[gi];
-    if (j_s) ++count[gj];
-    links.emplace_back(i_s ? gi : gj, i_s && j_s ? gj : -1);
+    if (clumps) {
+      c.fn *= weight[k];
+      c.f *= weight[k];
+    }
+    if (!clumps || counted[k]) {
+      ++m.contacts;
+      const double ratio = c.xi / pr.sumr;
+      ov_sum += ratio;
+      m.overlap_max = std::max(m.overlap_max, ratio);
+      const int ob = static_cast<int>(ratio / prm.overlap_hist_max * prm.overlap_bins);
+      if (ob < prm.overlap_bins) ++m.overlap_counts[ob];
+      else ++m.overlap_overflow;
+      if (Status st = hist.add_normal(c.nx, c.ny); !st.ok()) return st;
+      const std::int32_t gi = grain_of(pr.i), gj = grain_of(pr.j);
+      if (i_s) ++count[gi];
+      if (j_s) ++count[gj];
+      links.emplace_back(i_s ? gi : gj, i_s && j_s ? gj : -1);
+    }
 
     // Force on j from i: F = fn n - f t, t = (-ny, nx).
     const double Fx = c.fn * c.nx + c.f * c.ny, Fy = c.fn * c.ny - c.f * c.nx;

@@ -25,6 +25,7 @@ struct Features {
   bool rotation = false;     // omega/torque exist and enter the kernel
   bool tangential = false;   // mu > 0: per-pair spring history
   bool tsuji = false;        // restitution damping instead of the study's gamma
+  bool weighted = false;     // clumps: member contacts scaled by s.pair_w
   constexpr bool operator==(const Features&) const = default;
 };
 
@@ -63,6 +64,11 @@ struct State {
   std::vector<std::int32_t> row_start;  // pairs of particle i: [row_start[i], row_start[i+1])
   std::vector<double> history;  // tangential spring per pair (tangential only)
   std::vector<double> eta;      // Tsuji damping coefficient per pair (tsuji only)
+  // Clumps only (see clump_contacts.h): member pairs grouped by body pair
+  // (entries group_entry[group_start[g] .. group_start[g+1]]) and the weight
+  // of each member contact at the last force evaluation.
+  std::vector<std::int32_t> group_start, group_entry;
+  std::vector<double> pair_w;
 
   double piston_y[2] = {0, 0};   // cumulative displacement of bottom/top piston
   double piston_v[2] = {0, 0};   // piston velocities (continuous loading)

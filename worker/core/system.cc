@@ -6,6 +6,7 @@
 #include <cstring>
 #include <sstream>
 
+#include "core/clump_contacts.h"
 #include "core/deposition.h"
 #include "core/radii.h"
 #include "core/restitution.h"
@@ -28,6 +29,13 @@ unsigned force_entry(State& s, const ForceCtx& c) {
 }
 
 unsigned (*pick_forces(Features f))(State&, const ForceCtx&) {
+  // Clumps always rotate (SPEC §1): weighted kernels exist only with rotation.
+  constexpr Features w100{true, false, false, true}, w110{true, true, false, true}, w101{true, false, true, true},
+      w111{true, true, true, true};
+  if (f == w100) return &force_entry<w100>;
+  if (f == w110) return &force_entry<w110>;
+  if (f == w101) return &force_entry<w101>;
+  if (f == w111) return &force_entry<w111>;
   constexpr Features k000{false, false, false}, k100{true, false, false}, k010{false, true, false},
       k110{true, true, false}, k001{false, false, true}, k101{true, false, true}, k011{false, true, true},
       k111{true, true, true};
@@ -249,6 +257,7 @@ Status System::compose() {
   feat_.rotation = sc.rotating();
   feat_.tangential = sc.mu > 0.0;
   feat_.tsuji = sc.damping == Damping::kRestitution;
+  feat_.weighted = sc.clumps();
   force_fn_ = pick_forces(feat_);
   body_damping_ = sc.damping == Damping::kCundall   ? BodyDamping::kCundall
                   : sc.damping == Damping::kViscous ? BodyDamping::kViscous
@@ -309,6 +318,7 @@ void System::size_dt(double overlap_ratio) {
 
 void System::rebuild() {
   rebuild_pairs(s_, plp_);
+  if (feat_.weighted) group_clump_pairs(s_);
   if (feat_.tsuji) {
     // eta = c(e) sqrt(m_eff k_n sqrt(R_eff)), m_eff from the bodies' inverse masses.
     s_.eta.resize(s_.pairs.size());
@@ -327,6 +337,7 @@ unsigned System::compute_forces() {
   std::fill(p.fx.begin(), p.fx.end(), 0.0);
   std::fill(p.fy.begin(), p.fy.end(), 0.0);
   if (feat_.rotation) std::fill(p.torque.begin(), p.torque.end(), 0.0);
+  if (feat_.weighted) clump_contact_weights(s_, width_, s_.pair_w);
   const unsigned flags = force_fn_(s_, fctx_);
   if (scene_.clumps()) clumps_gather(s_);
   return flags;
@@ -540,8 +551,11 @@ double System::elastic_energy() const {
     const double d = std::sqrt(dx * dx + dy * dy);
     const double xi = pr.sumr - d;
     if (xi <= 0.0) continue;
-    e += hertz_energy(pr.sqrt_reff, xi, scene_.kn);
-    if (feat_.tangential) e += spring_energy(std::sqrt(xi) * pr.sqrt_reff, s_.history[k], scene_.ks);
+    // Clumps: the weights of the last force evaluation (the energy of a
+    // physical contact is counted once, like its force).
+    const double wk = feat_.weighted ? s_.pair_w[k] : 1.0;
+    e += wk * hertz_energy(pr.sqrt_reff, xi, scene_.kn);
+    if (feat_.tangential) e += wk * spring_energy(std::sqrt(xi) * pr.sqrt_reff, s_.history[k], scene_.ks);
   }
   return e;
 }
@@ -577,17 +591,19 @@ System::ForceBalance System::force_balance() const {
   } else {
     for (std::size_t i = 0; i < s_.n_sample; ++i, ++nb) net += std::hypot(p.fx[i], p.fy[i]);
   }
-  double fc = 0;
-  std::int64_t nc = 0;
-  for (const Pair& pr : s_.pairs) {
+  // Mean over physical contacts: a clump's member contacts count by weight.
+  double fc = 0, nc = 0;
+  for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
+    const Pair& pr = s_.pairs[k];
     const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
     const double xi = pr.sumr - std::sqrt(dx * dx + dy * dy);
     if (xi <= 0) continue;
-    fc += std::sqrt(xi) * pr.sqrt_reff * scene_.kn * xi;
-    ++nc;
+    const double wk = feat_.weighted ? s_.pair_w[k] : 1.0;
+    fc += wk * std::sqrt(xi) * pr.sqrt_reff * scene_.kn * xi;
+    nc += wk;
   }
   fb.mean_net = nb ? net / static_cast<double>(nb) : 0.0;
-  fb.mean_contact = nc ? fc / static_cast<double>(nc) : 0.0;
+  fb.mean_contact = nc > 0 ? fc / nc : 0.0;
   return fb;
 }
 
@@ -602,6 +618,7 @@ std::string System::pipeline() const {
   std::ostringstream o;
   o << "bodies=" << (scene_.clumps() ? "clumps" : "disks") << " forces<rotation=" << feat_.rotation
     << ",tangential=" << feat_.tangential << ",damping=" << (feat_.tsuji ? "tsuji" : "study_gamma")
+    << (feat_.weighted ? ",member_weights=1" : "")
     << "> integrate<rotation=" << feat_.rotation << ",body_damping=" << damping_name(body_damping_) << ">";
   return o.str();
 }
@@ -702,6 +719,7 @@ Status System::restore(std::string_view bytes) {
   if (!consistent) return Status::InvalidArgument("checkpoint: inconsistent state arrays");
   s_ = std::move(s);
   index_rows(s_);
+  if (feat_.weighted) group_clump_pairs(s_);
   size_dt(dto);
   dt_ = dt;
   fctx_.dt = ictx_.dt = dt_;
