@@ -293,15 +293,13 @@ TEST(HardCaseMonodisperse, SquareCrystalIsAnExactHertzChain) {
 // beta = 0.9 clumps deposited by System::build: SPEC §4 wants a deposited
 // packing with touching contacts (Z ~ 4), so the study's first loading
 // (to eps_max = 0.15 from H0) must build up stress. Clumps are deposited as
-// their circumscribed disks (README); if that leaves the member disks apart,
-// the first cycle never loads. Requirement checked: at eps_max the sample
-// carries more than sigma_unload (5 MPa), with a contact network (Z > 2).
-// Relaxation capped at 20000 steps per state (loose grains never reach
-// KE/EE < tol: there is no elastic energy).
-// KNOWN LIMITATION (open, see the closing note): clumps deposited as
-// their circumscribed disks are too loose at beta = 0.9 to carry load by
-// eps_max. Disabled, not deleted: it states what the physics requires.
-TEST(HardCaseClumps, DISABLED_DepositedAngularClumpsCarryLoadWithinEpsMax) {
+// their circumscribed disks (README), which leaves the member disks apart;
+// build then closes the voids up to the onset of load (close_clump_voids).
+// Without that step this failed: no load at all at eps_max. Requirement
+// checked: at eps_max the sample carries more than sigma_unload (5 MPa), with
+// a contact network (Z > 2). Relaxation capped at 20000 steps per state
+// (loose grains never reach KE/EE < tol: there is no elastic energy).
+TEST(HardCaseClumps, DepositedAngularClumpsCarryLoadWithinEpsMax) {
   Scene s = small_scene(0.5, 0.5, true, 0.9);
   System sys = build_or_die(s);
   MeasureParams mp;

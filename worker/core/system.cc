@@ -8,6 +8,7 @@
 
 #include "core/clump_contacts.h"
 #include "core/deposition.h"
+#include "core/measure.h"
 #include "core/radii.h"
 #include "core/restitution.h"
 #include "core/serial.h"
@@ -91,8 +92,8 @@ Result<System> System::build(const Scene& scene) {
   Rng rng(static_cast<std::uint64_t>(scene.seed));
   const double rmax = scene.r_max();
   // Clumps are deposited as their circumscribed disks (geometric deposition
-  // of non-convex bodies is out of scope); the first compression closes the
-  // extra space. bf = circumscribed radius / member-disk radius.
+  // of non-convex bodies is out of scope) and then closed up to the onset of
+  // load (close_clump_voids). bf = circumscribed radius / member-disk radius.
   const double bf = scene.clumps() ? 1.0 + 2.0 * scene.angularity / std::sqrt(3.0) : 1.0;
   DepositionInput in;
   in.width = scene.width_rmax * rmax;
@@ -135,7 +136,74 @@ Result<System> System::build(const Scene& scene) {
     if (scene.clumps()) g.theta = rng.uniform(0.0, 2.0 * kPi);
     lay.grains.push_back(g);
   }
-  return from_layout(scene, lay);
+  Result<System> sys = from_layout(scene, lay);
+  if (!sys.ok() || !scene.clumps()) return sys;
+  if (Status st = sys->close_clump_voids(); !st.ok()) return st;
+  return sys;
+}
+
+// Circumscribed disks leave space the clumps' real shapes do not fill (at
+// beta = 0.9 the clumps' porosity is near 0.5, and eps_max = 0.15 of the
+// protocol would end before any load). The sample is closed before the
+// protocol starts: affine strain steps (0.5% of the height while the pistons
+// carry nothing, 0.1% once they do), each followed by a quick-min relaxation
+// (quench(); no damping model needed), until both pistons carry sigma_unload,
+// the stress every later cycle starts from. A packing at the mere onset of
+// load is not enough: it is fragile, and the first relaxation of the protocol
+// un-jams it into a gas (seen at beta = 0.9). The protocol's eps = 0 is that
+// state, as for disks it is the deposited one; the clock and step count
+// restart at zero.
+Status System::close_clump_voids() {
+  // The quick-min of quench() stops bodies; at the end all are at rest.
+  struct AtRest {
+    System& s;
+    ~AtRest() {
+      for (std::size_t b = 0; b < s.s_.nb_sample; ++b) s.s_.b.vx[b] = s.s_.b.vy[b] = s.s_.b.omega[b] = 0.0;
+      clumps_scatter(s.s_, 0, s.s_.nb_sample, false);
+      s.refresh_forces();
+    }
+  } at_rest{*this};
+  const double target = scene_.sigma_unload_mpa * 1e6 * width_ * 2.0 * scene_.r_av;  // N (stress x W t)
+  double closed = 0.0;  // strain applied so far
+  while (closed < 0.6) {  // far beyond any void a deposit of circumscribed disks leaves
+    for (int q = 0; q < 100; ++q) {
+      if (Status st = run(20); !st.ok()) return st;
+      quench();
+    }
+    const double f = std::min(-piston_force(0), piston_force(1));
+    if (f >= target) {
+      s_.time = 0;
+      s_.steps = 0;
+      return Status::Ok();
+    }
+    const double step = f > 1e-3 * target ? 0.001 : 0.005;
+    double fb = 0, ft = 0;
+    sample_height(*this, &fb, &ft);
+    strain_y(step, 0.5 * (fb + ft));
+    closed += step;
+  }
+  return Status::Numerical("clumps: the deposit carries no load after closing it by 60% of its height (angularity " +
+                           std::to_string(scene_.angularity) + ")");
+}
+
+// Quick-min: a body moving against its force (or turning against its
+// torque) is stopped; the others keep going downhill. A minimiser that needs
+// no damping model and leaves the contact law alone.
+void System::quench() {
+  if (scene_.clumps()) {
+    BodyArrays& B = s_.b;
+    for (std::size_t b = 0; b < s_.nb_sample; ++b) {
+      if (B.vx[b] * B.fx[b] + B.vy[b] * B.fy[b] < 0.0) B.vx[b] = B.vy[b] = 0.0;
+      if (B.omega[b] * B.torque[b] < 0.0) B.omega[b] = 0.0;
+    }
+    clumps_scatter(s_, 0, s_.nb_sample, false);
+  } else {
+    ParticleArrays& p = s_.p;
+    for (std::size_t i = 0; i < s_.n_sample; ++i) {
+      if (p.vx[i] * p.fx[i] + p.vy[i] * p.fy[i] < 0.0) p.vx[i] = p.vy[i] = 0.0;
+      if (feat_.rotation && p.omega[i] * p.torque[i] < 0.0) p.omega[i] = 0.0;
+    }
+  }
 }
 
 Result<System> System::from_layout(const Scene& scene, const Layout& layout) {

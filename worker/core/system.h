@@ -113,6 +113,8 @@ class System {
   unsigned steps_unguarded(std::int64_t n, std::int64_t& done);
   Status check_state(double e0, bool work_free) const;
   void size_dt(double overlap_ratio);
+  Status close_clump_voids();
+  void quench();
 
   Scene scene_;
   Features feat_;
