@@ -80,14 +80,20 @@ Result<bool> Queue::heartbeat(std::int64_t job_id, std::int64_t lease_id) {
 
 Status Queue::report(std::int64_t job_id, std::int64_t lease_id, ReportKind kind, std::int64_t index,
                      const std::string& json) {
-  if (json.size() > opt_.max_report_bytes)
+  const size_t limit = kind == ReportKind::kSnapshot ? opt_.max_snapshot_bytes : opt_.max_report_bytes;
+  if (json.size() > limit)
     return Status::InvalidArgument("json: " + std::to_string(json.size()) + " bytes, at most " +
-                                   std::to_string(opt_.max_report_bytes));
+                                   std::to_string(limit));
   if (index < 0) return Status::InvalidArgument("index = " + std::to_string(index) + ": must be >= 0");
   if (kind == ReportKind::kState) {
     auto c = parse_state_row(json, index);
     if (!c.ok()) return Status::InvalidArgument("json: " + c.status().message());
     return store_.report_state(job_id, lease_id, *c, json);
+  }
+  if (kind == ReportKind::kSnapshot) {
+    auto c = parse_snapshot_row(json, index);
+    if (!c.ok()) return Status::InvalidArgument("json: " + c.status().message());
+    return store_.report_snapshot(job_id, lease_id, *c, json);
   }
   auto c = parse_cycle_row(json, index);
   if (!c.ok()) return Status::InvalidArgument("json: " + c.status().message());

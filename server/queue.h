@@ -34,13 +34,14 @@
 
 namespace granlab::server {
 
-enum class ReportKind { kState = 1, kCycle = 2 };
+enum class ReportKind { kState = 1, kCycle = 2, kSnapshot = 3 };
 
 struct QueueOptions {
   int lease_seconds = 30;   // --lease-seconds
   int max_attempts = 3;     // --max-attempts
   double reap_interval_s = 1.0;
   size_t max_report_bytes = 1 << 20;          // report json, job json, profile json
+  size_t max_snapshot_bytes = 32u << 20;      // snapshot rows (~50 bytes per grain)
   size_t max_checkpoint_bytes = 512u << 20;   // checkpoint data
   size_t max_error_bytes = 64 << 10;
   size_t max_host_bytes = 256;

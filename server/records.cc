@@ -5,6 +5,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/snapshot_json.h"
+
 namespace granlab::server {
 namespace {
 
@@ -195,6 +197,17 @@ std::string state_columns_json(const StateColumns& c) {
             {"angle_counts", json::parse(c.angle_counts_json.empty() ? "[]" : c.angle_counts_json)},
             {"overlap_counts", json::parse(c.overlap_counts_json.empty() ? "[]" : c.overlap_counts_json)}};
   return j.dump();
+}
+
+Result<SnapshotColumns> parse_snapshot_row(std::string_view text, std::int64_t expected_index) {
+  auto j = parse_object(text, "snapshot");
+  if (!j.ok()) return j.status();
+  auto s = snapshot_from_json(*j);
+  if (!s.ok()) return s.status();
+  if (s->index != expected_index)
+    return bad("index", "= " + std::to_string(s->index) + " does not match the request's index " +
+                            std::to_string(expected_index));
+  return SnapshotColumns{s->index, s->cycle, s->label};
 }
 
 }  // namespace granlab::server

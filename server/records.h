@@ -48,11 +48,20 @@ struct JobColumns {
   double wall_s = 0;
 };
 
+// What the store keeps apart from a snapshot row's JSON.
+struct SnapshotColumns {
+  std::int64_t idx = 0;
+  int cycle = 0;
+  std::string label;
+};
+
 // `expected_index` is ReportRequest.index: it must equal the row's "index"
 // (states) or "cycle" (cycles).
 Result<StateColumns> parse_state_row(std::string_view json, std::int64_t expected_index);
 Result<CycleColumns> parse_cycle_row(std::string_view json, std::int64_t expected_index);
 Result<JobColumns> parse_job_row(std::string_view json);
+// The whole row is checked (core/snapshot_json.h), index = the state's index.
+Result<SnapshotColumns> parse_snapshot_row(std::string_view json, std::int64_t expected_index);
 
 // The inverse of parse_state_row for the columns (used by tests and tables):
 // the stored columns rendered as a JSON object with the row's key names.

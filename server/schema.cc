@@ -171,10 +171,26 @@ SELECT s.job_id AS job_id, s.idx AS idx, s.cycle AS cycle, s.phase AS phase,
 FROM states s JOIN jobs j ON j.id = s.job_id;
 )SQL";
 
+// Snapshots (worker/core/snapshot.h): positions, radii and contact forces
+// at a few states per cycle, for pictures. Keyed by the state they picture;
+// a rewound job loses the snapshots of the states it loses.
+static const char* kV2 = R"SQL(
+CREATE TABLE snapshots (
+  job_id INTEGER NOT NULL REFERENCES jobs(id),
+  idx    INTEGER NOT NULL,            -- the pictured state's index
+  cycle  INTEGER NOT NULL,
+  label  TEXT NOT NULL CHECK (label IN ('start', 'final_load', 'end')),
+  json   TEXT NOT NULL,               -- the "snapshot" row
+  seq    INTEGER NOT NULL,
+  PRIMARY KEY (job_id, idx)
+) WITHOUT ROWID;
+)SQL";
+
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> kAll = {
       {1, "initial schema: users, tokens, sweeps, jobs, sweep_jobs, states, cycles, histograms, checkpoints, views",
        kV1},
+      {2, "snapshots: positions, radii and contact forces at chosen states", kV2},
   };
   return kAll;
 }

@@ -361,6 +361,30 @@ class GranlabService final : public v1::Granlab::Service {
     return grpc::Status::OK;
   }
 
+  grpc::Status GetRows(ServerContext* ctx, const v1::GetRowsRequest* req, v1::GetRowsResponse* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    const std::string& k = req->kind();
+    if (k != "state" && k != "cycle" && k != "snapshot" && k != "job")
+      return invalid("kind = '" + k.substr(0, 32) + "': must be state, cycle, snapshot or job");
+    if (req->index() < -1) return invalid("index = " + std::to_string(req->index()) + ": must be >= -1");
+    JobRow row;
+    if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
+    auto rows = c_.store.json_rows(req->job_id(), k, req->index());
+    if (!rows.ok()) return to_grpc(rows.status());
+    if (req->index() >= 0 && k != "job" && rows->empty())
+      return not_found("job " + std::to_string(req->job_id()) + " has no " + k + " row with index " +
+                       std::to_string(req->index()));
+    for (const auto& r : *rows) {
+      auto* out = resp->add_rows();
+      out->set_index(r.index);
+      out->set_cycle(r.cycle);
+      out->set_label(r.label);
+      out->set_json(r.json);
+    }
+    return grpc::Status::OK;
+  }
+
  private:
   Core& c_;
 };
@@ -404,7 +428,8 @@ class WorkerService final : public v1::Worker::Service {
     ReportKind kind;
     if (req->kind() == v1::ReportRequest::STATE) kind = ReportKind::kState;
     else if (req->kind() == v1::ReportRequest::CYCLE) kind = ReportKind::kCycle;
-    else return invalid("kind = " + std::to_string(req->kind()) + ": must be STATE or CYCLE");
+    else if (req->kind() == v1::ReportRequest::SNAPSHOT) kind = ReportKind::kSnapshot;
+    else return invalid("kind = " + std::to_string(req->kind()) + ": must be STATE, CYCLE or SNAPSHOT");
     return to_grpc(c_.queue.report(req->job_id(), req->lease_id(), kind, req->index(), req->json()));
   }
 

@@ -212,7 +212,7 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, Options opt)
   GL_ASSIGN(std::string seq, db.query_text(
                                  "SELECT COALESCE(MAX(m), 0) FROM ("
                                  " SELECT MAX(seq) AS m FROM states UNION ALL SELECT MAX(seq) FROM cycles"
-                                 " UNION ALL SELECT MAX(seq) FROM checkpoints"
+                                 " UNION ALL SELECT MAX(seq) FROM checkpoints UNION ALL SELECT MAX(seq) FROM snapshots"
                                  " UNION ALL SELECT MAX(changed_seq) FROM jobs)"));
   s->seq_ = std::stoll(seq);
   return s;
@@ -375,6 +375,12 @@ Status Store::rewind_to_checkpoint(std::int64_t job_id) {
                            "DELETE FROM histograms WHERE job_id = ?1 AND idx NOT IN "
                            "(SELECT idx FROM states WHERE job_id = ?1)"));
     GL_TRY(st.bind(1, job_id).run());
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare(
+                           "DELETE FROM snapshots WHERE job_id = ?1 AND (seq > ?2 OR idx NOT IN "
+                           "(SELECT idx FROM states WHERE job_id = ?1))"));
+    GL_TRY(st.bind(1, job_id).bind(2, ck_seq).run());
   }
   {
     GL_ASSIGN(Stmt st, db.prepare("DELETE FROM cycles WHERE job_id = ?1 AND seq > ?2"));
@@ -748,6 +754,38 @@ Status Store::report_cycle(std::int64_t job_id, std::int64_t lease_id, const Cyc
   return txn->commit();
 }
 
+Status Store::report_snapshot(std::int64_t job_id, std::int64_t lease_id, const SnapshotColumns& c,
+                              const std::string& json) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  JobState status{};
+  GL_TRY(check_lease(job_id, lease_id, status));
+  {
+    GL_ASSIGN(Stmt st, db.prepare("SELECT 1 FROM snapshots WHERE job_id = ? AND idx = ?"));
+    GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, c.idx).step());
+    if (dup) return Status::Ok();
+  }
+  if (status != JobState::kRunning)
+    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
+                                      "; it takes no more reports");
+  {
+    GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
+    GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());
+    if (!have)
+      return Status::FailedPrecondition("snapshot of state " + std::to_string(c.idx) +
+                                        ": that state is not stored; report it first");
+    if (st.i64(0) != c.cycle)
+      return Status::InvalidArgument("json: key 'cycle' = " + std::to_string(c.cycle) + " but state " +
+                                     std::to_string(c.idx) + " is in cycle " + std::to_string(st.i64(0)));
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare("INSERT INTO snapshots(job_id, idx, cycle, label, json, seq) VALUES (?, ?, ?, ?, ?, ?)"));
+    GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, c.cycle).bind(4, c.label).bind(5, json).bind(6, next_seq()).run());
+  }
+  return txn->commit();
+}
+
 Status Store::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index,
                                const std::string& data, double now) {
   std::lock_guard<std::mutex> lk(write_mu_);
@@ -994,6 +1032,42 @@ Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id
     t.rows.push_back(std::move(cells));
   }
   return t;
+}
+
+Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const std::string& kind,
+                                                     std::int64_t index) {
+  std::string sql;
+  const bool all = index < 0;
+  if (kind == "state") {
+    sql = "SELECT idx, cycle, '', json FROM states WHERE job_id = ?1";
+    if (!all) sql += " AND idx = ?2";
+    sql += " ORDER BY idx";
+  } else if (kind == "cycle") {
+    sql = "SELECT cycle, cycle, '', json FROM cycles WHERE job_id = ?1";
+    if (!all) sql += " AND cycle = ?2";
+    sql += " ORDER BY cycle";
+  } else if (kind == "snapshot") {
+    // The list leaves the (large) rows out; one row at a time comes whole.
+    sql = std::string("SELECT idx, cycle, label, ") + (all ? "''" : "json") + " FROM snapshots WHERE job_id = ?1";
+    if (!all) sql += " AND idx = ?2";
+    sql += " ORDER BY idx";
+  } else if (kind == "job") {
+    sql = "SELECT 0, 0, '', job_json FROM jobs WHERE id = ?1 AND job_json IS NOT NULL";
+  } else {
+    return Status::InvalidArgument("kind = '" + kind.substr(0, 32) + "': must be state, cycle, snapshot or job");
+  }
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(Stmt st, rd.db().prepare(sql));
+  st.bind(1, job_id);
+  if (!all && kind != "job") st.bind(2, index);
+  std::vector<JsonRow> out;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    out.push_back({st.i64(0), static_cast<int>(st.i64(1)), cell(st, 2), cell(st, 3)});
+  }
+  return out;
 }
 
 Result<TableData> Store::query(const std::string& sql) {

@@ -180,6 +180,9 @@ class Store {
   Result<bool> heartbeat(std::int64_t job_id, std::int64_t lease_id, int lease_seconds, double now);
   Status report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c, const std::string& json);
   Status report_cycle(std::int64_t job_id, std::int64_t lease_id, const CycleColumns& c, const std::string& json);
+  // The pictured state must be stored already (FailedPrecondition otherwise).
+  Status report_snapshot(std::int64_t job_id, std::int64_t lease_id, const SnapshotColumns& c,
+                         const std::string& json);
   Status store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index, const std::string& data,
                           double now);
   Status complete(std::int64_t job_id, std::int64_t lease_id, const JobColumns& c, const std::string& job_json,
@@ -201,6 +204,14 @@ class Store {
   Result<std::vector<JobSummary>> job_summaries(std::int64_t sweep_id, std::int64_t job_id);
   // "states" or "cycles" raw rows (with the job's parameters) of a sweep or job.
   Result<TableData> raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id);
+  // A job's reported JSON rows (GetRows): kind "state" | "cycle" |
+  // "snapshot" | "job"; index -1 = all (snapshots then without json).
+  struct JsonRow {
+    std::int64_t index = 0;
+    int cycle = 0;
+    std::string label, json;
+  };
+  Result<std::vector<JsonRow>> json_rows(std::int64_t job_id, const std::string& kind, std::int64_t index);
   // Any read-only SELECT, as text (tests, diagnostics).
   Result<TableData> query(const std::string& sql);
   // The stored checkpoint of a job (tests, diagnostics).

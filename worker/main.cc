@@ -13,6 +13,7 @@
 
 #include "core/protocol.h"
 #include "core/records_json.h"
+#include "core/snapshot_json.h"
 #ifdef GRANLAB_WITH_SERVE
 #include "serve.h"
 #endif
@@ -56,7 +57,11 @@ class RunObserver : public ProtocolObserver {
                  j.phi_min_deg ? (fmt(*j.phi_min_deg) + " deg").c_str() : j.phi_min_reason.c_str(),
                  static_cast<long long>(j.states), elapsed());
   }
+  void on_snapshot(const SnapshotRecord& s) override {
+    if (json_ && snapshots_) std::cout << to_json(s).dump() << "\n" << std::flush;
+  }
   bool should_stop() override { return stop_after_ > 0 && states_ >= stop_after_; }
+  bool snapshots_ = true;
 
  private:
   static std::string fmt(double v) {
@@ -84,7 +89,7 @@ class RunObserver : public ProtocolObserver {
 };
 
 int run_scene(const std::string& path, bool json, const std::string& checkpoint_out, const std::string& resume_in,
-              std::int64_t stop_after) {
+              std::int64_t stop_after, bool snapshots) {
   auto scene = Scene::load_file(path);
   if (!scene.ok()) {
     std::cerr << "granlab-worker: " << scene.status().message() << "\n";
@@ -112,6 +117,7 @@ int run_scene(const std::string& path, bool json, const std::string& checkpoint_
   std::fprintf(stderr, "granlab-worker: %zu grains, dt %.4g s, pipeline %s\n",
                sys.scene().clumps() ? sys.state().b.size() : sys.state().p.size(), sys.dt(), sys.pipeline().c_str());
   RunObserver obs(*scene, json, stop_after);
+  obs.snapshots_ = snapshots;
   const Status st = proto->run(obs);
   std::fprintf(stderr, "\n");
   if (!checkpoint_out.empty()) {
@@ -137,10 +143,12 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   auto* run = app.add_subcommand("run", "run one scene file standalone; progress on stderr");
   std::string scene_path, ckpt, resume;
-  bool json = false;
+  bool json = false, no_snapshots = false;
   std::int64_t stop_after = 0;
   run->add_option("scene", scene_path, "scene JSON file (see `granlab-worker fields`)")->required();
-  run->add_flag("--json", json, "print one JSON object per state, cycle and job on stdout");
+  run->add_flag("--json", json, "print one JSON object per state, cycle, snapshot and job on stdout");
+  run->add_flag("--no-snapshots", no_snapshots,
+                "with --json: leave out the snapshot rows (positions and contact forces, for `granlab plot packing`)");
   run->add_option("--checkpoint", ckpt, "write a checkpoint to this file when the run stops or ends");
   run->add_option("--resume", resume, "resume from this checkpoint (same scene file)");
   run->add_option("--stop-after-states", stop_after, "stop after this many states (with --checkpoint: resumable)");
@@ -178,5 +186,5 @@ int main(int argc, char** argv) {
 #ifdef GRANLAB_WITH_SERVE
   if (*serve) return granlab::serve::run_serve(so);
 #endif
-  return run_scene(scene_path, json, ckpt, resume, stop_after);
+  return run_scene(scene_path, json, ckpt, resume, stop_after, !no_snapshots);
 }

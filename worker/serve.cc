@@ -31,6 +31,7 @@
 
 #include "core/protocol.h"
 #include "core/records_json.h"
+#include "core/snapshot_json.h"
 #include "rpc_client.h"
 
 namespace granlab::serve {
@@ -375,6 +376,10 @@ class JobRun::Observer : public ProtocolObserver {
     }
   }
   void on_job(const JobRecord& jr) override { job_json_ = dump(to_json(jr)); }
+  void on_snapshot(const SnapshotRecord& s) override {
+    if (abandon_) return;
+    deliver(v1::ReportRequest::SNAPSHOT, s.index, dump(to_json(s)), "snapshot of state " + std::to_string(s.index));
+  }
   bool should_stop() override {
     return abandon_ || j_.lost_ || j_.auth_ || j_.cancelled_ || Control::get().stopping() || cycle_done_ ||
            secs_since(last_ckpt_) >= j_.opt_.checkpoint_every_s;

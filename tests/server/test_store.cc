@@ -89,7 +89,7 @@ TEST(Store, MigratesAnEmptyFileToTheLatestSchemaInWalMode) {
     std::set<std::string> names;
     for (auto& r : tables->rows) names.insert(r[0]);
     for (const char* t : {"schema_version", "users", "tokens", "sweeps", "jobs", "sweep_jobs", "states", "cycles",
-                          "histograms", "checkpoints", "v_job_summary", "v_states"})
+                          "histograms", "checkpoints", "snapshots", "v_job_summary", "v_states"})
       EXPECT_TRUE(names.count(t)) << "missing " << t;
   }
   // Reopening applies nothing twice.

@@ -19,11 +19,8 @@ double disk_area_below(double yc, double r, double y) {
   return r * r * (u * std::sqrt(1.0 - u * u) + std::asin(u) + 0.5 * kPi);
 }
 
-struct ContactForce {
-  double nx, ny, xi, fn, f;  // normal (i -> j), overlap, normal force, tangential f (F_s on j = -f t)
-};
+}  // namespace
 
-// The contact law evaluated at the current state without advancing history.
 ContactForce contact_force(const System& sys, std::size_t k) {
   const State& s = sys.state();
   const Scene& sc = sys.scene();
@@ -56,8 +53,6 @@ ContactForce contact_force(const System& sys, std::size_t k) {
   }
   return c;
 }
-
-}  // namespace
 
 double clump_union_area(double beta) {
   static std::mutex mu;

@@ -47,6 +47,14 @@ struct StateMeasure {
   double kinetic = 0, elastic = 0;  // J
 };
 
+// The contact law of neighbour pair `k` (State::pairs) evaluated at the
+// current state without advancing its history; zero forces when the pair does
+// not overlap.
+struct ContactForce {
+  double nx = 0, ny = 0, xi = 0, fn = 0, f = 0;  // normal (i -> j), overlap, normal force, tangential f (F_s on j = -f t)
+};
+ContactForce contact_force(const System& sys, std::size_t k);
+
 // Sample height between the piston faces (m).
 double sample_height(const System& sys, double* face_bottom = nullptr, double* face_top = nullptr);
 

@@ -147,6 +147,11 @@ Status Protocol::emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r
   return Status::Ok();
 }
 
+void Protocol::emit_snapshot(ProtocolObserver& obs, const char* label) {
+  // The state just emitted: index_ already points past it.
+  obs.on_snapshot(take_snapshot(sys_, cycle_, index_ - 1, phase_ == Phase::kLoad, label));
+}
+
 Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   const Scene& sc = sys_.scene();
   CycleRecord c;
@@ -252,6 +257,7 @@ Status Protocol::run(ProtocolObserver& obs) {
     started_ = true;
     cycle_load_.clear();
     if (Status st = emit_state(obs, Phase::kLoad, Relaxed{0, 0.0, true}, 0.0); !st.ok()) return st;
+    emit_snapshot(obs, "start");
     if (obs.should_stop()) return Status::Ok();
   }
   while (!finished_) {
@@ -277,10 +283,15 @@ Status Protocol::run(ProtocolObserver& obs) {
     // Transitions are decided right after each state, so a checkpoint taken
     // at any state boundary knows what comes next.
     if (phase_ == Phase::kLoad) {
-      if (last_eps_ >= sc.eps_max - kStrainEps) phase_ = Phase::kUnload;
+      if (last_eps_ >= sc.eps_max - kStrainEps) {
+        emit_snapshot(obs, "final_load");
+        phase_ = Phase::kUnload;
+      }
     } else if (last_sigma_yy_ < sc.sigma_unload_mpa * 1e6) {
+      emit_snapshot(obs, "end");
       if (Status st = finish_cycle(obs, true); !st.ok()) return st;
     } else if (last_eps_ <= sc.eps_min + kStrainEps) {
+      emit_snapshot(obs, "end");
       if (Status st = finish_cycle(obs, false); !st.ok()) return st;
     }
     if (obs.should_stop()) break;

@@ -7,6 +7,8 @@
 // (records_json.h) are what the worker streams, the store keeps and scripts
 // read. States are numbered 0, 1, 2, ... across the whole job ("index"); the
 // last state of a cycle is the first of the next and is reported once.
+// Snapshots (positions, radii, contact forces) follow the deposit, each
+// cycle's final loading state and each cycle's last state.
 //
 // Relaxation criterion (scene relax_criterion, relax_tol, relax_max_steps,
 // relax_check_every): every relax_check_every steps,
@@ -29,6 +31,7 @@
 #include "core/bulk_modulus.h"
 #include "core/measure.h"
 #include "core/mohr_fit.h"
+#include "core/snapshot.h"
 #include "core/system.h"
 
 namespace granlab {
@@ -82,6 +85,8 @@ class ProtocolObserver {
   virtual void on_state(const StateRecord&) {}
   virtual void on_cycle(const CycleRecord&) {}
   virtual void on_job(const JobRecord&) {}
+  // Right after the state it pictures (snapshot.h says which states).
+  virtual void on_snapshot(const SnapshotRecord&) {}
   // Called after each state; returning true stops the run at this state
   // boundary (a checkpoint taken then resumes exactly there).
   virtual bool should_stop() { return false; }
@@ -116,6 +121,7 @@ class Protocol {
   Status emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r, double wall);
   Status finish_cycle(ProtocolObserver& obs, bool complete);
   void finish_job(ProtocolObserver& obs);
+  void emit_snapshot(ProtocolObserver& obs, const char* label);
   double strain_centre() const;
 
   System sys_;
