@@ -8,6 +8,11 @@ add_library(granlab_client_lib STATIC
   commands.cc
   config.cc
   gnuplot.cc
+  plot_job.cc
+  plot_kinds.cc
+  plot_packing.cc
+  plot_rows.cc
+  plot_sweep.cc
   progress.cc
   status_map.cc
   sweep_input.cc

@@ -59,6 +59,18 @@ struct ExportOptions {
   std::string out;
 };
 
+struct PlotOptions {
+  std::string kind;                 // see client/plot_kinds.h
+  std::string sweep, job, run_file; // exactly one source
+  std::string out;                  // base name; default KIND-jobN / KIND-sweepN / KIND-<file stem>
+  std::string size;                 // WIDTHxHEIGHT pixels
+  std::string states;               // angles, rose: comma-separated state indices
+  std::string state;                // packing: the snapshot's state index
+  std::string colour = "size";      // packing: size | coordination
+  bool forces = false;              // packing: force chains
+  std::string format = "png,svg";
+};
+
 int run_submit(const Connection& c, const SubmitOptions& o);
 int run_list(const Connection& c, const ListOptions& o);
 int run_show(const Connection& c, const ShowOptions& o);
@@ -66,6 +78,8 @@ int run_cancel(const Connection& c, const CancelOptions& o);
 int run_watch(const Connection& c, const WatchOptions& o);
 int run_table(const Connection& c, const TableOptions& o);
 int run_export(const Connection& c, const ExportOptions& o);
+// Needs no server with --run FILE (the connection is then not used).
+int run_plot(const Connection& c, const PlotOptions& o);
 
 // "0.1.0 (git describe)" of this build.
 std::string client_version();

@@ -6,6 +6,7 @@
 
 #include "client/args.h"
 #include "client/commands.h"
+#include "client/plot_kinds.h"
 #include "client/config.h"
 #include "client/status_map.h"
 
@@ -168,6 +169,36 @@ int main(int argc, char** argv) {
   add_format(s_export, exp.format, "csv (default) or json");
   s_export->add_option("--out", exp.out, "write to FILE instead of standard output")->type_name("FILE");
 
+  // plot
+  PlotOptions plot;
+  auto* s_plot = app.add_subcommand("plot", "render a picture (PNG and SVG, with its gnuplot script) of a job or a sweep");
+  {
+    std::string kinds;
+    for (const auto& k : granlab::plot::plot_kinds())
+      kinds += "  " + std::string(k.name) + std::string(24 - std::min<size_t>(22, std::string(k.name).size()), ' ') +
+               k.what + (k.sweep ? " [--sweep]" : "") + "\n";
+    s_plot->footer("Kinds:\n" + kinds +
+                   "\nExamples:\n  granlab plot packing --job 4 --colour coordination --forces\n"
+                   "  granlab plot loops --run rows.jsonl --out loops   # rows of `granlab-worker run --json`\n"
+                   "  granlab plot sweep-mu-m --sweep 2 --size 800x600");
+  }
+  s_plot->add_option("KIND", plot.kind, "which picture (below)")->required();
+  s_plot->add_option("--sweep", plot.sweep, "a sweep (sweep-* kinds)")->type_name("ID");
+  s_plot->add_option("--job", plot.job, "a job of the server")->type_name("ID");
+  s_plot->add_option("--run", plot.run_file, "rows of `granlab-worker run --json` (no server needed)")->type_name("FILE");
+  s_plot->add_option("--out", plot.out, "base name of the files (default KIND-jobN, KIND-sweepN or KIND-FILESTEM)")
+      ->type_name("BASE");
+  s_plot->add_option("--size", plot.size, "image size in pixels (default per kind)")->type_name("WxH");
+  s_plot->add_option("--format", plot.format, "png, svg or png,svg (default)");
+  s_plot->add_option("--states", plot.states,
+                     "angles, rose: state indices (default: the deposit and the final loading states of the first "
+                     "and the last cycle)")
+      ->type_name("I,J,...");
+  s_plot->add_option("--state", plot.state, "packing: the state whose snapshot to draw (default: last final loading state)")
+      ->type_name("I");
+  s_plot->add_option("--colour", plot.colour, "packing: colour grains by size (default) or coordination");
+  s_plot->add_flag("--forces", plot.forces, "packing: draw force chains (width grows with |F_n|)");
+
   // fields
   auto* s_fields = app.add_subcommand("fields", "list every scene key (for --set and --scene) with default and range");
 
@@ -244,6 +275,7 @@ int main(int argc, char** argv) {
     if (s_watch->parsed()) return run_watch(conn, watch);
     if (s_table->parsed()) return run_table(conn, table);
     if (s_export->parsed()) return run_export(conn, exp);
+    if (s_plot->parsed()) return run_plot(conn, plot);
   } catch (const UsageError& e) {
     std::cerr << "granlab: " << e.what() << "\n";
     return kExitUsage;

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -30,6 +31,30 @@ inline std::string slurp(const std::string& path) {
 inline bool worker_can_serve() {
   const std::string cmd = std::string(GRANLAB_WORKER_BIN) + " serve --help >/dev/null 2>&1";
   return std::system(cmd.c_str()) == 0;
+}
+
+struct CliResult {
+  int code = -1;
+  std::string out, err;
+};
+
+// Runs the real CLI (GRANLAB_CLI_BIN) with GRANLAB_SERVER set to the port,
+// no token, and the config isolated in dir.
+inline CliResult run_cli(const TempDir& dir, int port, const std::string& args) {
+  static int n = 0;
+  const std::string err_file = dir.file("cli-stderr-" + std::to_string(++n));
+  const std::string cmd = "env -u GRANLAB_TOKEN XDG_CONFIG_HOME=" + dir.file("xdg") + " HOME=" + dir.file("home") +
+                          " GRANLAB_SERVER=127.0.0.1:" + std::to_string(port) + " " + GRANLAB_CLI_BIN + " " + args +
+                          " 2>" + err_file + " </dev/null";
+  CliResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  for (size_t k; (k = fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, k);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = slurp(err_file);
+  return r;
 }
 
 class ServerProcess {

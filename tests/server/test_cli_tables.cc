@@ -33,32 +33,11 @@ namespace granlab::server {
 namespace {
 
 using nlohmann::json;
+using testing::CliResult;
+using testing::run_cli;
 using testing::ServerProcess;
 using testing::slurp;
 using testing::worker_can_serve;
-
-struct CliResult {
-  int code = -1;
-  std::string out, err;
-};
-
-// Runs the real CLI with GRANLAB_SERVER set (no token, config isolated in dir).
-CliResult run_cli(const testing::TempDir& dir, int port, const std::string& args) {
-  static int n = 0;
-  const std::string err_file = dir.file("cli-stderr-" + std::to_string(++n));
-  const std::string cmd = "env -u GRANLAB_TOKEN XDG_CONFIG_HOME=" + dir.file("xdg") + " HOME=" + dir.file("home") +
-                          " GRANLAB_SERVER=127.0.0.1:" + std::to_string(port) + " " + GRANLAB_CLI_BIN + " " + args +
-                          " 2>" + err_file + " </dev/null";
-  CliResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  for (size_t k; (k = fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, k);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = slurp(err_file);
-  return r;
-}
 
 using Key = std::tuple<double, double, double, bool>;  // mu, polydispersity, angularity, rotation
 const char* const kQuantities[] = {"mu_m", "k_final_mpa", "alpha", "coordination", "porosity", "entropy"};

@@ -1,0 +1,210 @@
+#include "client/plot_sweep.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <tuple>
+
+#include "core/sliding_theory.h"
+
+namespace granlab::plot {
+namespace {
+
+using nlohmann::json;
+constexpr double kPi = 3.14159265358979323846;
+
+std::string g(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+double quantity(const SweepJob& j, SweepQuantity q) {
+  switch (q) {
+    case SweepQuantity::kMuM: return j.mu_m;
+    case SweepQuantity::kBulk: return j.k_final_mpa;
+    case SweepQuantity::kCoordination: return j.coordination;
+    case SweepQuantity::kPorosity: return j.porosity;
+  }
+  return NAN;
+}
+
+// Sum of squared misfits at phi; NaN if phi is outside some job's domain.
+double misfit(const std::vector<const SweepJob*>& jobs, double phi) {
+  double s = 0;
+  for (const SweepJob* j : jobs) {
+    auto t = sliding_theory(j->mu, j->angle_probs, phi);
+    if (!t.ok()) return NAN;
+    s += (*t - j->mu_m) * (*t - j->mu_m);
+  }
+  return s;
+}
+
+}  // namespace
+
+Result<SweepJob> sweep_job(const json& scene, const JobRows& rows) {
+  SweepJob j;
+  for (auto [key, out] : {std::pair{"mu", &j.mu}, std::pair{"polydispersity", &j.delta},
+                          std::pair{"angularity", &j.beta}}) {
+    auto it = scene.find(key);
+    if (it == scene.end() || !it->is_number()) return Status::InvalidArgument(std::string("scene: key '") + key + "' is missing");
+    *out = it->get<double>();
+  }
+  j.rotation = scene.value("rotation", false);
+  j.seed = scene.value("seed", 0LL);
+  const json* c = summary_cycle(rows);
+  if (!c) return Status::FailedPrecondition("no finished cycle");
+  j.mu_m = num(*c, "mu_m");
+  j.k_final_mpa = num(*c, "k_final_mpa");
+  j.coordination = num(*c, "coordination");
+  j.porosity = num(*c, "porosity");
+  double total = 0;
+  if (auto it = c->find("angle_counts"); it != c->end() && it->is_array())
+    for (const auto& v : *it) {
+      j.angle_probs.push_back(v.is_number() ? v.get<double>() : 0.0);
+      total += j.angle_probs.back();
+    }
+  if (total > 0) for (double& p : j.angle_probs) p /= total;
+  else j.angle_probs.clear();
+  return j;
+}
+
+double fit_phi_min(const std::vector<SweepJob>& all) {
+  std::vector<const SweepJob*> jobs;
+  for (const auto& j : all)
+    if (std::isfinite(j.mu_m) && !j.angle_probs.empty()) jobs.push_back(&j);
+  if (jobs.empty()) return NAN;
+  // The valid domain is common to all jobs: above every pole, below every upper limit.
+  double lo = -1e300, hi = 1e300;
+  for (const SweepJob* j : jobs) {
+    auto l = sliding_theory_limits(j->mu);
+    if (!l.ok()) return NAN;
+    lo = std::max(lo, l->phi_singular);
+    hi = std::min(hi, l->upper);
+  }
+  if (!(hi > lo)) return NAN;
+  // The misfit need not be unimodal across jobs: a scan, then golden section
+  // around the best grid point.
+  const int n = 400;
+  double best = NAN, best_phi = NAN;
+  for (int k = 1; k <= n; ++k) {
+    const double phi = lo + (hi - lo) * k / n;
+    const double m = misfit(jobs, phi);
+    if (std::isfinite(m) && !(m >= best)) {
+      best = m;
+      best_phi = phi;
+    }
+  }
+  if (!std::isfinite(best_phi)) return NAN;
+  double a = std::max(lo + 1e-12, best_phi - (hi - lo) / n), b = std::min(hi, best_phi + (hi - lo) / n);
+  const double r = (std::sqrt(5.0) - 1) / 2;
+  for (int it = 0; it < 60; ++it) {
+    const double c = b - r * (b - a), d = a + r * (b - a);
+    const double fc = misfit(jobs, c), fd = misfit(jobs, d);
+    if (!std::isfinite(fc) || (std::isfinite(fd) && fd < fc)) a = c;
+    else b = d;
+  }
+  const double phi = 0.5 * (a + b);
+  return std::isfinite(misfit(jobs, phi)) && misfit(jobs, phi) <= best ? phi : best_phi;
+}
+
+Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& p) {
+  if (jobs.empty()) return Status::FailedPrecondition("the sweep has no finished job with a cycle yet");
+  const bool by_mu = p.x == SweepAxis::kMu;
+  // Which of the other parameters vary: only those name a series.
+  std::set<double> mus, deltas, betas;
+  std::set<bool> rots;
+  for (const auto& j : jobs) {
+    mus.insert(j.mu);
+    deltas.insert(j.delta);
+    betas.insert(j.beta);
+    rots.insert(j.rotation);
+  }
+  using Key = std::tuple<double, double, double, bool>;  // (other axis or beta first, ...)
+  auto key_of = [&](const SweepJob& j) {
+    const double other = by_mu ? j.delta : j.mu;
+    return p.angularity_first ? Key{j.beta, other, 0, j.rotation} : Key{other, j.beta, 0, j.rotation};
+  };
+  auto name_of = [&](const SweepJob& j) {
+    std::vector<std::string> parts;
+    auto other = [&] {
+      if (by_mu && deltas.size() > 1) parts.push_back("{/Symbol d} = " + g(j.delta));
+      if (!by_mu && mus.size() > 1) parts.push_back("{/Symbol m} = " + g(j.mu));
+    };
+    auto beta = [&] {
+      if (betas.size() > 1 || p.angularity_first) parts.push_back("{/Symbol b} = " + g(j.beta));
+    };
+    if (p.angularity_first) { beta(); other(); } else { other(); beta(); }
+    if (rots.size() > 1) parts.push_back(j.rotation ? "rotating" : "not rotating");
+    std::string s;
+    for (const auto& q : parts) s += (s.empty() ? "" : ", ") + q;
+    return s.empty() ? std::string("simulation") : s;
+  };
+  std::map<Key, std::vector<const SweepJob*>> groups;
+  for (const auto& j : jobs) groups[key_of(j)].push_back(&j);
+
+  Figure f;
+  static const char* kNames[] = {"{/Symbol m}_M", "K_{final} [MPa]", "Z", "porosity"};
+  static const char* kTitles[] = {"Macroscopic friction", "Bulk modulus at the final loading state",
+                                  "Coordination at the final loading state", "Porosity at the final loading state"};
+  const int qi = static_cast<int>(p.y);
+  f.title = std::string(kTitles[qi]) + (by_mu ? " against grain friction" : " against polydispersity") +
+            " (mean ± std over seeds)";
+  f.xlabel = by_mu ? "{/Symbol m}" : "{/Symbol d}";
+  f.ylabel = kNames[qi];
+  int k = 0;
+  const int ng = static_cast<int>(groups.size());
+  static const char* kColours[] = {"#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666"};
+  for (const auto& [key, members] : groups) {
+    const std::string colour = ng == 1 ? "#2166ac" : kColours[k % 8];
+    std::map<double, std::vector<const SweepJob*>> at;
+    for (const SweepJob* j : members) at[by_mu ? j->mu : j->delta].push_back(j);
+    Series s{name_of(*members.front()), "yerrorlines pt 7 ps 0.8 lw 1.5 lc rgb '" + colour + "'", "1:2:3", {}};
+    for (const auto& [x, js] : at) {
+      double sum = 0, sum2 = 0;
+      int n = 0;
+      for (const SweepJob* j : js) {
+        const double v = quantity(*j, p.y);
+        if (!std::isfinite(v)) continue;
+        sum += v;
+        sum2 += v * v;
+        ++n;
+      }
+      if (n == 0) continue;
+      const double mean = sum / n;
+      const double sd = n > 1 ? std::sqrt(std::max(0.0, (sum2 - n * mean * mean) / (n - 1))) : 0.0;
+      s.rows.push_back({x, mean, sd});
+    }
+    f.series.push_back(std::move(s));
+    if (p.theory && by_mu && p.y == SweepQuantity::kMuM) {
+      std::vector<SweepJob> copy;
+      for (const SweepJob* j : members) copy.push_back(*j);
+      const double phi = fit_phi_min(copy);
+      if (std::isfinite(phi)) {
+        char t[96];
+        std::snprintf(t, sizeof t, "Eq. 9, {/Symbol f}_{min} = %.1f° (fitted)", phi * 180.0 / kPi);
+        Series th{t, "lines lw 2 dt 2 lc rgb '" + colour + "'", "1:2", {}};
+        for (const auto& [x, js] : at) {
+          double sum = 0;
+          int n = 0;
+          for (const SweepJob* j : js) {
+            if (j->angle_probs.empty()) continue;
+            if (auto v = sliding_theory(j->mu, j->angle_probs, phi); v.ok()) {
+              sum += *v;
+              ++n;
+            }
+          }
+          if (n) th.rows.push_back({x, sum / n});
+        }
+        f.series.push_back(std::move(th));
+      }
+    }
+    ++k;
+  }
+  f.preamble = {"set key inside left top", "set offsets graph 0.05, graph 0.05, 0, 0"};
+  return f;
+}
+
+}  // namespace granlab::plot
