@@ -57,8 +57,8 @@ Result<Figure> packing_figure(const SnapshotRecord& s, const PackingOptions& opt
   }
   Figure f;
   char title[160];
-  std::snprintf(title, sizeof title, "Packing, state %lld (cycle %d, %s)%s", static_cast<long long>(s.index), s.cycle,
-                s.label == "start" ? "deposit" : (s.label == "final_load" ? "final loading state" : "end of cycle"),
+  std::snprintf(title, sizeof title, "State %lld (cycle %d, %s)%s", static_cast<long long>(s.index), s.cycle,
+                s.label == "start" ? "deposit" : (s.label == "final_load" ? "final loading" : "end of cycle"),
                 opt.forces ? ", force chains" : "");
   f.title = title;
   f.xlabel = "x / R_{max}";
@@ -66,9 +66,13 @@ Result<Figure> packing_figure(const SnapshotRecord& s, const PackingOptions& opt
   f.series.push_back(std::move(sample));
   if (!piston.rows.empty()) f.series.push_back(std::move(piston));
   if (opt.forces) {
+    // Below what 1 Pa of stress puts on a grain, a force is round-off (the
+    // deposit's touching contacts carry ~1e-17 N): no chain is drawn for it.
+    const double floor = 1.0 * L * L;
     double fmax = 0;
     for (double v : s.fn) fmax = std::max(fmax, v);
-    if (fmax > 0) {
+    if (fmax < floor) f.title += " (none carry force)";
+    if (fmax >= floor) {
       const int nc = opt.force_classes;
       const double lw_max = opt.px_per_rmax > 0 ? std::clamp(0.35 * opt.px_per_rmax, 0.6, opt.max_line_width)
                                                 : opt.max_line_width;
@@ -80,7 +84,7 @@ Result<Figure> packing_figure(const SnapshotRecord& s, const PackingOptions& opt
         cls[q].title = q == nc - 1 ? fmt("|F_n| up to %.3g N", fmax) : "";
       }
       for (std::size_t k = 0; k < s.ci.size(); ++k) {
-        if (s.fn[k] <= 0) continue;
+        if (s.fn[k] < floor) continue;
         const int q = std::min(nc - 1, static_cast<int>(s.fn[k] / fmax * nc));
         const double xi = s.x[s.ci[k]] / L, yi = s.y[s.ci[k]] / L;
         double dx = s.x[s.cj[k]] / L - xi;

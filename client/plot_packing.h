@@ -2,7 +2,9 @@
 // size or by coordination, piston grains grey, the periodic cell (dashed
 // x = 0 and x = W, with a margin of periodic images beyond them)
 // and the piston faces; optionally the force chains, a segment between the
-// centres of every contact whose width grows with |F_n|.
+// centres of every contact whose width grows with |F_n| (contacts carrying
+// less than 1 Pa x R_max^2, round-off such as the deposit's touching
+// contacts, draw none).
 //
 // gnuplot draws it from datablocks (`with circles`): a 10^4-grain packing
 // renders in about a second (README, "Pictures"), so no second drawing

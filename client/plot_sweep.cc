@@ -147,11 +147,10 @@ Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& 
 
   Figure f;
   static const char* kNames[] = {"{/Symbol m}_M", "K_{final} [MPa]", "Z", "porosity"};
-  static const char* kTitles[] = {"Macroscopic friction", "Bulk modulus at the final loading state",
-                                  "Coordination at the final loading state", "Porosity at the final loading state"};
+  static const char* kShort[] = {"{/Symbol m}_M", "K_{final}", "Z", "porosity"};
   const int qi = static_cast<int>(p.y);
-  f.title = std::string(kTitles[qi]) + (by_mu ? " against grain friction" : " against polydispersity") +
-            " (mean ± std over seeds)";
+  f.title = std::string(kShort[qi]) + (by_mu ? " against {/Symbol m}" : " against {/Symbol d}") +
+            ", mean ± std over seeds";
   f.xlabel = by_mu ? "{/Symbol m}" : "{/Symbol d}";
   f.ylabel = kNames[qi];
   int k = 0;
@@ -203,7 +202,7 @@ Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& 
     }
     ++k;
   }
-  f.preamble = {"set key inside left top", "set offsets graph 0.05, graph 0.05, 0, 0"};
+  f.preamble = {"set key outside bottom center maxrows 4", "set offsets graph 0.05, graph 0.05, 0, 0"};
   return f;
 }
 

@@ -134,12 +134,20 @@ TEST(Plots, PackingShowsGrainsPistonsAndForceChains) {
   ASSERT_TRUE(render_job_plot(r, rows, out.base("forces")).ok());
   expect_image(out.base("forces"), 400, 300, 2 + classes);
 
-  // Every contact with a force is drawn once, or twice across the periodic edge.
+  // Every contact carrying force (above 1 Pa R_max^2) is drawn once, or
+  // twice near the periodic edges.
   std::size_t loaded = 0, drawn = 0;
-  for (double f : (*pick)->fn) loaded += f > 0;
+  for (double f : (*pick)->fn) loaded += f >= (*pick)->r_max * (*pick)->r_max;
+  EXPECT_GT(loaded, (*pick)->fn.size() / 2);
   for (std::size_t k = 2; k < fig->series.size(); ++k) drawn += fig->series[k].rows.size();
   EXPECT_GE(drawn, loaded);
   EXPECT_LE(drawn, 2 * loaded);
+
+  // The deposit's contacts only touch: no chains, and the title says so.
+  auto deposit = packing_figure(rows.snapshots.front(), r.packing);
+  ASSERT_TRUE(deposit.ok());
+  EXPECT_EQ(deposit->series.size(), 2u);
+  EXPECT_NE(deposit->title.find("none carry force"), std::string::npos) << deposit->title;
 
   r.state = 12345;
   auto bad = render_job_plot(r, rows, out.base("bad"));
