@@ -3,6 +3,7 @@
 // jobs from granlab-server (worker/serve.h; absent with GRANLAB_CORE_ONLY).
 #include <CLI/CLI.hpp>
 
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -152,7 +153,13 @@ int main(int argc, char** argv) {
   if (const char* e = std::getenv("GRANLAB_TOKEN"); e && *e) so.token = e;
   serve->add_option("--server", so.server, "granlab-server address host:port (env GRANLAB_SERVER)")
       ->capture_default_str();
-  serve->add_option("--token", so.token, "worker token (default: env GRANLAB_TOKEN); sent as authorization: Bearer");
+  auto* token_opt =
+      serve->add_option("--token", so.token, "worker token (default: env GRANLAB_TOKEN); sent as authorization: Bearer");
+  std::string token_file;
+  if (const char* e = std::getenv("GRANLAB_TOKEN_FILE"); e && *e) token_file = e;
+  serve->add_option("--token-file", token_file,
+                    "read the worker token from this file (env GRANLAB_TOKEN_FILE); keeps it out of `ps` and the "
+                    "environment; --token wins over it, it wins over GRANLAB_TOKEN");
   serve->add_flag("--tls", so.tls, "connect with TLS (system CA roots unless --ca-cert)");
   serve->add_option("--ca-cert", so.ca_cert, "PEM file of the CA that signed the server certificate (implies --tls)")
       ->check(CLI::ExistingFile);
@@ -176,7 +183,23 @@ int main(int argc, char** argv) {
     return 0;
   }
 #ifdef GRANLAB_WITH_SERVE
-  if (*serve) return granlab::serve::run_serve(so);
+  if (*serve) {
+    if (!token_file.empty() && token_opt->count() == 0) {
+      std::ifstream in(token_file);
+      std::stringstream ss;
+      if (in) ss << in.rdbuf();
+      std::string tok = ss.str();
+      while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.back()))) tok.pop_back();
+      while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.front()))) tok.erase(0, 1);
+      if (!in || tok.empty() || tok.find_first_of(" \t\r\n") != std::string::npos) {
+        std::cerr << "granlab-worker: --token-file '" << token_file
+                  << "': cannot read one token from it (missing, unreadable, empty or several words)\n";
+        return 2;
+      }
+      so.token = tok;
+    }
+    return granlab::serve::run_serve(so);
+  }
 #endif
   return run_scene(scene_path, json, ckpt, resume, stop_after);
 }
