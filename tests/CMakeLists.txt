@@ -25,3 +25,14 @@ if(TARGET granlab_server_lib)
   add_dependencies(server_tests granlab-server granlab-worker granlab)
   gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
+
+# Deployment files (deploy/): offline checks of the systemd units and the
+# Kubernetes manifests (label deploy; each skips, as ctest "Skipped", when its
+# tool is missing), and the real single-node Slurm test (label slurm: needs
+# root and the Slurm packages; excluded from `setup.sh test`, run by
+# `setup.sh test-slurm`).
+if(TARGET granlab-worker AND TARGET granlab-server)
+  add_test(NAME systemd_units COMMAND ${PROJECT_SOURCE_DIR}/deploy/systemd/test-units.sh $<TARGET_FILE_DIR:granlab-worker>)
+  add_test(NAME k8s_manifests COMMAND ${PROJECT_SOURCE_DIR}/deploy/k8s/test-manifests.sh ${CMAKE_BINARY_DIR}/k8s-validate)
+  set_tests_properties(systemd_units k8s_manifests PROPERTIES LABELS deploy SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
