@@ -118,7 +118,7 @@ nlohmann::json to_json(const CycleRecord& c) {
 nlohmann::json to_json(const JobRecord& r) {
   nlohmann::json j = {{"type", "job"},
                       {"cycles", r.cycles},
-                      {"limit_cycle", opt(r.limit_cycle)},
+                      {"limit_cycle", r.limit_cycle ? nlohmann::json(*r.limit_cycle) : nlohmann::json(nullptr)},  // an integer: opt() would make it a double
                       {"phi_min_deg", opt(r.phi_min_deg)},
                       {"theory_mu_m", opt(r.theory_mu_m)},
                       {"states", r.states},
