@@ -3,6 +3,7 @@
 #   deploy/setup.sh demo           install, build, run the demo
 #   deploy/setup.sh test           install, build, run the test suite
 #   deploy/setup.sh test-sanitize  the same under ASan + UBSan (build-asan/)
+#   deploy/setup.sh test-slurm     also install Slurm + munge, run the real Slurm test (ctest -L slurm)
 #   deploy/setup.sh bench          install, build, run the benchmarks
 #   deploy/setup.sh build          install and build only
 # Environment: BUILD_DIR (default build), JOBS (default nproc),
@@ -17,9 +18,10 @@ APT_PACKAGES=(build-essential cmake ninja-build git pkg-config
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libsqlite3-dev libspdlog-dev
   gnuplot-nox lammps python3)
 
-install_deps() {
-  local missing=()
-  for p in "${APT_PACKAGES[@]}"; do
+install_deps() {  # install_deps [PACKAGE...] (default: APT_PACKAGES)
+  local missing=() want=("$@")
+  ((${#want[@]})) || want=("${APT_PACKAGES[@]}")
+  for p in "${want[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if ((${#missing[@]})); then
@@ -42,11 +44,18 @@ case "$cmd" in
     install_deps; build "${BUILD_DIR:-build}" ;;
   test)
     install_deps; build "${BUILD_DIR:-build}"
-    ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -j "$JOBS" ;;
+    # The Slurm test (label slurm) starts daemons as root: `setup.sh test-slurm` runs it.
+    ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -j "$JOBS" -LE slurm ;;
+  test-slurm)
+    install_deps
+    install_deps slurmctld slurmd slurm-client munge
+    build "${BUILD_DIR:-build}"
+    # Here a skip (no root, no Slurm) is a failure.
+    GRANLAB_SLURM_REQUIRED=1 ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -L slurm --no-tests=error ;;
   test-sanitize)
     install_deps; build build-asan -DGRANLAB_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-      ctest --test-dir build-asan --output-on-failure -j "$JOBS" ;;
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -LE 'slurm|deploy' ;;
   bench)
     install_deps; build "${BUILD_DIR:-build}"
     "${BUILD_DIR:-build}/bin/granlab-bench" "${@:2}" ;;
@@ -54,5 +63,5 @@ case "$cmd" in
     install_deps; build "${BUILD_DIR:-build}"
     exec "$ROOT/deploy/demo.sh" "${BUILD_DIR:-build}" ;;
   *)
-    sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
+    sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
 esac
