@@ -63,7 +63,7 @@ def window(server_pid, db, seconds):
     time.sleep(seconds)
     c1, (r1, _, run), (b1, t1m), t1 = cpu_s(server_pid), rows(db), machine_busy(), time.monotonic()
     dt = t1 - t0
-    return {"rows_s": (r1 - r0) / dt, "cpu_pct": 100 * (c1 - c0) / dt, "cpu_ms_row": 1e3 * (c1 - c0) / max(1, r1 - r0),
+    return {"rows_s": (r1 - r0) / dt, "cpu_pct": 100 * (c1 - c0) / dt, "cpu_ms_row": 1e3 * (c1 - c0) / max(1, r1 - r0),  # heartbeats included
             "machine_pct": 100 * (b1 - b0) / max(1, t1m - t0m), "running": run}
 
 
@@ -153,13 +153,14 @@ def main():
     counts = [int(x) for x in args.workers.split(",")]
     print(f"# {time.strftime('%Y-%m-%d %H:%M:%S')}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} "
           f"at start; medians of {args.samples} x {args.window:.0f} s windows")
-    print("| workers | rows stored/s | server CPU (% of a core) | server CPU per row | idle workers: server CPU | machine busy |")
-    print("|---|---|---|---|---|---|")
+    print("| workers | jobs running | rows stored/s | heartbeats/s | server CPU (% of a core) | server CPU per row | "
+          "idle workers: server CPU | machine busy |")
+    print("|---|---|---|---|---|---|---|---|")
     res = {}
     for n in counts:
         m = run_n(args, n)
         res[n] = m
-        print(f"| {n} | {m['rows_s']:.0f} | {m['cpu_pct']:.1f}% | {m['cpu_ms_row']:.2f} ms | "
+        print(f"| {n} | {m['running']:.0f} | {m['rows_s']:.0f} | {n / 10:.1f} | {m['cpu_pct']:.1f}% | {m['cpu_ms_row']:.2f} ms | "
               f"{m['idle_cpu_pct']:.2f}% ({10 * m['idle_cpu_pct'] / n:.3f} ms/s per worker) | {m['machine_pct']:.0f}% |",
               flush=True)
 
