@@ -68,7 +68,10 @@ spec:
           volumeMounts:
             - {name: data, mountPath: /data}
             - {name: tls, mountPath: /tls, readOnly: true}
+            - {name: tmp, mountPath: /tmp}   # SQLite's temporary files; the root filesystem is read-only
       volumes:
+        - name: tmp
+          emptyDir: {sizeLimit: 1Gi}
         - name: tls
           secret:
             secretName: granlab-tls      # kubectl create secret tls granlab-tls --cert=server.pem --key=server.key

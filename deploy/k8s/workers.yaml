@@ -49,7 +49,10 @@ spec:
           volumeMounts:
             - {name: token, mountPath: /secrets, readOnly: true}
             - {name: ca, mountPath: /tls, readOnly: true}
+            - {name: tmp, mountPath: /tmp}
       volumes:
+        - name: tmp
+          emptyDir: {sizeLimit: 64Mi}
         - name: token
           secret:
             secretName: granlab-worker-token   # kubectl create secret generic granlab-worker-token --from-file=token=worker.token

@@ -1,0 +1,53 @@
+// `granlab-worker serve --token-file` / GRANLAB_TOKEN_FILE (issue 7): the way
+// Slurm, Kubernetes and systemd hand the worker its token without putting it
+// on a command line. Real server and worker processes on loopback.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "server_process.h"
+
+namespace granlab::server {
+namespace {
+
+using testing::ServerProcess;
+using testing::TempDir;
+
+int exit_status(const std::string& cmd) {
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+TEST(WorkerTokenFile, AValidFileServesABadOneIsRefusedAMissingOneIsAUsageError) {
+  if (!testing::worker_can_serve()) GTEST_SKIP() << "granlab-worker built without serve";
+  TempDir dir;
+  ServerProcess server(dir, 0, "", "tok.db");
+  ASSERT_GT(server.port(), 0) << server.log();
+  const std::string good = dir.file("worker.token"), bad = dir.file("bad.token"), log = dir.file("w.log");
+  ASSERT_EQ(exit_status(std::string(GRANLAB_SERVER_BIN) + " token add w --worker --db " + server.db() + " > " + good +
+                        " 2>/dev/null"),
+            0);
+  std::ofstream(bad) << "not-a-token\n";
+  const std::string worker = std::string(GRANLAB_WORKER_BIN) + " serve --server 127.0.0.1:" +
+                             std::to_string(server.port()) + " --max-idle-s 0.5";
+  // A valid token file: the worker connects with it and exits 0 when idle.
+  EXPECT_EQ(exit_status("GRANLAB_TOKEN_FILE=" + good + " " + worker + " 2> " + log), 0) << testing::slurp(log);
+  EXPECT_NE(testing::slurp(log).find("(plaintext, token)"), std::string::npos) << testing::slurp(log);
+  EXPECT_EQ(exit_status(worker + " --token-file " + good + " 2>/dev/null"), 0);
+  // A file with a wrong token: the server refuses the credential (exit 3).
+  EXPECT_EQ(exit_status("GRANLAB_TOKEN_FILE=" + bad + " " + worker + " 2>/dev/null"), 3);
+  // The file wins over GRANLAB_TOKEN; an explicit --token wins over the file.
+  EXPECT_EQ(exit_status("GRANLAB_TOKEN=wrong GRANLAB_TOKEN_FILE=" + good + " " + worker + " 2>/dev/null"), 0);
+  EXPECT_EQ(exit_status("GRANLAB_TOKEN_FILE=" + bad + " " + worker + " --token \"$(cat " + good + ")\" 2>/dev/null"),
+            0);
+  // Missing or empty file: a usage error before any connection (exit 2).
+  EXPECT_EQ(exit_status(worker + " --token-file " + dir.file("missing") + " 2>/dev/null"), 2);
+  std::ofstream(dir.file("empty"));
+  EXPECT_EQ(exit_status("GRANLAB_TOKEN_FILE=" + dir.file("empty") + " " + worker + " 2>/dev/null"), 2);
+}
+
+}  // namespace
+}  // namespace granlab::server
