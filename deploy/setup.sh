@@ -16,7 +16,7 @@ JOBS=${JOBS:-$(nproc)}
 APT_PACKAGES=(build-essential cmake ninja-build git pkg-config
   libeigen3-dev libssl-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libsqlite3-dev libspdlog-dev
-  gnuplot-nox lammps python3)
+  gnuplot-nox lammps python3 systemd)
 
 install_deps() {  # install_deps [PACKAGE...] (default: APT_PACKAGES)
   local missing=() want=("$@")
