@@ -17,6 +17,10 @@ option(GRANLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(GRANLAB_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# sqrt may then compile to one instruction instead of a call that sets errno
+# for negative arguments; nothing here reads errno after math, and results
+# are unchanged (sqrt is correctly rounded either way).
+add_compile_options(-fno-math-errno)
 # Rebuilds of several checkouts (worktrees, CI legs) reuse objects when ccache
 # is installed; without it nothing changes.
 find_program(GRANLAB_CCACHE ccache)
