@@ -8,8 +8,15 @@ add_library(granlab_client_lib STATIC
   commands.cc
   config.cc
   gnuplot.cc
+  pareto.cc
   progress.cc
   status_map.cc
+  study.cc
+  study_grid.cc
+  study_metrics.cc
+  study_projection.cc
+  study_report.cc
+  study_run.cc
   sweep_input.cc
   table_format.cc)
 target_include_directories(granlab_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "client/config.h"
+#include "client/study.h"
 
 namespace granlab::cli {
 
@@ -66,6 +67,8 @@ int run_cancel(const Connection& c, const CancelOptions& o);
 int run_watch(const Connection& c, const WatchOptions& o);
 int run_table(const Connection& c, const TableOptions& o);
 int run_export(const Connection& c, const ExportOptions& o);
+// `study accuracy`: on the server (one sweep per setting) or, with o.local, here.
+int run_study_accuracy(const Connection& c, const StudyOptions& o);
 
 // "0.1.0 (git describe)" of this build.
 std::string client_version();

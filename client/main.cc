@@ -65,6 +65,20 @@ Examples:
   granlab table bulk --sweep 3 --format csv --out bulk.csv
   granlab table states --job 17 --format json)";
 
+constexpr const char* kStudyFooter = R"(Phase 1 runs the reference scene and each grid value (one setting changed at a time).
+Per axis the cheapest value whose deviations from the reference stay within --tol (and whose
+states were all static) is chosen; phase 2 runs the combination for --seeds seeds (the
+seed-to-seed spread) and at the --boxes sizes (finite-size deviation, and the cost-vs-grains
+law behind the projection of the full programme). Writes DIR/study.txt, study.csv,
+study.json and error_vs_cost_<quantity>.png/.svg/.gp. With --local, runs are cached in
+DIR/runs by scene hash: an interrupted study resumes.
+
+Examples:
+  granlab study accuracy --local --jobs 2                       # the README's study (~35 min on 2 cores)
+  granlab study accuracy --dry-run > grid.json                  # the default grid as a --grid file
+  granlab study accuracy --local --set width_rmax=8 --set height_rmax=28 --set piston_rmax=4 \
+      --axis dt_safety=0.1 --seeds 2 --boxes none --out tiny   # a tiny study)";
+
 void add_format(CLI::App* sub, std::string& target, const char* what) {
   sub->add_option("--format", target, what)->type_name("FMT");
 }
@@ -168,6 +182,35 @@ int main(int argc, char** argv) {
   add_format(s_export, exp.format, "csv (default) or json");
   s_export->add_option("--out", exp.out, "write to FILE instead of standard output")->type_name("FILE");
 
+  // study accuracy
+  StudyOptions study;
+  auto* s_study = app.add_subcommand("study", "numerical studies: 'study accuracy' (what accuracy costs in time)");
+  s_study->require_subcommand(1);
+  auto* s_acc = s_study->add_subcommand(
+      "accuracy", "vary one numerical setting at a time around a converged reference; cost vs deviation");
+  s_acc->footer(kStudyFooter);
+  s_acc->add_flag("--local", study.local, "run here (granlab-worker processes) instead of as sweeps on the server");
+  s_acc->add_option("--jobs,-j", study.jobs, "--local: runs at once (default: cores)")->type_name("N");
+  s_acc->add_option("--out", study.out_dir, "output directory (default study-accuracy)")->type_name("DIR");
+  s_acc->add_option("--grid", study.grid_file, "grid file instead of the default grid (see --dry-run)")
+      ->type_name("FILE");
+  s_acc->add_option("--set", study.sets, "set one reference-scene key (repeatable)")->type_name("KEY=VALUE");
+  s_acc->add_option("--axis", study.axes, "replace the grid's axes by this one (repeatable)")
+      ->type_name("KEY=V1,V2");
+  s_acc->add_option("--seeds", study.seeds, "seeds at the chosen settings (default 3)")->type_name("N");
+  s_acc->add_option("--boxes", study.boxes, "box sizes at the chosen settings, in Rmax (default 28x56,40x80)")
+      ->type_name("WxH,...|none");
+  s_acc->add_option("--tol", study.tol, "tolerances (default mu_m=0.02,k_final=0.02,alpha=0.1,z=0.01,porosity=0.01,entropy=0.01)")
+      ->type_name("Q=FRAC,...");
+  s_acc->add_option("--chosen", study.chosen, "use these settings in phase 2 instead of the automatic choice")
+      ->type_name("KEY=VALUE");
+  s_acc->add_option("--max-run-s", study.max_run_s, "--local: stop a run after this many seconds, 0 = never (default 1800)")
+      ->type_name("SECONDS");
+  s_acc->add_flag("--no-reuse", study.no_reuse, "--local: rerun settings that already ran in DIR");
+  s_acc->add_flag("--dry-run", study.dry_run, "print the grid (a --grid file) and the runs; run nothing");
+  s_acc->add_option("--worker", study.worker, "--local: granlab-worker executable (default: next to granlab)")
+      ->type_name("PATH");
+
   // fields
   auto* s_fields = app.add_subcommand("fields", "list every scene key (for --set and --scene) with default and range");
 
@@ -244,6 +287,7 @@ int main(int argc, char** argv) {
     if (s_watch->parsed()) return run_watch(conn, watch);
     if (s_table->parsed()) return run_table(conn, table);
     if (s_export->parsed()) return run_export(conn, exp);
+    if (s_acc->parsed()) return run_study_accuracy(conn, study);
   } catch (const UsageError& e) {
     std::cerr << "granlab: " << e.what() << "\n";
     return kExitUsage;

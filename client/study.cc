@@ -1,0 +1,277 @@
+#include "client/study.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "client/args.h"
+#include "client/status_map.h"
+#include "client/sweep_input.h"
+#include "client/table_format.h"
+#include "core/scene.h"
+
+namespace granlab::cli {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::vector<std::pair<double, double>> parse_boxes(const std::string& text) {
+  std::vector<std::pair<double, double>> out;
+  if (text == "none") return out;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    auto comma = text.find(',', pos);
+    if (comma == std::string::npos) comma = text.size();
+    const std::string item(trim(std::string_view(text).substr(pos, comma - pos)));
+    const auto x = item.find('x');
+    double w = 0, h = 0;
+    if (x == std::string::npos || !parse_double(item.substr(0, x), w) || !parse_double(item.substr(x + 1), h))
+      throw UsageError("--boxes: '" + item + "' is not WIDTHxHEIGHT in Rmax (e.g. 28x56)");
+    out.emplace_back(w, h);
+    pos = comma + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
+StudyGrid build_grid(const StudyOptions& o) {
+  StudyGrid g = o.grid_file.empty() ? default_grid() : grid_from_json(read_json_file("--grid", o.grid_file), o.grid_file);
+  for (const std::string& s : o.sets) {
+    auto [k, v] = parse_set("--set", s);
+    g.reference[k] = v;
+  }
+  if (!o.axes.empty()) {
+    g.axes.clear();
+    for (const std::string& a : o.axes) g.axes.push_back(parse_axis_option(a));
+  }
+  if (o.seeds < 0 || o.seeds > 100) throw UsageError("--seeds: " + std::to_string(o.seeds) + " must be in [1, 100]");
+  if (o.seeds > 0) g.seeds = o.seeds;
+  if (!o.boxes.empty()) g.boxes = parse_boxes(o.boxes);
+  return g;
+}
+
+json choose_overrides(const std::vector<StudySetting>& settings, const std::vector<RunMetrics>& metrics,
+                      const Tolerances& tol, std::vector<std::string>* why) {
+  double ref_cost = kNaN;
+  Values ref_q{};
+  for (std::size_t i = 0; i < settings.size(); ++i)
+    if (settings[i].axis == "reference") ref_cost = metrics[i].core_s, ref_q = metrics[i].q;
+  std::vector<std::string> axes;
+  for (const StudySetting& s : settings)
+    if (is_numerical_axis(s.axis) && std::find(axes.begin(), axes.end(), s.axis) == axes.end()) axes.push_back(s.axis);
+  json chosen = json::object();
+  for (const std::string& a : axes) {
+    double best = ref_cost;
+    int best_i = -1;
+    for (std::size_t i = 0; i < settings.size(); ++i) {
+      if (settings[i].axis != a) continue;
+      const RunMetrics& m = metrics[i];
+      // A stepwise state that is not static hit the relaxation cap: not an
+      // acceptable default. Continuous loading never stops to relax, so its
+      // states are "not static" by design and are judged on the deviations.
+      const bool continuous = settings[i].scene.value("loading", std::string("stepwise")) == "continuous";
+      if (!m.ok || (m.unconverged > 0 && !continuous) || !within(relative_deviation(m.q, ref_q), tol)) continue;
+      if (!(m.core_s < best)) continue;
+      best = m.core_s;
+      best_i = static_cast<int>(i);
+    }
+    if (best_i < 0) {
+      if (why) why->push_back(a + ": the reference's value (no cheaper value within tolerance)");
+      continue;
+    }
+    for (const auto& [k, v] : settings[best_i].overrides.items()) chosen[k] = v;
+    if (why)
+      why->push_back(a + ": " + settings[best_i].label + " (" + fmt("%.1f", best) + " vs " + fmt("%.1f", ref_cost) +
+                     " core-s for the reference)");
+  }
+  return chosen;
+}
+
+StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1, const std::vector<RunMetrics>& m1,
+                     const std::vector<StudySetting>& phase2, const std::vector<RunMetrics>& m2, const json& chosen,
+                     const Tolerances& tol, std::vector<std::string> why) {
+  StudyResult r;
+  r.chosen = chosen;
+  r.why = std::move(why);
+  Values ref_q{kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
+  const RunMetrics* ref = nullptr;
+  for (std::size_t i = 0; i < phase1.size(); ++i)
+    if (phase1[i].axis == "reference") ref = &m1[i], ref_q = m1[i].q;
+  auto row_for = [&](const StudySetting& s, const RunMetrics& m) {
+    StudyRow row{s.axis, s.label, m, m.core_s, relative_deviation(m.q, ref_q), ""};
+    if (s.axis != "reference" && m.ok) row.verdict = verdict_of(row.dev, tol);
+    if (m.ok && m.unconverged > 0 && s.axis != "reference" &&
+        s.scene.value("loading", std::string("stepwise")) != "continuous")
+      row.verdict += " (states not static)";
+    return row;
+  };
+  for (std::size_t i = 0; i < phase1.size(); ++i) r.rows.push_back(row_for(phase1[i], m1[i]));
+
+  // Phase 2: the chosen run(s) over seeds, and the boxes.
+  std::vector<Values> seed_q;
+  std::vector<double> seed_cost;
+  std::vector<std::pair<double, double>> scaling;  // (sample grains, core-s per cycle)
+  for (std::size_t i = 0; i < phase2.size(); ++i) {
+    const StudySetting& s = phase2[i];
+    const RunMetrics& m = m2[i];
+    if (s.axis == "chosen" || s.axis == "seed") {
+      if (m.ok) seed_q.push_back(m.q), seed_cost.push_back(m.core_s);
+    }
+    if (m.ok && m.cycles > 0) {
+      double n = static_cast<double>(m.sample_grains);
+      if (n <= 0) {
+        // A server run has no grain count in its rows: the scene's estimate
+        // of the grains between the pistons.
+        const auto sc = Scene::from_json(s.scene);
+        if (sc.ok()) n = sc->estimated_grains() * (1.0 - 2.0 * sc->piston_rmax / sc->height_rmax);
+      }
+      scaling.emplace_back(n, m.core_s / m.cycles);
+    }
+    if (s.axis != "seed") r.rows.push_back(row_for(s, m));
+  }
+  r.spread = relative_spread(seed_q);
+  // "seeds=n": the expected statistical error of an n-seed mean, the spread
+  // over all S seeds divided by √n, at n times the cost of one run. It is
+  // what more seeds buy; a deviation of one run from the reference smaller
+  // than this is noise.
+  if (seed_q.size() >= 2) {
+    double mean_cost = 0;
+    for (double c : seed_cost) mean_cost += c;
+    mean_cost /= seed_cost.size();
+    for (std::size_t n = 1; n <= seed_q.size(); ++n) {
+      StudyRow row;
+      row.axis = "seeds";
+      row.label = "n=" + std::to_string(n) + " (spread/√n)";
+      row.m.ok = true;
+      row.core_s = mean_cost * n;
+      for (int q = 0; q < kQuantities; ++q) row.dev[q] = r.spread[q] / std::sqrt(static_cast<double>(n));
+      row.verdict = verdict_of(row.dev, tol);
+      r.rows.push_back(row);
+    }
+    StudyRow sp;
+    sp.axis = "spread";
+    sp.label = "seeds 1.." + std::to_string(seed_q.size()) + " at chosen (std/mean)";
+    sp.dev = r.spread;
+    sp.m.ok = true;
+    r.rows.push_back(sp);
+  }
+
+  // Projection.
+  r.per_cycle = fit_power_law(scaling);
+  Programme p;
+  const double delta = g.reference.value("polydispersity", 0.5);
+  r.at_chosen = project(p, r.per_cycle, delta);
+  if (ref && ref->ok && ref->cycles > 0 && ref->sample_grains > 0) {
+    PowerLaw ref_law = r.per_cycle;
+    ref_law.prefactor = (ref->core_s / ref->cycles) / std::pow(static_cast<double>(ref->sample_grains), ref_law.exponent);
+    r.at_reference = project(p, ref_law, delta);
+  }
+  return r;
+}
+
+int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& out, std::ostream& err) {
+  const StudyGrid g = build_grid(o);
+  const Tolerances tol = o.tol.empty() ? Tolerances{} : parse_tolerances(o.tol);
+  const std::vector<StudySetting> phase1 = one_at_a_time(g);
+  json given_chosen = json::object();
+  for (const std::string& s : o.chosen) {
+    auto [k, v] = parse_set("--chosen", s);
+    given_chosen[k] = v;
+  }
+  if (o.dry_run) {
+    out << grid_to_json(g).dump(2) << "\n";
+    err << "study: phase 1 has " << phase1.size() << " runs; phase 2 " << g.seeds << " seeds and " << g.boxes.size()
+        << " boxes at the chosen settings\n";
+    for (const StudySetting& s : phase1) err << "  " << s.axis << "  " << s.label << "\n";
+    return kExitOk;
+  }
+  err << "study: tolerances " << describe(tol) << "\nstudy: phase 1, " << phase1.size()
+      << " runs (one setting at a time around the reference)\n";
+  const std::vector<RunMetrics> m1 = runner(phase1);
+  if (!m1.at(0).ok) {
+    err << "study: the reference run failed: " << m1[0].error << "\n";
+    return kExitServerError;
+  }
+  std::vector<std::string> why;
+  json chosen_ov = given_chosen;
+  if (given_chosen.empty()) {
+    chosen_ov = choose_overrides(phase1, m1, tol, &why);
+  } else {
+    why.push_back("given with --chosen: " + label_of(given_chosen));
+  }
+  const json chosen_scene = with_overrides(g.reference, chosen_ov);
+  const std::vector<StudySetting> phase2 = phase_two(g, chosen_scene);
+  err << "study: chosen " << label_of(chosen_ov) << "\nstudy: phase 2, " << phase2.size()
+      << " runs (the chosen settings: seeds and box sizes)\n";
+  const std::vector<RunMetrics> m2 = runner(phase2);
+  const StudyResult r = assemble(g, phase1, m1, phase2, m2, chosen_ov, tol, why);
+
+  const fs::path dir(o.out_dir);
+  fs::create_directories(dir);
+  const TextTable human = study_table(r.rows, true);
+  const std::string text = format_text(human);
+  std::string summary;
+  summary += "Tolerances (relative deviation from the reference): " + describe(tol) + "\n";
+  summary += "Chosen (cheapest within tolerance, per axis):\n";
+  for (const std::string& w : r.why) summary += "  " + w + "\n";
+  const std::string chosen_verdict = [&] {
+    for (const StudyRow& row : r.rows)
+      if (row.axis == "chosen") return row.m.ok ? row.verdict : "failed: " + row.m.error;
+    return std::string("not run");
+  }();
+  summary += "Chosen combination: " + label_of(chosen_ov) + " -> " + chosen_verdict + "\n";
+  Programme prog;
+  summary += "Cost per cycle at the chosen settings: " + fmt("%.3g", r.per_cycle.prefactor) + " * N^" +
+             fmt("%.2f", r.per_cycle.exponent) + " core-s (N = grains between the pistons, " +
+             std::to_string(r.per_cycle.points) + " runs)\n";
+  summary += "Projection, " + describe(prog) + " (" + fmt("%.0f", r.at_chosen.jobs) + " jobs):\n";
+  auto proj_line = [&](const char* what, const Projection& p) {
+    return std::string("  ") + what + ": " + fmt("%.3g", p.core_s_per_cycle) + " core-s per cycle at " +
+           fmt("%.0f", p.sample_grains) + " grains; " + fmt("%.3g", p.core_hours) + " core-hours; on " +
+           std::to_string(prog.cores) + " cores " + fmt("%.3g", p.wall_hours) + " h wall (longest job " +
+           fmt("%.3g", p.longest_job_hours) + " h)\n";
+  };
+  summary += proj_line("chosen   ", r.at_chosen);
+  if (r.at_reference.core_hours > 0) summary += proj_line("reference", r.at_reference);
+
+  out << text << "\n" << summary;
+  std::ofstream(dir / "study.txt") << text << "\n" << summary;
+  std::ofstream(dir / "study.csv") << format_csv(study_table(r.rows, false));
+  auto proj_json = [](const Projection& p) {
+    return json{{"sample_grains", p.sample_grains}, {"core_s_per_cycle", p.core_s_per_cycle}, {"jobs", p.jobs},
+                {"core_hours", p.core_hours}, {"wall_hours", p.wall_hours}, {"longest_job_hours", p.longest_job_hours}};
+  };
+  std::ofstream(dir / "study.json") << json{{"grid", grid_to_json(g)},
+                                            {"tolerances", describe(tol)},
+                                            {"chosen", chosen_ov},
+                                            {"chosen_verdict", chosen_verdict},
+                                            {"cost_law", {{"prefactor", r.per_cycle.prefactor},
+                                                          {"exponent", r.per_cycle.exponent},
+                                                          {"points", r.per_cycle.points}}},
+                                            {"projection_chosen", proj_json(r.at_chosen)},
+                                            {"projection_reference", proj_json(r.at_reference)}}
+                                           .dump(2)
+                                    << "\n";
+  const Status st = write_plots(r.rows, tol, r.spread, dir);
+  if (!st.ok()) {
+    err << "study: plots: " << st.message() << "\n";
+    return kExitServerError;
+  }
+  err << "study: wrote " << (dir / "study.txt").string() << ", study.csv, study.json and error_vs_cost_*.png/svg\n";
+  return kExitOk;
+}
+
+}  // namespace granlab::cli

@@ -1,0 +1,184 @@
+#include "client/study_report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+
+#include "client/gnuplot.h"
+#include "client/pareto.h"
+
+namespace granlab::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string num(double v, const char* f = "%.10g") {
+  if (!std::isfinite(v)) return "";
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string percent(double v) {
+  if (!std::isfinite(v)) return "";
+  if (v == 0) return "0";
+  char b[32];
+  std::snprintf(b, sizeof b, v * 100 >= 10 ? "%.0f" : "%.2g", v * 100);
+  return b;
+}
+
+// Smallest deviation drawn on a log axis; exact agreement (a setting that
+// changed nothing measurable) is drawn there instead of vanishing.
+constexpr double kFloor = 1e-5;
+
+// "relax_criterion=kinetic_ratio relax_tol=1e-06" -> "kinetic_ratio 1e-06".
+std::string values_only(const std::string& label) {
+  std::istringstream is(label);
+  std::string out, tok;
+  while (is >> tok) {
+    const auto eq = tok.find('=');
+    out += (out.empty() ? "" : " ") + (eq == std::string::npos ? tok : tok.substr(eq + 1));
+  }
+  return out;
+}
+
+}  // namespace
+
+bool is_numerical_axis(const std::string& axis) {
+  return axis != "reference" && axis != "seeds" && axis != "box" && axis != "spread" && axis != "seed";
+}
+
+std::string verdict_of(const Values& dev, const Tolerances& t) {
+  std::string out;
+  for (int i = 0; i < kQuantities; ++i)
+    if (std::isfinite(t.tol[i]) && !(dev[i] <= t.tol[i])) out += (out.empty() ? "" : ", ") + std::string(kQuantityTitles[i]);
+  return out.empty() ? "within" : "OUT: " + out;
+}
+
+TextTable study_table(const std::vector<StudyRow>& rows, bool human) {
+  TextTable t;
+  t.columns = {"axis", "setting", "wall_s", "core_s", "steps", "states", "not_static"};
+  for (int i = 0; i < kQuantities; ++i)
+    t.columns.push_back(human ? std::string("Δ") + kQuantityTitles[i] + " %" : std::string("dev_") + kQuantityKeys[i]);
+  if (!human)
+    for (int i = 0; i < kQuantities; ++i) t.columns.push_back(kQuantityKeys[i]);
+  if (!human) t.columns.push_back("sample_grains");
+  t.columns.push_back("verdict");
+  for (const StudyRow& r : rows) {
+    std::vector<std::string> c = {r.axis, r.label};
+    const bool has_run = r.axis != "spread";
+    c.push_back(has_run ? num(r.m.wall_s, human ? "%.1f" : "%.4f") : "");
+    c.push_back(has_run ? num(r.core_s, human ? "%.1f" : "%.4f") : "");
+    c.push_back(has_run && r.m.steps ? num(static_cast<double>(r.m.steps), human ? "%.3g" : "%.0f") : "");
+    c.push_back(has_run && r.m.states ? std::to_string(r.m.states) : "");
+    c.push_back(has_run && r.m.states ? std::to_string(r.m.unconverged) : "");
+    for (int i = 0; i < kQuantities; ++i) c.push_back(human ? percent(r.dev[i]) : num(r.dev[i]));
+    if (!human) {
+      for (int i = 0; i < kQuantities; ++i) c.push_back(num(r.m.q[i]));
+      c.push_back(r.m.sample_grains ? std::to_string(r.m.sample_grains) : "");
+    }
+    c.push_back(r.m.ok || !has_run ? r.verdict : "failed: " + r.m.error);
+    t.rows.push_back(std::move(c));
+  }
+  return t;
+}
+
+Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, const Values& spread,
+                   const fs::path& dir) {
+  double ref_cost = kNaN;
+  for (const StudyRow& r : rows)
+    if (r.axis == "reference") ref_cost = r.core_s;
+  for (int q = 0; q < kQuantities; ++q) {
+    std::vector<const StudyRow*> pts;
+    for (const StudyRow& r : rows)
+      if (is_numerical_axis(r.axis) && r.m.ok && std::isfinite(r.core_s) && std::isfinite(r.dev[q])) pts.push_back(&r);
+    plot::Figure fig;
+    fig.title = std::string("Accuracy study: ") + kQuantityTitles[q] + " — deviation from the reference vs cost";
+    fig.xlabel = "cost [core-seconds]";
+    fig.ylabel = std::string("|Δ") + kQuantityTitles[q] + "| / reference  [%]";
+    fig.logx = fig.logy = true;
+    fig.width = 1100;
+    fig.height = 700;
+    double xmin = std::isfinite(ref_cost) ? ref_cost : 1e300, xmax = std::isfinite(ref_cost) ? ref_cost : 0;
+    double ymin = 1e300, ymax = 0;
+    std::vector<CostError> ce;
+    for (const StudyRow* r : pts) {
+      const double y = std::max(r->dev[q], kFloor) * 100;
+      ce.push_back({r->core_s, y});
+      xmin = std::min(xmin, r->core_s), xmax = std::max(xmax, r->core_s);
+      ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+    }
+    for (double h : {tol.tol[q], spread[q]})
+      if (std::isfinite(h) && h > 0) ymin = std::min(ymin, h * 100), ymax = std::max(ymax, h * 100);
+    if (pts.empty()) xmin = 1, xmax = 10, ymin = 0.01, ymax = 10;
+    const double x0 = xmin / 1.6, x1 = xmax * 1.6, y0 = ymin / 3, y1 = ymax * 3;
+    fig.preamble.push_back("set xrange [" + num(x0) + ":" + num(x1) + "]");
+    fig.preamble.push_back("set yrange [" + num(y0) + ":" + num(y1) + "]");
+    fig.preamble.push_back("set key outside right top box opaque");
+    fig.preamble.push_back("set format y '%g'");
+    if (std::isfinite(ref_cost)) {
+      fig.preamble.push_back("set arrow from " + num(ref_cost) + ", graph 0 to " + num(ref_cost) +
+                             ", graph 1 nohead dashtype 3 lc rgb 'gray40'");
+      fig.preamble.push_back("set label 'reference' at " + num(ref_cost) + ", graph 0.97 right offset -0.5,0 tc rgb 'gray40'");
+    }
+    // One point series per axis, in the order the axes first appear.
+    std::vector<std::string> order;
+    std::map<std::string, plot::Series> by_axis;
+    static const int kTypes[] = {7, 5, 9, 11, 13, 15, 4, 6, 8, 10};
+    for (const StudyRow* r : pts) {
+      if (!by_axis.count(r->axis)) {
+        plot::Series s;
+        s.title = r->axis == "chosen" ? "chosen (all changes together)" : r->axis;
+        const int pt = r->axis == "chosen" ? 3 : kTypes[order.size() % 10];
+        s.style = "points pt " + std::to_string(pt) + " ps " + (r->axis == "chosen" ? "3 lc rgb 'black'" : "1.6");
+        by_axis[r->axis] = s;
+        order.push_back(r->axis);
+      }
+      by_axis[r->axis].rows.push_back({r->core_s, std::max(r->dev[q], kFloor) * 100});
+      // Axis rows name their keys in the legend already; label the values.
+      const std::string lab = r->axis == "chosen" ? std::string("chosen") : values_only(r->label);
+      std::string safe;
+      for (char c : lab) safe += c == '\'' ? '"' : c;
+      fig.preamble.push_back("set label '" + safe + "' at " + num(r->core_s) + "," +
+                             num(std::max(r->dev[q], kFloor) * 100) + " offset 0.8,0.6 font ',9'");
+    }
+    for (const std::string& a : order) fig.series.push_back(by_axis[a]);
+    plot::Series front;
+    front.title = "Pareto front";
+    front.style = "steps lw 2 lc rgb '#d62728'";
+    for (std::size_t i : pareto_indices(ce)) front.rows.push_back({ce[i].cost, ce[i].error});
+    if (!front.rows.empty()) {
+      // Extend the staircase to the right edge: beyond the most accurate
+      // point, more cost buys nothing on this plot.
+      front.rows.push_back({x1, front.rows.back()[1]});
+      fig.series.push_back(front);
+      plot::Series ring;
+      ring.title = "";
+      ring.style = "points pt 6 ps 3 lc rgb '#d62728'";
+      ring.rows.assign(front.rows.begin(), front.rows.end() - 1);
+      fig.series.push_back(ring);
+    }
+    if (std::isfinite(tol.tol[q])) {
+      plot::Series t;
+      t.title = "tolerance " + num(tol.tol[q] * 100, "%g") + "%";
+      t.style = "lines lw 2 dashtype 2 lc rgb '#2ca02c'";
+      t.rows = {{x0, tol.tol[q] * 100}, {x1, tol.tol[q] * 100}};
+      fig.series.push_back(t);
+    }
+    if (std::isfinite(spread[q]) && spread[q] > 0) {
+      plot::Series s;
+      s.title = "seed-to-seed spread " + num(spread[q] * 100, "%.2g") + "%";
+      s.style = "lines lw 2 dashtype 4 lc rgb '#1f77b4'";
+      s.rows = {{x0, spread[q] * 100}, {x1, spread[q] * 100}};
+      fig.series.push_back(s);
+    }
+    const Status st = plot::render(fig, dir / (std::string("error_vs_cost_") + kQuantityKeys[q]));
+    if (!st.ok()) return st;
+  }
+  return Status::Ok();
+}
+
+}  // namespace granlab::cli
