@@ -123,7 +123,10 @@ StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1
   // Phase 2: the chosen run(s) over seeds, and the boxes.
   std::vector<Values> seed_q;
   std::vector<double> seed_cost;
-  std::vector<std::pair<double, double>> scaling;  // (sample grains, core-s per cycle)
+  // Per box size (W, H): mean sample grains and mean core-s per cycle. Seeds
+  // of one box differ a little in grain count; fitting them as separate
+  // points would turn cost noise into a nonsense exponent.
+  std::map<std::pair<double, double>, std::vector<std::pair<double, double>>> by_box;
   for (std::size_t i = 0; i < phase2.size(); ++i) {
     const StudySetting& s = phase2[i];
     const RunMetrics& m = m2[i];
@@ -138,7 +141,8 @@ StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1
         const auto sc = Scene::from_json(s.scene);
         if (sc.ok()) n = sc->estimated_grains() * (1.0 - 2.0 * sc->piston_rmax / sc->height_rmax);
       }
-      scaling.emplace_back(n, m.core_s / m.cycles);
+      by_box[{s.scene.value("width_rmax", 100.0), s.scene.value("height_rmax", 200.0)}].emplace_back(
+          n, m.core_s / m.cycles);
     }
     if (s.axis != "seed") r.rows.push_back(row_for(s, m));
   }
@@ -170,6 +174,12 @@ StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1
   }
 
   // Projection.
+  std::vector<std::pair<double, double>> scaling;  // (sample grains, core-s per cycle)
+  for (const auto& [box, pts] : by_box) {
+    double n = 0, c = 0;
+    for (const auto& [pn, pc] : pts) n += pn, c += pc;
+    scaling.emplace_back(n / pts.size(), c / pts.size());
+  }
   r.per_cycle = fit_power_law(scaling);
   Programme p;
   const double delta = g.reference.value("polydispersity", 0.5);
@@ -235,8 +245,9 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
   summary += "Chosen combination: " + label_of(chosen_ov) + " -> " + chosen_verdict + "\n";
   Programme prog;
   summary += "Cost per cycle at the chosen settings: " + fmt("%.3g", r.per_cycle.prefactor) + " * N^" +
-             fmt("%.2f", r.per_cycle.exponent) + " core-s (N = grains between the pistons, " +
-             std::to_string(r.per_cycle.points) + " runs)\n";
+             fmt("%.2f", r.per_cycle.exponent) + " core-s (N = grains between the pistons; fitted to " +
+             std::to_string(r.per_cycle.points) + " box sizes" +
+             (r.per_cycle.points < 2 ? ", so the exponent is assumed 1: a lower bound" : "") + ")\n";
   summary += "Projection, " + describe(prog) + " (" + fmt("%.0f", r.at_chosen.jobs) + " jobs):\n";
   auto proj_line = [&](const char* what, const Projection& p) {
     return std::string("  ") + what + ": " + fmt("%.3g", p.core_s_per_cycle) + " core-s per cycle at " +

@@ -34,13 +34,24 @@ std::string percent(double v) {
 // changed nothing measurable) is drawn there instead of vanishing.
 constexpr double kFloor = 1e-5;
 
+// gnuplot's enhanced text reads '_' as a subscript: escape it in names.
+std::string literal(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '_' || c == '^' || c == '{' || c == '}' || c == '@' || c == '&' || c == '~') out += '\\';
+    out += c == '\'' ? '"' : c;
+  }
+  return out;
+}
+
 // "relax_criterion=kinetic_ratio relax_tol=1e-06" -> "kinetic_ratio 1e-06".
 std::string values_only(const std::string& label) {
   std::istringstream is(label);
   std::string out, tok;
   while (is >> tok) {
     const auto eq = tok.find('=');
-    out += (out.empty() ? "" : " ") + (eq == std::string::npos ? tok : tok.substr(eq + 1));
+    if (!out.empty()) out += ' ';
+    out.append(eq == std::string::npos ? tok : tok.substr(eq + 1));
   }
   return out;
 }
@@ -131,7 +142,7 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
     for (const StudyRow* r : pts) {
       if (!by_axis.count(r->axis)) {
         plot::Series s;
-        s.title = r->axis == "chosen" ? "chosen (all changes together)" : r->axis;
+        s.title = r->axis == "chosen" ? "chosen (all changes together)" : literal(r->axis);
         const int pt = r->axis == "chosen" ? 3 : kTypes[order.size() % 10];
         s.style = "points pt " + std::to_string(pt) + " ps " + (r->axis == "chosen" ? "3 lc rgb 'black'" : "1.6");
         by_axis[r->axis] = s;
@@ -140,10 +151,10 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
       by_axis[r->axis].rows.push_back({r->core_s, std::max(r->dev[q], kFloor) * 100});
       // Axis rows name their keys in the legend already; label the values.
       const std::string lab = r->axis == "chosen" ? std::string("chosen") : values_only(r->label);
-      std::string safe;
-      for (char c : lab) safe += c == '\'' ? '"' : c;
-      fig.preamble.push_back("set label '" + safe + "' at " + num(r->core_s) + "," +
-                             num(std::max(r->dev[q], kFloor) * 100) + " offset 0.8,0.6 font ',9'");
+      // The chosen point often sits on an axis value: put its label below.
+      fig.preamble.push_back("set label '" + literal(lab) + "' at " + num(r->core_s) + "," +
+                             num(std::max(r->dev[q], kFloor) * 100) +
+                             (r->axis == "chosen" ? " offset 0.8,-1.0 font ',9,bold'" : " offset 0.8,0.6 font ',9'"));
     }
     for (const std::string& a : order) fig.series.push_back(by_axis[a]);
     plot::Series front;

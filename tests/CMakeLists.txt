@@ -9,6 +9,11 @@ if(TARGET granlab_client_lib)
   file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cc)
   add_executable(client_tests ${CLIENT_TEST_SOURCES})
   target_link_libraries(client_tests PRIVATE granlab_client_lib GTest::gtest_main)
+  # The tiny end-to-end accuracy study runs the real CLI and workers.
+  target_compile_definitions(client_tests PRIVATE
+    GRANLAB_WORKER_BIN="$<TARGET_FILE:granlab-worker>"
+    GRANLAB_CLI_BIN="$<TARGET_FILE:granlab>")
+  add_dependencies(client_tests granlab-worker granlab)
   gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60)
 endif()
 
