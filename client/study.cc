@@ -71,7 +71,8 @@ json choose_overrides(const std::vector<StudySetting>& settings, const std::vect
     if (settings[i].axis == "reference") ref_cost = metrics[i].core_s, ref_q = metrics[i].q;
   std::vector<std::string> axes;
   for (const StudySetting& s : settings)
-    if (is_numerical_axis(s.axis) && std::find(axes.begin(), axes.end(), s.axis) == axes.end()) axes.push_back(s.axis);
+    if (is_numerical_axis(s.axis) && s.axis != "tighter" && std::find(axes.begin(), axes.end(), s.axis) == axes.end())
+      axes.push_back(s.axis);
   json chosen = json::object();
   for (const std::string& a : axes) {
     double best = ref_cost;
@@ -98,6 +99,27 @@ json choose_overrides(const std::vector<StudySetting>& settings, const std::vect
                      " core-s for the reference)");
   }
   return chosen;
+}
+
+Values numerical_floor(const std::vector<StudySetting>& settings, const std::vector<RunMetrics>& metrics) {
+  Values ref_q{kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
+  for (std::size_t i = 0; i < settings.size(); ++i)
+    if (settings[i].axis == "reference") ref_q = metrics[i].q;
+  Values floor{kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
+  for (std::size_t i = 0; i < settings.size(); ++i) {
+    if (settings[i].axis != "tighter" || !metrics[i].ok) continue;
+    const Values d = relative_deviation(metrics[i].q, ref_q);
+    for (int q = 0; q < kQuantities; ++q)
+      if (std::isfinite(d[q]) && !(floor[q] >= d[q])) floor[q] = d[q];
+  }
+  return floor;
+}
+
+Tolerances effective_tolerances(const Tolerances& stated, const Values& floor) {
+  Tolerances t = stated;
+  for (int q = 0; q < kQuantities; ++q)
+    if (std::isfinite(t.tol[q]) && std::isfinite(floor[q])) t.tol[q] = std::max(t.tol[q], floor[q]);
+  return t;
 }
 
 StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1, const std::vector<RunMetrics>& m1,
@@ -208,17 +230,19 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
     for (const StudySetting& s : phase1) err << "  " << s.axis << "  " << s.label << "\n";
     return kExitOk;
   }
-  err << "study: tolerances " << describe(tol) << "\nstudy: phase 1, " << phase1.size()
+  err << "study: tolerances " << describe(tol) << " (raised to the numerical noise floor where it is larger)\nstudy: phase 1, " << phase1.size()
       << " runs (one setting at a time around the reference)\n";
   const std::vector<RunMetrics> m1 = runner(phase1);
   if (!m1.at(0).ok) {
     err << "study: the reference run failed: " << m1[0].error << "\n";
     return kExitServerError;
   }
+  const Values floor = numerical_floor(phase1, m1);
+  const Tolerances eff = effective_tolerances(tol, floor);
   std::vector<std::string> why;
   json chosen_ov = given_chosen;
   if (given_chosen.empty()) {
-    chosen_ov = choose_overrides(phase1, m1, tol, &why);
+    chosen_ov = choose_overrides(phase1, m1, eff, &why);
   } else {
     why.push_back("given with --chosen: " + label_of(given_chosen));
   }
@@ -227,7 +251,7 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
   err << "study: chosen " << label_of(chosen_ov) << "\nstudy: phase 2, " << phase2.size()
       << " runs (the chosen settings: seeds and box sizes)\n";
   const std::vector<RunMetrics> m2 = runner(phase2);
-  const StudyResult r = assemble(g, phase1, m1, phase2, m2, chosen_ov, tol, why);
+  const StudyResult r = assemble(g, phase1, m1, phase2, m2, chosen_ov, eff, why);
 
   const fs::path dir(o.out_dir);
   fs::create_directories(dir);
@@ -235,7 +259,14 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
   const std::string text = format_text(human);
   std::string summary;
   summary += "Tolerances (relative deviation from the reference): " + describe(tol) + "\n";
-  summary += "Chosen (cheapest within tolerance, per axis):\n";
+  {
+    std::string f;
+    for (int q = 0; q < kQuantities; ++q)
+      if (std::isfinite(floor[q])) f += (f.empty() ? "" : ", ") + std::string(kQuantityTitles[q]) + " " + fmt("%.2g%%", floor[q] * 100);
+    summary += "Numerical noise floor (largest deviation of the 'tighter' settings): " + (f.empty() ? "(none)" : f) + "\n";
+    summary += "Verdicts use max(tolerance, floor): " + describe(eff) + "\n";
+  }
+  summary += "Chosen (cheapest within those, per axis):\n";
   for (const std::string& w : r.why) summary += "  " + w + "\n";
   const std::string chosen_verdict = [&] {
     for (const StudyRow& row : r.rows)
@@ -267,6 +298,7 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
   };
   std::ofstream(dir / "study.json") << json{{"grid", grid_to_json(g)},
                                             {"tolerances", describe(tol)},
+                                            {"effective_tolerances", describe(eff)},
                                             {"chosen", chosen_ov},
                                             {"chosen_verdict", chosen_verdict},
                                             {"cost_law", {{"prefactor", r.per_cycle.prefactor},
@@ -276,7 +308,7 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
                                             {"projection_reference", proj_json(r.at_reference)}}
                                            .dump(2)
                                     << "\n";
-  const Status st = write_plots(r.rows, tol, r.spread, dir);
+  const Status st = write_plots(r.rows, tol, r.spread, floor, dir);
   if (!st.ok()) {
     err << "study: plots: " << st.message() << "\n";
     return kExitServerError;

@@ -46,11 +46,17 @@ using StudyRunner = std::function<std::vector<RunMetrics>(const std::vector<Stud
 // The grid after --grid, --set, --axis, --seeds, --boxes. Throws UsageError.
 StudyGrid build_grid(const StudyOptions& o);
 
-// Per axis, the cheapest (core-seconds) of {the reference, each value that
+// Per axis (not "tighter"), the cheapest (core-seconds) of {the reference, each value that
 // ran ok, had every state static and stayed within `tol`}; returns the
 // overrides of the chosen values combined, and one line per axis in `why`.
 nlohmann::json choose_overrides(const std::vector<StudySetting>& settings, const std::vector<RunMetrics>& metrics,
                                 const Tolerances& tol, std::vector<std::string>* why);
+
+// Per quantity, the largest deviation among the settings of axis "tighter"
+// (NaN when there are none): the numerical noise floor.
+Values numerical_floor(const std::vector<StudySetting>& settings, const std::vector<RunMetrics>& metrics);
+// Each judged tolerance raised to the floor where the floor is larger.
+Tolerances effective_tolerances(const Tolerances& stated, const Values& floor);
 
 struct StudyResult {
   std::vector<StudyRow> rows;

@@ -56,18 +56,23 @@ StudyGrid default_grid() {
                  {"relax_tol", 1e-5},
                  {"strain_step", 0.00125},
                  {"relax_max_steps", 1000000}};
-  // Each axis also has one value tighter than the reference, to show that the
-  // reference itself is converged along it.
+  // "tighter": one value beyond the reference on each convergence axis. They
+  // are never chosen (they cost more); their deviations from the reference
+  // measure the numerical noise floor — how far a result moves when the
+  // numerics change at all, even towards convergence, because any change
+  // perturbs the grains' trajectories (a small box is chaotic like a change
+  // of seed, only less). A deviation below that floor cannot be blamed on
+  // the setting, so the verdicts use max(tolerance, floor).
   g.axes = {
-      {"dt_safety", {{{"dt_safety", 0.0125}}, {{"dt_safety", 0.05}}, {{"dt_safety", 0.1}}, {{"dt_safety", 0.2}}}},
+      {"tighter", {{{"dt_safety", 0.0125}}, {{"relax_tol", 1e-6}}, {{"strain_step", 0.000625}}}},
+      {"dt_safety", {{{"dt_safety", 0.05}}, {{"dt_safety", 0.1}}, {{"dt_safety", 0.2}}}},
       {"relaxation",
-       {{{"relax_tol", 1e-6}},
-        {{"relax_tol", 1e-4}},
+       {{{"relax_tol", 1e-4}},
         {{"relax_tol", 1e-3}},
         {{"relax_tol", 1e-2}},
         {{"relax_criterion", "kinetic_ratio"}, {"relax_tol", 1e-6}},
         {{"relax_criterion", "kinetic_ratio"}, {"relax_tol", 1e-5}}}},
-      {"strain_step", {{{"strain_step", 0.000625}}, {{"strain_step", 0.0025}}, {{"strain_step", 0.005}}}},
+      {"strain_step", {{{"strain_step", 0.0025}}, {{"strain_step", 0.005}}}},
       {"damping",
        {{{"cundall_alpha", 0.3}},
         {{"cundall_alpha", 0.9}},

@@ -34,6 +34,9 @@ std::string percent(double v) {
 // changed nothing measurable) is drawn there instead of vanishing.
 constexpr double kFloor = 1e-5;
 
+// Quantity names in gnuplot's enhanced text.
+constexpr const char* kPlotTitles[kQuantities] = {"μ_M", "K_{final}", "α", "Z", "porosity", "S"};
+
 // gnuplot's enhanced text reads '_' as a subscript: escape it in names.
 std::string literal(const std::string& s) {
   std::string out;
@@ -97,7 +100,7 @@ TextTable study_table(const std::vector<StudyRow>& rows, bool human) {
   return t;
 }
 
-Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, const Values& spread,
+Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, const Values& spread, const Values& floor,
                    const fs::path& dir) {
   double ref_cost = kNaN;
   for (const StudyRow& r : rows)
@@ -107,9 +110,9 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
     for (const StudyRow& r : rows)
       if (is_numerical_axis(r.axis) && r.m.ok && std::isfinite(r.core_s) && std::isfinite(r.dev[q])) pts.push_back(&r);
     plot::Figure fig;
-    fig.title = std::string("Accuracy study: ") + kQuantityTitles[q] + " — deviation from the reference vs cost";
+    fig.title = std::string("Accuracy study: ") + kPlotTitles[q] + " — deviation from the reference vs cost";
     fig.xlabel = "cost [core-seconds]";
-    fig.ylabel = std::string("|Δ") + kQuantityTitles[q] + "| / reference  [%]";
+    fig.ylabel = std::string("|Δ") + kPlotTitles[q] + "| / reference  [%]";
     fig.logx = fig.logy = true;
     fig.width = 1100;
     fig.height = 700;
@@ -122,7 +125,7 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
       xmin = std::min(xmin, r->core_s), xmax = std::max(xmax, r->core_s);
       ymin = std::min(ymin, y), ymax = std::max(ymax, y);
     }
-    for (double h : {tol.tol[q], spread[q]})
+    for (double h : {tol.tol[q], spread[q], floor[q]})
       if (std::isfinite(h) && h > 0) ymin = std::min(ymin, h * 100), ymax = std::max(ymax, h * 100);
     if (pts.empty()) xmin = 1, xmax = 10, ymin = 0.01, ymax = 10;
     const double x0 = xmin / 1.6, x1 = xmax * 1.6, y0 = ymin / 3, y1 = ymax * 3;
@@ -184,6 +187,13 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
       s.title = "seed-to-seed spread " + num(spread[q] * 100, "%.2g") + "%";
       s.style = "lines lw 2 dashtype 4 lc rgb '#1f77b4'";
       s.rows = {{x0, spread[q] * 100}, {x1, spread[q] * 100}};
+      fig.series.push_back(s);
+    }
+    if (std::isfinite(floor[q]) && floor[q] > 0) {
+      plot::Series s;
+      s.title = "numerical noise floor " + num(floor[q] * 100, "%.2g") + "%";
+      s.style = "lines lw 2 dashtype 3 lc rgb '#9467bd'";
+      s.rows = {{x0, floor[q] * 100}, {x1, floor[q] * 100}};
       fig.series.push_back(s);
     }
     const Status st = plot::render(fig, dir / (std::string("error_vs_cost_") + kQuantityKeys[q]));

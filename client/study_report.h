@@ -36,7 +36,8 @@ TextTable study_table(const std::vector<StudyRow>& rows, bool human);
 
 // DIR/error_vs_cost_<quantity>.{png,svg,gp} for each quantity. `spread` is
 // the seed-to-seed relative spread (NaN: not drawn).
-Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, const Values& spread,
+// `floor` is the numerical noise floor (NaN: not drawn).
+Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, const Values& spread, const Values& floor,
                    const std::filesystem::path& dir);
 
 }  // namespace granlab::cli

@@ -179,6 +179,32 @@ TEST(StudyChoice, CheapestWithinToleranceAndStaticPerAxis) {
   EXPECT_NE(why[2].find("reference's value"), std::string::npos) << why[2];
 }
 
+TEST(StudyChoice, TighterSettingsSetTheNoiseFloorAndAreNeverChosen) {
+  const StudyGrid g = small_grid();
+  std::vector<StudySetting> s = {{"reference", "reference", g.reference, json::object()},
+                                 {"tighter", "t1", g.reference, {{"dt_safety", 0.01}}},
+                                 {"tighter", "t2", g.reference, {{"relax_tol", 1e-7}}},
+                                 {"dt", "a", g.reference, {{"dt_safety", 0.1}}}};
+  auto run = [](double cost, double mu, double k) {
+    RunMetrics m;
+    m.ok = true;
+    m.core_s = cost;
+    m.q = {mu, k, 0.5, 4, 0.2, 3};
+    return m;
+  };
+  // The tighter runs move mu_M by 4% and 1%, K by 0.5% and 1%; "a" moves mu_M by 3%.
+  const std::vector<RunMetrics> m = {run(10, 0.5, 100), run(1, 0.52, 100.5), run(1, 0.495, 101), run(5, 0.515, 100)};
+  const Values floor = numerical_floor(s, m);
+  EXPECT_NEAR(floor[kMuM], 0.04, 1e-12);
+  EXPECT_NEAR(floor[kKFinal], 0.01, 1e-12);
+  EXPECT_EQ(floor[kZ], 0.0);
+  const Tolerances eff = effective_tolerances(Tolerances{}, floor);
+  EXPECT_NEAR(eff.tol[kMuM], 0.04, 1e-12);  // raised to the floor
+  EXPECT_DOUBLE_EQ(eff.tol[kKFinal], 0.02);  // the stated tolerance is larger
+  EXPECT_EQ(choose_overrides(s, m, Tolerances{}, nullptr), json::object()) << "3% > 2%, and tighter is never chosen";
+  EXPECT_EQ(choose_overrides(s, m, eff, nullptr), (json{{"dt_safety", 0.1}}));
+}
+
 TEST(Pareto, FrontOfCostAndError) {
   const std::vector<CostError> p = {{1, 10}, {2, 5}, {3, 7} /* dominated by (2,5) */, {4, 1},
                                     {4, 1} /* a tie stays */, {NAN, 0}, {5, 1} /* dominated */};
