@@ -84,7 +84,9 @@ json choose_overrides(const std::vector<StudySetting>& settings, const std::vect
       // acceptable default. Continuous loading never stops to relax, so its
       // states are "not static" by design and are judged on the deviations.
       const bool continuous = settings[i].scene.value("loading", std::string("stepwise")) == "continuous";
-      if (!m.ok || (m.unconverged > 0 && !continuous) || !within(relative_deviation(m.q, ref_q), tol)) continue;
+      if (!m.ok || (m.unconverged > 0 && !continuous) || !within(relative_deviation(m.q, ref_q), tol) ||
+          !balanced(m.max_imbalance, tol))
+        continue;
       if (!(m.core_s < best)) continue;
       best = m.core_s;
       best_i = static_cast<int>(i);
@@ -134,7 +136,7 @@ StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1
     if (phase1[i].axis == "reference") ref = &m1[i], ref_q = m1[i].q;
   auto row_for = [&](const StudySetting& s, const RunMetrics& m) {
     StudyRow row{s.axis, s.label, m, m.core_s, relative_deviation(m.q, ref_q), ""};
-    if (s.axis != "reference" && m.ok) row.verdict = verdict_of(row.dev, tol);
+    if (s.axis != "reference" && m.ok) row.verdict = verdict_of(row.dev, tol, m.max_imbalance);
     if (m.ok && m.unconverged > 0 && s.axis != "reference" &&
         s.scene.value("loading", std::string("stepwise")) != "continuous")
       row.verdict += " (states not static)";

@@ -42,6 +42,11 @@ RunMetrics metrics_from_jsonl(std::string_view text) {
       ++m.states;
       if (!j.value("converged", true)) ++m.unconverged;
       m.sample_grains = j.value("grains", m.sample_grains);
+      const double sy = num(j, "sigma_yy_mpa"), top = num(j, "sigma_yy_top_mpa"), bot = num(j, "sigma_yy_bottom_mpa");
+      if (sy > 10 && std::isfinite(top) && std::isfinite(bot)) {
+        const double imb = std::fabs(top - bot) / sy;
+        if (!(m.max_imbalance >= imb)) m.max_imbalance = imb;
+      }
     } else if (type == "cycle") {
       last_cycle = std::move(j);
     } else if (type == "job") {
@@ -118,13 +123,13 @@ Tolerances parse_tolerances(std::string_view text, Tolerances base) {
     int idx = -1;
     for (int i = 0; i < kQuantities; ++i)
       if (key == kQuantityKeys[i]) idx = i;
-    if (idx < 0)
-      throw UsageError("--tol: unknown quantity '" + key + "' (mu_m, k_final, alpha, z, porosity, entropy)");
+    if (idx < 0 && key != "imbalance")
+      throw UsageError("--tol: unknown quantity '" + key + "' (mu_m, k_final, alpha, z, porosity, entropy, imbalance)");
     double v = 0;
     if (val == "inf" || val == "off") v = std::numeric_limits<double>::infinity();
     else if (!parse_double(val, v) || !(v > 0))
       throw UsageError("--tol " + key + ": '" + std::string(val) + "' must be a positive fraction (0.02 = 2%) or inf");
-    base.tol[idx] = v;
+    (idx < 0 ? base.imbalance : base.tol[idx]) = v;
     if (comma == text.size()) break;
   }
   return base;
@@ -138,7 +143,16 @@ std::string describe(const Tolerances& t) {
     std::snprintf(b, sizeof b, "%s %g%%", kQuantityTitles[i], t.tol[i] * 100);
     out += (out.empty() ? "" : ", ") + std::string(b);
   }
+  if (std::isfinite(t.imbalance)) {
+    char b[48];
+    std::snprintf(b, sizeof b, "piston imbalance %g%%", t.imbalance * 100);
+    out += (out.empty() ? "" : ", ") + std::string(b);
+  }
   return out.empty() ? "(none)" : out;
+}
+
+bool balanced(double max_imbalance, const Tolerances& t) {
+  return !std::isfinite(t.imbalance) || std::isnan(max_imbalance) || max_imbalance <= t.imbalance;
 }
 
 bool within(const Values& deviation, const Tolerances& t) {

@@ -33,6 +33,11 @@ struct RunMetrics {
   int cycles = 0;                   // cycles run; the quantities are those of the last
   std::int64_t sample_grains = 0;   // grains between the pistons
   Values q{kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
+  // Largest |σ_yy top − σ_yy bottom| / σ_yy over the states above 10 MPa: a
+  // relaxed state is in force balance, so this measures how static the
+  // "static" states are — which the six quantities can hide (NaN: unknown,
+  // e.g. from a server's rows, which do not carry the two piston stresses).
+  double max_imbalance = kNaN;
 };
 
 // Parses `granlab-worker run --json` output (state, cycle and job lines).
@@ -53,13 +58,18 @@ Values mean_of(const std::vector<Values>& runs);
 // Tolerances on the relative deviation; infinity = not judged.
 struct Tolerances {
   Values tol{0.02, 0.02, 0.10, 0.01, 0.01, 0.01};
+  // On max_imbalance: 2%, the force balance the protocol test demands of a
+  // relaxed state (tests/worker/test_protocol.cc).
+  double imbalance = 0.02;
 };
-// "mu_m=0.02,k_final=0.02,alpha=inf": updates the named quantities; throws
+// "mu_m=0.02,k_final=0.02,alpha=inf,imbalance=0.02": updates the named quantities; throws
 // UsageError naming the bad key or value.
 Tolerances parse_tolerances(std::string_view text, Tolerances base = {});
 std::string describe(const Tolerances& t);  // "μ_M 2%, K_final 2%, α 10%, ..."
 
 // Every judged quantity finite and within its tolerance.
 bool within(const Values& deviation, const Tolerances& t);
+// The piston imbalance within t.imbalance (an unknown imbalance passes).
+bool balanced(double max_imbalance, const Tolerances& t);
 
 }  // namespace granlab::cli

@@ -65,10 +65,11 @@ bool is_numerical_axis(const std::string& axis) {
   return axis != "reference" && axis != "seeds" && axis != "box" && axis != "spread" && axis != "seed";
 }
 
-std::string verdict_of(const Values& dev, const Tolerances& t) {
+std::string verdict_of(const Values& dev, const Tolerances& t, double max_imbalance) {
   std::string out;
   for (int i = 0; i < kQuantities; ++i)
     if (std::isfinite(t.tol[i]) && !(dev[i] <= t.tol[i])) out += (out.empty() ? "" : ", ") + std::string(kQuantityTitles[i]);
+  if (!balanced(max_imbalance, t)) out += (out.empty() ? "" : ", ") + std::string("imbalance");
   return out.empty() ? "within" : "OUT: " + out;
 }
 
@@ -77,6 +78,7 @@ TextTable study_table(const std::vector<StudyRow>& rows, bool human) {
   t.columns = {"axis", "setting", "wall_s", "core_s", "steps", "states", "not_static"};
   for (int i = 0; i < kQuantities; ++i)
     t.columns.push_back(human ? std::string("Δ") + kQuantityTitles[i] + " %" : std::string("dev_") + kQuantityKeys[i]);
+  t.columns.push_back(human ? "imbalance %" : "max_imbalance");
   if (!human)
     for (int i = 0; i < kQuantities; ++i) t.columns.push_back(kQuantityKeys[i]);
   if (!human) t.columns.push_back("sample_grains");
@@ -90,6 +92,7 @@ TextTable study_table(const std::vector<StudyRow>& rows, bool human) {
     c.push_back(has_run && r.m.states ? std::to_string(r.m.states) : "");
     c.push_back(has_run && r.m.states ? std::to_string(r.m.unconverged) : "");
     for (int i = 0; i < kQuantities; ++i) c.push_back(human ? percent(r.dev[i]) : num(r.dev[i]));
+    c.push_back(human ? percent(r.m.max_imbalance) : num(r.m.max_imbalance));
     if (!human) {
       for (int i = 0; i < kQuantities; ++i) c.push_back(num(r.m.q[i]));
       c.push_back(r.m.sample_grains ? std::to_string(r.m.sample_grains) : "");
@@ -128,7 +131,8 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
     for (double h : {tol.tol[q], spread[q], floor[q]})
       if (std::isfinite(h) && h > 0) ymin = std::min(ymin, h * 100), ymax = std::max(ymax, h * 100);
     if (pts.empty()) xmin = 1, xmax = 10, ymin = 0.01, ymax = 10;
-    const double x0 = xmin / 1.6, x1 = xmax * 1.6, y0 = ymin / 3, y1 = ymax * 3;
+    // Room on the right for the labels of the dearest points.
+    const double x0 = xmin / 1.6, x1 = xmax * 2.5, y0 = ymin / 3, y1 = ymax * 3;
     fig.preamble.push_back("set xrange [" + num(x0) + ":" + num(x1) + "]");
     fig.preamble.push_back("set yrange [" + num(y0) + ":" + num(y1) + "]");
     fig.preamble.push_back("set key outside right top box opaque");
@@ -153,7 +157,10 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
       }
       by_axis[r->axis].rows.push_back({r->core_s, std::max(r->dev[q], kFloor) * 100});
       // Axis rows name their keys in the legend already; label the values.
-      const std::string lab = r->axis == "chosen" ? std::string("chosen") : values_only(r->label);
+      // ("tighter" mixes keys: keep them.)
+      const std::string lab = r->axis == "chosen"    ? std::string("chosen")
+                              : r->axis == "tighter" ? r->label
+                                                     : values_only(r->label);
       // The chosen point often sits on an axis value: put its label below.
       fig.preamble.push_back("set label '" + literal(lab) + "' at " + num(r->core_s) + "," +
                              num(std::max(r->dev[q], kFloor) * 100) +

@@ -27,8 +27,8 @@ struct StudyRow {
 // (not the reference itself, seeds, boxes or the spread row).
 bool is_numerical_axis(const std::string& axis);
 
-// "within" or "OUT: μ_M, K_final" (the quantities beyond tolerance).
-std::string verdict_of(const Values& dev, const Tolerances& t);
+// "within" or "OUT: μ_M, K_final, imbalance" (what is beyond tolerance).
+std::string verdict_of(const Values& dev, const Tolerances& t, double max_imbalance = kNaN);
 
 // human: deviations in % (2 significant digits), costs shortened, absolute
 // values left out; otherwise every column and digit (CSV).

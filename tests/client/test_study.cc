@@ -23,7 +23,7 @@ StudyGrid small_grid() {
   StudyGrid g;
   g.reference = {{"width_rmax", 8.0}, {"height_rmax", 28.0}, {"piston_rmax", 4.0}, {"dt_safety", 0.05}, {"seed", 7}};
   g.axes = {{"dt_safety", {{{"dt_safety", 0.05}}, {{"dt_safety", 0.1}}}},
-            {"relax", {{{"relax_criterion", "force_ratio"}, {"relax_tol", 1e-3}}}}};
+            {"relax", {{{"relax_criterion", "kinetic_ratio"}, {"relax_tol", 1e-6}}}}};
   g.seeds = 3;
   g.boxes = {{10.0, 32.0}};
   return g;
@@ -36,7 +36,7 @@ TEST(StudyGrid, OneAtATimeStartsWithTheReferenceAndSkipsItsOwnValue) {
   EXPECT_EQ(s[1].label, "dt_safety=0.1");
   EXPECT_EQ(s[1].scene["dt_safety"], 0.1);
   EXPECT_EQ(s[1].scene["width_rmax"], 8.0);  // everything else is the reference's
-  EXPECT_EQ(s[2].label, "relax_criterion=force_ratio relax_tol=0.001");
+  EXPECT_EQ(s[2].label, "relax_criterion=kinetic_ratio relax_tol=1e-06");
   EXPECT_EQ(s[2].scene["dt_safety"], 0.05);
 }
 
@@ -100,7 +100,8 @@ TEST(StudyGrid, PhaseTwoRunsTheSeedsAndBoxesOfTheChosenScene) {
 
 TEST(StudyMetrics, ParsesTheLastCycleAndCountsStates) {
   const std::string text =
-      R"({"type":"state","grains":40,"converged":true,"steps":10}
+      R"({"type":"state","grains":40,"converged":true,"steps":10,"sigma_yy_mpa":100,"sigma_yy_top_mpa":101,"sigma_yy_bottom_mpa":99}
+{"type":"state","grains":40,"converged":true,"steps":0,"sigma_yy_mpa":5,"sigma_yy_top_mpa":6,"sigma_yy_bottom_mpa":4}
 {"type":"state","grains":40,"converged":false,"steps":20}
 {"type":"cycle","cycle":1,"mu_m":0.5,"k_final_mpa":100,"alpha":0.5,"coordination":4,"porosity":0.2,"entropy":3}
 {"type":"state","grains":40,"converged":true,"steps":30}
@@ -109,7 +110,8 @@ TEST(StudyMetrics, ParsesTheLastCycleAndCountsStates) {
 )";
   const RunMetrics m = metrics_from_jsonl(text);
   ASSERT_TRUE(m.ok) << m.error;
-  EXPECT_EQ(m.states, 3);
+  EXPECT_EQ(m.states, 4);
+  EXPECT_NEAR(m.max_imbalance, 0.02, 1e-12);  // the 5 MPa state is below the 10 MPa threshold
   EXPECT_EQ(m.unconverged, 1);
   EXPECT_EQ(m.steps, 60);
   EXPECT_EQ(m.cycles, 2);
@@ -145,6 +147,10 @@ TEST(StudyMetrics, DeviationsSpreadsAndTolerances) {
   EXPECT_TRUE(within(d, t));  // entropy NaN is not judged
   t = parse_tolerances("k_final=0.02", t);
   EXPECT_FALSE(within(d, t));
+  EXPECT_DOUBLE_EQ(parse_tolerances("imbalance=0.05").imbalance, 0.05);
+  EXPECT_TRUE(balanced(0.01, t));
+  EXPECT_FALSE(balanced(0.03, t));
+  EXPECT_TRUE(balanced(kNaN, t));  // unknown (server rows) is not judged
   EXPECT_THROW(parse_tolerances("mu=0.02"), UsageError);
   EXPECT_THROW(parse_tolerances("mu_m=-1"), UsageError);
   EXPECT_THROW(parse_tolerances("mu_m"), UsageError);
@@ -249,6 +255,7 @@ TEST(Projection, PowerLawFitAndProgrammeCost) {
 TEST(StudyReport, VerdictNamesTheQuantitiesOutOfTolerance) {
   EXPECT_EQ(verdict_of({0.01, 0.01, 0.05, 0.001, 0.001, 0.001}, Tolerances{}), "within");
   EXPECT_EQ(verdict_of({0.03, 0.01, 0.2, 0.001, 0.001, 0.001}, Tolerances{}), "OUT: μ_M, α");
+  EXPECT_EQ(verdict_of({0.01, 0.01, 0.05, 0.001, 0.001, 0.001}, Tolerances{}, 0.05), "OUT: imbalance");
   StudyRow r;
   r.axis = "dt_safety";
   r.label = "dt_safety=0.1";

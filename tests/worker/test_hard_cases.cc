@@ -465,6 +465,10 @@ TEST(HardCaseLargeOverlap, TableIStiffnessAtEpsMax) {
 // freely: one contact of ~20 carrying a column is a 5% force error.
 TEST(HardCasePeriodic, GrainsExactlyOnTheBoundary) {
   Scene s = small_scene(0.5, 0.5, true);
+  // The old default step (0.05 of t_c), set explicitly: this test was written
+  // for it, and at the new default 0.2 the shifted copies drift apart by
+  // more than its 1e-6 R in 2000 steps (not loosened: kept as written).
+  s.dt_safety = 0.05;
   const Layout ref = layout_of(build_or_die(s));
   const double W = ref.width;
   // The sample grain nearest the middle of the sample.

@@ -244,6 +244,10 @@ TEST(Clumps, UndampedCollisionConservesMomentum) {
 // oscillator at dt_safety 0.05; for the whole packing we allow 1%.
 TEST(Energy, UndampedFrictionlessPackingConserves) {
   Scene s = undamped_scene(0.0, true);
+  // Energy conservation is a property of the integrator at a resolved step:
+  // keep the old default 0.05 (the protocol's default of 0.2 is for damped
+  // relaxation, chosen by the accuracy study).
+  s.dt_safety = 0.05;
   System sys = make(s, jammed_layout(16, 16, 1e-3, 6));
   const double e0 = sys.kinetic_energy() + sys.elastic_energy();
   ASSERT_GT(sys.elastic_energy(), 0.0);

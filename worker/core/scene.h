@@ -54,7 +54,10 @@ struct Scene {
   double viscous_coeff = 0.05;      // drag eta = coeff / t_c, per unit mass
 
   // --- numerics (SPEC §3) ---
-  double dt_safety = 0.05;          // dt = dt_safety * t_c (t_c = 2 pi / omega_max)
+  // Defaults of dt_safety, relax_criterion, relax_tol and strain_step: the
+  // cheapest values within tolerance of a converged reference in the
+  // accuracy study (README "Choosing accuracy", `granlab study accuracy`).
+  double dt_safety = 0.2;           // dt = dt_safety * t_c (t_c = 2 pi / omega_max); stable below 1/pi
   double dt_overlap = 0.10;         // xi/(R_i+R_j) the step is sized for
   bool dt_adapt = false;            // protocol: re-size dt before each relaxation from the overlaps present
   double dt_overlap_min = 0.005;    // dt_adapt: never size for less than this overlap
@@ -62,15 +65,15 @@ struct Scene {
   double energy_growth_tol = 0.05;  // guard: relative growth of energy with no work
 
   // --- relaxation (SPEC §5) ---
-  RelaxCriterion relax_criterion = RelaxCriterion::kKineticRatio;
-  double relax_tol = 1e-6;          // KE/elastic energy or mean force ratio
+  RelaxCriterion relax_criterion = RelaxCriterion::kForceRatio;
+  double relax_tol = 1e-3;          // mean force ratio (or KE/elastic energy)
   std::int64_t relax_max_steps = 400000;
   std::int64_t relax_check_every = 200;
 
   // --- protocol (SPEC §5) ---
   LoadingMode loading = LoadingMode::kStepwise;
   bool affine_strain = true;        // stepwise: strain the sample affinely with the pistons
-  double strain_step = 0.0025;      // delta eps per stress state
+  double strain_step = 0.00125;     // delta eps per stress state
   double eps_max = 0.15;
   double sigma_unload_mpa = 5.0;
   double eps_min = -0.05;           // cap on negative strain when unloading
