@@ -289,7 +289,11 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
            fmt("%.3g", p.longest_job_hours) + " h)\n";
   };
   summary += proj_line("chosen   ", r.at_chosen);
-  if (r.at_reference.core_hours > 0) summary += proj_line("reference", r.at_reference);
+  if (r.at_reference.core_hours > 0) {
+    summary += proj_line("reference", r.at_reference);
+    summary += "  (the reference is scaled with the chosen settings' exponent: a lower bound, since relaxations\n"
+               "   to a tight tolerance lengthen with the box)\n";
+  }
 
   out << text << "\n" << summary;
   std::ofstream(dir / "study.txt") << text << "\n" << summary;

@@ -57,7 +57,7 @@ struct Scene {
   // Defaults of dt_safety, relax_criterion, relax_tol and strain_step: the
   // cheapest values within tolerance of a converged reference in the
   // accuracy study (README "Choosing accuracy", `granlab study accuracy`).
-  double dt_safety = 0.2;           // dt = dt_safety * t_c (t_c = 2 pi / omega_max); stable below 1/pi
+  double dt_safety = 0.1;           // dt = dt_safety * t_c (t_c = 2 pi / omega_max); stable below 1/pi
   double dt_overlap = 0.10;         // xi/(R_i+R_j) the step is sized for
   bool dt_adapt = false;            // protocol: re-size dt before each relaxation from the overlaps present
   double dt_overlap_min = 0.005;    // dt_adapt: never size for less than this overlap
