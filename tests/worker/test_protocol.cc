@@ -371,10 +371,15 @@ TEST(ProtocolStress, LineMethodAndLoveWeberAgreeUnderLoad) {
 
 // --- 3. checkpoints ---------------------------------------------------------------
 
-// A tiny scene (~50 sample grains, two short cycles; <1 s per run).
+// A tiny scene (~50 sample grains, two short cycles; <1 s per run). It keeps
+// the numerics it was written with (the defaults before the accuracy study:
+// dt_safety 0.05, kinetic_ratio < 1e-6) explicitly: at the new defaults the
+// smallest loading stress of a cycle is 554 Pa, below the 1 kPa that
+// BulkFitReferenceStressIsAPhysicalStress takes as physical.
 const char* kTiny =
     R"({"width_rmax": 10, "height_rmax": 30, "polydispersity": 0.5, "mu": 0.3, "rotation": true, "seed": 3,
-        "cycles": 2, "strain_step": 0.01, "eps_max": 0.05, "relax_max_steps": 40000})";
+        "cycles": 2, "strain_step": 0.01, "eps_max": 0.05, "relax_max_steps": 40000,
+        "dt_safety": 0.05, "relax_criterion": "kinetic_ratio", "relax_tol": 1e-6})";
 
 const Collector& tiny_reference() {
   static const std::unique_ptr<Collector> ref = [] {
