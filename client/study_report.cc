@@ -30,9 +30,11 @@ std::string percent(double v) {
   return b;
 }
 
-// Smallest deviation drawn on a log axis; exact agreement (a setting that
-// changed nothing measurable) is drawn there instead of vanishing.
-constexpr double kFloor = 1e-5;
+// Exact agreement with the reference (Z is a ratio of integer counts, so a
+// setting can reproduce it exactly) cannot sit on a log axis: such points
+// are drawn on a line a factor kZeroBelow under the smallest non-zero value
+// of the plot, and the plot says so.
+constexpr double kZeroBelow = 4.0;
 
 // Quantity names in gnuplot's enhanced text.
 constexpr const char* kPlotTitles[kQuantities] = {"μ_M", "K_{final}", "α", "Z", "porosity", "S"};
@@ -121,9 +123,17 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
     fig.height = 700;
     double xmin = std::isfinite(ref_cost) ? ref_cost : 1e300, xmax = std::isfinite(ref_cost) ? ref_cost : 0;
     double ymin = 1e300, ymax = 0;
+    double smallest = kNaN;
+    for (const StudyRow* r : pts)
+      if (r->dev[q] > 0 && !(smallest <= r->dev[q])) smallest = r->dev[q];
+    for (double h : {tol.tol[q], spread[q], floor[q]})
+      if (std::isfinite(h) && h > 0 && !(smallest <= h)) smallest = h;
+    const double zero_at = std::isfinite(smallest) ? smallest / kZeroBelow : 1e-5;
+    bool any_zero = false;
     std::vector<CostError> ce;
     for (const StudyRow* r : pts) {
-      const double y = std::max(r->dev[q], kFloor) * 100;
+      any_zero |= r->dev[q] == 0;
+      const double y = std::max(r->dev[q], zero_at) * 100;
       ce.push_back({r->core_s, y});
       xmin = std::min(xmin, r->core_s), xmax = std::max(xmax, r->core_s);
       ymin = std::min(ymin, y), ymax = std::max(ymax, y);
@@ -142,6 +152,9 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
                              ", graph 1 nohead dashtype 3 lc rgb 'gray40'");
       fig.preamble.push_back("set label 'reference' at " + num(ref_cost) + ", graph 0.97 right offset -0.5,0 tc rgb 'gray40'");
     }
+    if (any_zero)
+      fig.preamble.push_back("set label 'on this line: exactly the reference value' at graph 0.01, first " +
+                             num(zero_at * 100) + " offset 0,-0.8 font ',9' tc rgb 'gray40'");
     // One point series per axis, in the order the axes first appear.
     std::vector<std::string> order;
     std::map<std::string, plot::Series> by_axis;
@@ -155,7 +168,7 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
         by_axis[r->axis] = s;
         order.push_back(r->axis);
       }
-      by_axis[r->axis].rows.push_back({r->core_s, std::max(r->dev[q], kFloor) * 100});
+      by_axis[r->axis].rows.push_back({r->core_s, std::max(r->dev[q], zero_at) * 100});
       // Axis rows name their keys in the legend already; label the values.
       // ("tighter" mixes keys: keep them.)
       const std::string lab = r->axis == "chosen"    ? std::string("chosen")
@@ -163,7 +176,7 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
                                                      : values_only(r->label);
       // The chosen point often sits on an axis value: put its label below.
       fig.preamble.push_back("set label '" + literal(lab) + "' at " + num(r->core_s) + "," +
-                             num(std::max(r->dev[q], kFloor) * 100) +
+                             num(std::max(r->dev[q], zero_at) * 100) +
                              (r->axis == "chosen" ? " offset 0.8,-1.0 font ',9,bold'" : " offset 0.8,0.6 font ',9'"));
     }
     for (const std::string& a : order) fig.series.push_back(by_axis[a]);
