@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "client/config.h"
+#include "client/study.h"
 
 namespace granlab::cli {
 
@@ -80,6 +81,8 @@ int run_table(const Connection& c, const TableOptions& o);
 int run_export(const Connection& c, const ExportOptions& o);
 // Needs no server with --run FILE (the connection is then not used).
 int run_plot(const Connection& c, const PlotOptions& o);
+// `study accuracy`: on the server (one sweep per setting) or, with o.local, here.
+int run_study_accuracy(const Connection& c, const StudyOptions& o);
 
 // "0.1.0 (git describe)" of this build.
 std::string client_version();
