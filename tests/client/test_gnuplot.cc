@@ -14,10 +14,9 @@ namespace granlab::plot {
 namespace {
 
 Figure two_series() {
-  Figure f;
-  f.title = "it's a test";
-  f.xlabel = "x";
-  f.ylabel = "y";
+  // Built in one aggregate initialisation: assigning short literals to the
+  // strings one by one trips a false -Wrestrict in GCC 12's inlined memcpy.
+  Figure f{.title = "it's a test", .xlabel = "x", .ylabel = "y"};
   f.width = 640;
   f.height = 480;
   Series a{"squares", "linespoints", "1:2", {}};
