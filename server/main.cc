@@ -194,9 +194,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0, 4096));
   serve_cmd->add_option("--worker-bin", sa.worker_bin, "granlab-worker executable (default: next to granlab-server)");
-  serve_cmd->add_option("--lease-seconds", sa.lease_seconds, "a job's lease without heartbeat")
+  serve_cmd->add_option("--lease-seconds", sa.lease_seconds, "a job's lease without heartbeat (workers heartbeat every third of it; 1-2 s only for fault tests)")
       ->capture_default_str()
-      ->check(CLI::Range(3, 86400));
+      ->check(CLI::Range(1, 86400));
   serve_cmd->add_option("--max-attempts", sa.max_attempts, "expired leases before a job is FAILED")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));

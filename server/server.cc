@@ -461,9 +461,9 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
     return Status::InvalidArgument("--tls-cert and --tls-key: give both or neither");
   auto required = check_listen_policy(opt.listen, tls, opt.auth);
   if (!required.ok()) return required.status();
-  if (opt.queue.lease_seconds < 3 || opt.queue.lease_seconds > 86400)
+  if (opt.queue.lease_seconds < 1 || opt.queue.lease_seconds > 86400)
     return Status::InvalidArgument("--lease-seconds = " + std::to_string(opt.queue.lease_seconds) +
-                                   ": must be in [3, 86400]");
+                                   ": must be in [1, 86400]");
   if (opt.queue.max_attempts < 1 || opt.queue.max_attempts > 1000)
     return Status::InvalidArgument("--max-attempts = " + std::to_string(opt.queue.max_attempts) +
                                    ": must be in [1, 1000]");

@@ -24,4 +24,13 @@ if(TARGET granlab_server_lib)
     GRANLAB_CLI_BIN="$<TARGET_FILE:granlab>")
   add_dependencies(server_tests granlab-server granlab-worker granlab)
   gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # Fault tests at length (tests/server/test_faults_*.cc, FaultsLong.DISABLED_*):
+  # label `long`; they run only with GRANLAB_LONG=1 in the environment
+  # (`GRANLAB_LONG=1 ctest -L long`), else they report SKIPPED at once.
+  foreach(t WorkersSigkilledMidJob100Trials ServerSigkilledMidSweep25Trials)
+    add_test(NAME long.faults.${t}
+             COMMAND server_tests --gtest_also_run_disabled_tests --gtest_filter=FaultsLong.DISABLED_${t})
+    set_tests_properties(long.faults.${t} PROPERTIES LABELS long TIMEOUT 3600
+                         SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  endforeach()
 endif()

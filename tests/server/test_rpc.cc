@@ -566,7 +566,7 @@ TEST(Rpc, CancelledRunningJobIsToldSoByItsHeartbeat) {
 
 TEST(Rpc, TheReaperRequeuesASilentWorkersJob) {
   ServerOptions o;
-  o.queue.lease_seconds = 3;  // the smallest the server accepts
+  o.queue.lease_seconds = 3;  // short, so the test is quick
   o.queue.reap_interval_s = 0.2;
   LiveServer srv(o);
   v1::SubmitSweepResponse resp;

@@ -1,0 +1,200 @@
+// Processes killed for real (ARCHITECTURE principle 3, "nothing is lost").
+//
+// Workers: granlab-worker processes serve a server with a 1 s lease and
+// checkpoint every 0.2 s; the test SIGKILLs a random worker at random
+// moments, counting the kills that hit a worker holding a running job, and
+// starts a replacement each time. The server requeues each killed job when
+// its lease expires, another worker resumes it from the last checkpoint, and
+// every job's stored rows must equal, row by row, an uninterrupted
+// standalone run of the same scene (every field except wall_s, compared as
+// the shortest round-trip text of each number, so bitwise), with state
+// indices 0..n-1 and no duplicate.
+//
+// Server: SIGKILLed at random moments of a sweep and restarted on the same
+// database and port; the workers and a `granlab watch` reconnect by
+// themselves. No job or row may be lost or duplicated.
+//
+// GRANLAB_LONG=1 runs the FaultsLong.* variants (more trials; label `long`).
+#include <gtest/gtest.h>
+
+#include "fault_util.h"
+
+namespace granlab::server {
+namespace {
+
+namespace v1 = granlab::v1;
+using namespace testing;
+
+std::string hostname() {
+  char b[256] = {};
+  ::gethostname(b, sizeof b - 1);
+  return b;
+}
+
+struct KillCounts {
+  int kills = 0, mid_job = 0, jobs = 0;
+  std::int64_t rows = 0;
+};
+
+// SIGKILLs random workers until `want` kills hit a running job.
+KillCounts worker_kill_trials(int want, std::uint64_t seed) {
+  KillCounts k;
+  TempDir dir;
+  const std::string db = dir.file("kill.db");
+  ServerProc server(dir, db, 0, {"--lease-seconds", "1", "--max-attempts", "1000"}, "a");
+  EXPECT_GT(server.port(), 0) << server.log();
+  if (server.port() <= 0) return k;
+  auto user = user_stub(server.address());
+
+  std::mt19937_64 rng(seed);
+  int next_seed = 1;
+  auto submit = [&](int seeds) {
+    v1::SubmitSweepResponse resp;
+    auto req = tiny_sweep("kill", seeds, 2, next_seed);
+    next_seed += seeds;
+    grpc::Status s = user->SubmitSweep(LiveServer::ctx().get(), req, &resp);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+  };
+  submit(3);
+
+  constexpr int kWorkers = 2;
+  std::vector<Proc> workers;
+  int started = 0;
+  for (int i = 0; i < kWorkers; ++i) workers.push_back(start_worker(dir, server.address(), std::to_string(started++)));
+  const std::string host = hostname();
+  const auto deadline = Clock::now() + std::chrono::seconds(60 + 6 * want);
+  std::uniform_real_distribution<double> pause(0.15, 1.0);
+  while (k.mid_job < want && Clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(pause(rng)));
+    const size_t i = std::uniform_int_distribution<size_t>(0, workers.size() - 1)(rng);
+    const std::string wid = host + ":" + std::to_string(workers[i].pid());
+    // Kill first, then ask which job it held: the answer cannot change after the kill.
+    workers[i].kill9();
+    ++k.kills;
+    const std::string held = sql_one(db, "SELECT COUNT(*) FROM jobs WHERE status = 'running' AND worker_id = '" +
+                                             wid + "'");
+    if (held == "1") ++k.mid_job;
+    workers[i] = start_worker(dir, server.address(), std::to_string(started++));
+    if (unfinished_jobs(db) == 0) submit(2);  // keep work in flight until enough kills landed
+  }
+  EXPECT_GE(k.mid_job, want) << "not enough kills hit a running job before the deadline";
+  // Let the survivors finish everything.
+  const auto end = Clock::now() + std::chrono::seconds(120);
+  while (unfinished_jobs(db) > 0 && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(unfinished_jobs(db), 0) << server.log();
+  for (auto& w : workers) w.kill9();
+
+  const auto ids = sql_rows(db, "SELECT id FROM jobs ORDER BY id");
+  k.jobs = static_cast<int>(ids.size());
+  for (const auto& r : ids) k.rows += expect_job_matches_reference(dir, db, std::atoll(r[0].c_str()));
+  EXPECT_EQ(sql_one(db, "SELECT COUNT(*) FROM jobs WHERE status <> 'done'"), "0");
+  const int expired = std::atoi(sql_one(db, "SELECT IFNULL(SUM(attempts), 0) FROM jobs").c_str());
+  EXPECT_GE(expired, k.mid_job) << "every kill of a running job costs its lease";
+  // Resumed leases, from the server's log ("job N leased ... resuming at state K").
+  const std::string slog = server.log();
+  int resumed = 0;
+  for (size_t p = slog.find("resuming at state"); p != std::string::npos; p = slog.find("resuming at state", p + 1))
+    ++resumed;
+  EXPECT_GE(resumed, 1) << "no lease resumed from a checkpoint";
+  std::printf("[faults] worker SIGKILL: %d kills, %d mid-job, %d expired leases, %d resumed from a checkpoint, "
+              "%d jobs, %lld rows compared, 0 differing\n",
+              k.kills, k.mid_job, expired, resumed, k.jobs, static_cast<long long>(k.rows));
+  return k;
+}
+
+TEST(FaultsKill, WorkersSigkilledMidJobResumeFromCheckpointsWithIdenticalRows) {
+  if (!worker_can_serve()) GTEST_SKIP();
+  const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+  SCOPED_TRACE("rng seed " + std::to_string(seed));
+  worker_kill_trials(trials(20), seed);
+}
+
+TEST(FaultsLong, DISABLED_WorkersSigkilledMidJob100Trials) {
+  if (!std::getenv("GRANLAB_LONG")) GTEST_SKIP() << "set GRANLAB_LONG=1 (ctest -L long)";
+  const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+  SCOPED_TRACE("rng seed " + std::to_string(seed));
+  worker_kill_trials(trials(100), seed);
+}
+
+// SIGKILLs the server `want` times during a sweep; restarts it on the same
+// database and port each time.
+void server_kill_trials(int want, std::uint64_t seed) {
+  TempDir dir;
+  const std::string db = dir.file("srv.db");
+  const int port = free_port();
+  const std::vector<std::string> flags = {"--lease-seconds", "2", "--max-attempts", "1000"};
+  int restarts = 0;
+  auto server = std::make_unique<ServerProc>(dir, db, port, flags, std::to_string(restarts));
+  ASSERT_EQ(server->port(), port) << server->log();
+  auto user = user_stub(server->address());
+  v1::SubmitSweepResponse sweep;
+  auto req = tiny_sweep("restart", 4, 3);
+  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), req, &sweep).ok());
+  const int jobs = sweep.jobs();
+
+  std::vector<Proc> workers;
+  for (int i = 0; i < 2; ++i) workers.push_back(start_worker(dir, server->address(), std::to_string(i)));
+  Proc watch({GRANLAB_CLI_BIN, "watch", "--plain", "--server", server->address(), std::to_string(sweep.sweep_id())},
+             dir.file("watch.log"));
+
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> pause(0.5, 1.5);
+  int mid_sweep = 0;
+  std::int64_t rows_before = 0;
+  while (restarts < want) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(pause(rng)));
+    server->proc().kill9();
+    ++restarts;
+    // What the killed server had stored (and so acknowledged) must all stay.
+    const std::int64_t rows = std::atoll(sql_one(db, "SELECT COUNT(*) FROM states").c_str());
+    if (unfinished_jobs(db) > 0) ++mid_sweep;
+    EXPECT_EQ(std::atoi(sql_one(db, "SELECT COUNT(*) FROM jobs").c_str()), jobs);
+    rows_before = std::max(rows_before, rows);
+    std::this_thread::sleep_for(std::chrono::duration<double>(pause(rng) / 2));  // workers see it down
+    server = std::make_unique<ServerProc>(dir, db, port, flags, std::to_string(restarts));
+    ASSERT_EQ(server->port(), port) << "restart " << restarts << ":\n" << server->log();
+  }
+  const auto end = Clock::now() + std::chrono::seconds(120);
+  while (unfinished_jobs(db) > 0 && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(unfinished_jobs(db), 0) << server->log();
+  // The watch followed the sweep across the restarts to its end.
+  auto st = watch.wait_for(30);
+  ASSERT_TRUE(st.has_value()) << "granlab watch did not end:\n" << watch.log();
+  EXPECT_TRUE(WIFEXITED(*st) && WEXITSTATUS(*st) == 0) << watch.log();
+  EXPECT_NE(watch.log().find("reconnecting"), std::string::npos) << watch.log();
+  // The workers rode out the restarts by retrying (mid-job calls retry with
+  // backoff; an idle worker's lease loop logs the server unreachable).
+  for (auto& w : workers) {
+    const std::string log = w.log();
+    EXPECT_TRUE(log.find("retrying") != std::string::npos || log.find("unreachable") != std::string::npos) << log;
+  }
+
+  EXPECT_EQ(std::atoi(sql_one(db, "SELECT COUNT(*) FROM jobs").c_str()), jobs);
+  EXPECT_EQ(sql_one(db, "SELECT COUNT(*) FROM sweep_jobs"), std::to_string(jobs));
+  std::int64_t compared = 0;
+  for (const auto& r : sql_rows(db, "SELECT id FROM jobs ORDER BY id"))
+    compared += expect_job_matches_reference(dir, db, std::atoll(r[0].c_str()));
+  EXPECT_GE(std::atoll(sql_one(db, "SELECT COUNT(*) FROM states").c_str()), rows_before);
+  EXPECT_EQ(sql_one(db, "PRAGMA integrity_check"), "ok");
+  for (auto& w : workers) w.kill9();
+  std::printf("[faults] server SIGKILL: %d kills (%d mid-sweep), %d jobs, %lld rows compared, 0 lost\n", restarts,
+              mid_sweep, jobs, static_cast<long long>(compared));
+  EXPECT_GE(mid_sweep, std::min(want, 3)) << "the sweep ended before the kills";
+}
+
+TEST(FaultsKill, ServerSigkilledMidSweepRestartsWithNothingLost) {
+  if (!worker_can_serve()) GTEST_SKIP();
+  const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+  SCOPED_TRACE("rng seed " + std::to_string(seed));
+  server_kill_trials(trials(5), seed);
+}
+
+TEST(FaultsLong, DISABLED_ServerSigkilledMidSweep25Trials) {
+  if (!std::getenv("GRANLAB_LONG")) GTEST_SKIP() << "set GRANLAB_LONG=1 (ctest -L long)";
+  const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+  SCOPED_TRACE("rng seed " + std::to_string(seed));
+  server_kill_trials(25, seed);
+}
+
+}  // namespace
+}  // namespace granlab::server
