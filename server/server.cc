@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "granlab.grpc.pb.h"
+#include "server/sqlite.h"
 #include "server/tables.h"
 
 namespace granlab::server {
@@ -31,6 +32,16 @@ grpc::Status to_grpc(const Status& s) {
     case granlab::StatusCode::kInvalidArgument: return {StatusCode::INVALID_ARGUMENT, s.message()};
     case granlab::StatusCode::kFailedPrecondition: return {StatusCode::FAILED_PRECONDITION, s.message()};
     default:
+      // A busy or full store is the server's passing condition, not a bug:
+      // the client may retry (workers do, with backoff, keeping their rows).
+      if (is_store_busy(s)) {
+        spdlog::warn("{}", s.message());
+        return {StatusCode::UNAVAILABLE, s.message()};
+      }
+      if (is_store_full(s)) {
+        spdlog::warn("{}", s.message());
+        return {StatusCode::RESOURCE_EXHAUSTED, s.message()};
+      }
       spdlog::error("internal error: {}", s.ToString());
       return {StatusCode::INTERNAL, s.ToString()};
   }

@@ -2,6 +2,31 @@
 
 namespace granlab::server {
 
+namespace {
+bool has_prefix(const Status& s, std::string_view p) {
+  return s.code() == StatusCode::kIoError && s.message().compare(0, p.size(), p) == 0;
+}
+}  // namespace
+
+bool is_store_busy(const Status& s) { return has_prefix(s, kStoreBusy); }
+bool is_store_full(const Status& s) { return has_prefix(s, kStoreFull); }
+
+Status sqlite_error(int rc, const std::string& what) {
+  switch (rc & 0xff) {
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+      return Status::Io(std::string(kStoreBusy) +
+                        "the database is locked by another connection or process beyond the busy timeout; "
+                        "nothing was stored, retry later (" + what + ")");
+    case SQLITE_FULL:
+      return Status::Io(std::string(kStoreFull) +
+                        "the database or its disk is full; nothing was stored, retry after space is freed (" + what +
+                        ")");
+    default:
+      return Status::Internal("sqlite: " + what);
+  }
+}
+
 Stmt::~Stmt() {
   if (s_) {
     sqlite3_reset(s_);
@@ -45,7 +70,7 @@ Result<bool> Stmt::step() {
   const int rc = sqlite3_step(s_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
-  return Status::Internal(std::string("sqlite: ") + sqlite3_errmsg(db_) + " (in: " + sqlite3_sql(s_) + ")");
+  return sqlite_error(rc, std::string(sqlite3_errmsg(db_)) + " (in: " + sqlite3_sql(s_) + ")");
 }
 
 Status Stmt::run() {
@@ -116,7 +141,7 @@ Status Db::exec(std::string_view sql) {
   if (rc != SQLITE_OK) {
     std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
-    return Status::Internal("sqlite: " + msg);
+    return sqlite_error(rc, msg);
   }
   return Status::Ok();
 }

@@ -33,6 +33,19 @@ namespace granlab::server {
 
 class Db;
 
+// Store faults that are not the request's fault and pass: the database held
+// locked by another process beyond busy_timeout (SQLITE_BUSY/LOCKED), or the
+// disk (or SQLite's page limit) full (SQLITE_FULL). They are Status::Io with
+// one of these message prefixes, which the RPC edge maps to UNAVAILABLE and
+// RESOURCE_EXHAUSTED (both retried by workers with backoff); every other
+// SQLite error stays Internal.
+inline constexpr std::string_view kStoreBusy = "store busy: ";
+inline constexpr std::string_view kStoreFull = "store full: ";
+bool is_store_busy(const Status& s);
+bool is_store_full(const Status& s);
+// The Status for a failed SQLite call: `rc` its result code, `what` the context.
+Status sqlite_error(int rc, const std::string& what);
+
 // A prepared statement borrowed from a Db's cache. Binding indices are
 // 1-based (as in SQLite), column indices 0-based. The destructor resets the
 // statement and clears its bindings so the cached copy is ready for reuse.
