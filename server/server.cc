@@ -129,6 +129,12 @@ struct Core {
     auto it = md.find("authorization");
     std::string header;
     if (it != md.end()) header.assign(it->second.data(), it->second.size());
+    if (spdlog::should_log(spdlog::level::trace)) {
+      // Metadata keys and sizes only: a value may be a credential.
+      std::string keys;
+      for (const auto& [k, v] : md) keys += fmt::format(" {}({} bytes)", std::string_view(k.data(), k.size()), v.size());
+      spdlog::trace("rpc from {}: metadata{}", ctx->peer(), keys);
+    }
     auto tok = bearer_token(header);
     if (!tok.ok()) return {StatusCode::UNAUTHENTICATED, tok.status().message()};
     if (tok->empty()) {
@@ -148,6 +154,7 @@ struct Core {
       return {StatusCode::UNAUTHENTICATED, "unknown or revoked token"};
     }
     out = **id;
+    spdlog::debug("rpc from {}: token of '{}' ({})", ctx->peer(), out.name, role_name(out.role));
     return grpc::Status::OK;
   }
 
@@ -416,6 +423,8 @@ class WorkerService final : public v1::Worker::Service {
     if (req->kind() == v1::ReportRequest::STATE) kind = ReportKind::kState;
     else if (req->kind() == v1::ReportRequest::CYCLE) kind = ReportKind::kCycle;
     else return invalid("kind = " + std::to_string(req->kind()) + ": must be STATE or CYCLE");
+    spdlog::trace("report job {} {} {} ({} bytes) by '{}'", req->job_id(), kind == ReportKind::kState ? "state" : "cycle",
+                  req->index(), req->json().size(), who.name);
     return to_grpc(c_.queue.report(req->job_id(), req->lease_id(), kind, req->index(), req->json()));
   }
 

@@ -137,12 +137,13 @@ inline int free_port() {
 // port), with extra flags; waits for its --port-file.
 class ServerProc {
  public:
-  ServerProc(const TempDir& dir, const std::string& db, int port, std::vector<std::string> extra, const std::string& tag)
+  ServerProc(const TempDir& dir, const std::string& db, int port, std::vector<std::string> extra, const std::string& tag,
+             int workers = 0)
       : port_file_(dir.file("port-" + tag)) {
     std::filesystem::remove(port_file_);
     std::vector<std::string> argv = {GRANLAB_SERVER_BIN, "serve",       "--listen",
                                      "127.0.0.1:" + std::to_string(port), "--db", db,
-                                     "--workers",        "0",           "--port-file",
+                                     "--workers",        std::to_string(workers), "--port-file",
                                      port_file_};
     for (auto& e : extra) argv.push_back(std::move(e));
     proc_ = Proc(argv, dir.file("server-" + tag + ".log"));
