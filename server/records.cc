@@ -15,12 +15,35 @@ Status bad(const std::string& key, const std::string& why) {
 }
 
 Result<json> parse_object(std::string_view text, const char* type) {
+  // nlohmann ends the input at a NUL byte: "{row}\0garbage" would pass and
+  // be stored whole. Also bound the nesting (a row nests 2 levels).
+  if (const auto nul = text.find('\0'); nul != std::string_view::npos)
+    return Status::InvalidArgument("not valid JSON: a NUL byte at offset " + std::to_string(nul));
+  {
+    int depth = 0;
+    bool in_string = false, escaped = false;
+    for (const char c : text) {
+      if (in_string) {
+        if (escaped) escaped = false;
+        else if (c == '\\') escaped = true;
+        else if (c == '"') in_string = false;
+      } else if (c == '"') {
+        in_string = true;
+      } else if ((c == '[' || c == '{') && ++depth > 16) {
+        return Status::InvalidArgument("JSON nested deeper than 16 levels");
+      } else if (c == ']' || c == '}') {
+        --depth;
+      }
+    }
+  }
   json j;
   try {
     j = json::parse(text.begin(), text.end());
   } catch (const json::exception& e) {
     // Truncated rows land here: nlohmann names the byte where parsing stopped.
-    return Status::InvalidArgument(std::string("not valid JSON: ") + e.what());
+    std::string what = e.what();
+    if (what.size() > 300) what = what.substr(0, 300) + "...";
+    return Status::InvalidArgument("not valid JSON: " + what);
   }
   if (!j.is_object()) return Status::InvalidArgument("must be a JSON object");
   auto t = j.find("type");

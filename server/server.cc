@@ -108,6 +108,38 @@ std::string read_file(const std::string& path, Status& err) {
   return ss.str();
 }
 
+// gRPC answers a request whose bytes do not parse as the method's message
+// (truncated, garbage, invalid UTF-8 in a string field) with INTERNAL and an
+// empty message (proto3 has no required fields to name), or "No payload".
+// Found by the hostile-input tests; principle 5 wants INVALID_ARGUMENT.
+// Every INTERNAL of our own handlers carries a message, so the rewrite only
+// ever touches gRPC's own parse failures.
+class ParseErrorInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit ParseErrorInterceptor(std::string method) : method_(std::move(method)) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* m) override {
+    if (m->QueryInterceptionHookPoint(grpc::experimental::InterceptionHookPoints::PRE_SEND_STATUS)) {
+      const grpc::Status s = m->GetSendStatus();
+      if (s.error_code() == StatusCode::INTERNAL && (s.error_message().empty() || s.error_message() == "No payload")) {
+        spdlog::warn("{}: a request that is not a valid protobuf message; answered INVALID_ARGUMENT", method_);
+        m->ModifySendStatus(invalid("request: the bytes are not a valid message for " + method_ +
+                                    " (truncated, garbage, or a string field that is not UTF-8); nothing was done"));
+      }
+    }
+    m->Proceed();
+  }
+
+ private:
+  std::string method_;
+};
+
+class ParseErrorInterceptorFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  grpc::experimental::Interceptor* CreateServerInterceptor(grpc::experimental::ServerRpcInfo* info) override {
+    return new ParseErrorInterceptor(info->method() ? info->method() : "?");
+  }
+};
+
 }  // namespace
 
 // Shared by both services: the store, the queue, auth and shutdown state.
@@ -514,6 +546,11 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   b.AddListeningPort(opt.listen, creds, &impl->port);
   if (tls && opt.local_plaintext_port)
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &impl->local_port);
+  {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    interceptors.push_back(std::make_unique<ParseErrorInterceptorFactory>());
+    b.experimental().SetInterceptorCreators(std::move(interceptors));
+  }
   b.RegisterService(impl->user_svc.get());
   b.RegisterService(impl->worker_svc.get());
   // Checkpoints may be up to max_checkpoint_bytes; leave room for the framing.

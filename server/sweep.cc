@@ -92,10 +92,14 @@ Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, con
   // --- the base scene: valid JSON, an object, and a valid scene by itself.
   json base = json::object();
   if (!spec.base_scene_json().empty()) {
+    if (Status g = Scene::check_json_text(spec.base_scene_json()); !g.ok())
+      return bad("base_scene_json", "(text)", g.message());
     try {
       base = json::parse(spec.base_scene_json());
     } catch (const json::exception& e) {
-      return bad("base_scene_json", "(text)", std::string("not valid JSON: ") + e.what());
+      std::string what = e.what();
+      if (what.size() > 300) what = what.substr(0, 300) + "...";  // "last read" may quote a long token
+      return bad("base_scene_json", "(text)", "not valid JSON: " + what);
     }
     if (!base.is_object()) return bad("base_scene_json", "(text)", "must be a JSON object of scene keys");
   }

@@ -228,7 +228,9 @@ Result<Scene> Scene::from_json(const nlohmann::json& j) {
     const Field* f = nullptr;
     for (const Field& cand : fields())
       if (key == cand.key) f = &cand;
-    if (!f) return Status::InvalidArgument("unknown scene field '" + key + "' (see `granlab-worker fields`)");
+    if (!f)
+      return Status::InvalidArgument("unknown scene field '" + (key.size() > 64 ? key.substr(0, 64) + "..." : key) +
+                                     "' (see `granlab-worker fields`)");
     const std::string shown = v.dump().substr(0, 80);
     if (key == "cycles" && v.is_string()) {
       if (v.get<std::string>() != "until_stationary")
@@ -274,13 +276,51 @@ Result<Scene> Scene::from_json(const nlohmann::json& j) {
   return s;
 }
 
+Status Scene::check_json_text(std::string_view text) {
+  // Hostile-input guards before nlohmann sees the text (found by the fault
+  // tests): nlohmann stops at a NUL byte as if the input ended there, so
+  // "{...}\0garbage" was accepted; and its DOM costs tens of bytes per level
+  // of nesting, so a few MB of '[' took seconds and gigabytes.
+  constexpr std::size_t kMaxBytes = 1u << 20;
+  constexpr int kMaxDepth = 64;
+  if (text.size() > kMaxBytes)
+    return Status::InvalidArgument("scene JSON is " + std::to_string(text.size()) + " bytes; the limit is " +
+                                   std::to_string(kMaxBytes));
+  if (const auto nul = text.find('\0'); nul != std::string_view::npos)
+    return Status::InvalidArgument("scene is not valid JSON: a NUL byte at offset " + std::to_string(nul));
+  {
+    int depth = 0;
+    bool in_string = false, escaped = false;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+      const char c = text[i];
+      if (in_string) {
+        if (escaped) escaped = false;
+        else if (c == '\\') escaped = true;
+        else if (c == '"') in_string = false;
+      } else if (c == '"') {
+        in_string = true;
+      } else if (c == '[' || c == '{') {
+        if (++depth > kMaxDepth)
+          return Status::InvalidArgument("scene JSON is nested deeper than " + std::to_string(kMaxDepth) +
+                                         " levels (at offset " + std::to_string(i) + ")");
+      } else if (c == ']' || c == '}') {
+        --depth;
+      }
+    }
+  }
+  return Status::Ok();
+}
+
 Result<Scene> Scene::parse(std::string_view text) {
+  if (Status g = check_json_text(text); !g.ok()) return g;
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text.begin(), text.end());
   } catch (const nlohmann::json::exception& e) {
     // nlohmann's message names the offending token and its position.
-    return Status::InvalidArgument(std::string("scene is not valid JSON: ") + e.what());
+    std::string what = e.what();
+    if (what.size() > 300) what = what.substr(0, 300) + "...";  // "last read" may quote a long token
+    return Status::InvalidArgument("scene is not valid JSON: " + what);
   }
   return from_json(j);
 }

@@ -104,6 +104,9 @@ struct Scene {
 
   static Result<Scene> from_json(const nlohmann::json& j);  // defaults + validate
   static Result<Scene> parse(std::string_view text);
+  // The guards parse() applies to raw text before parsing it as JSON: at
+  // most 1 MiB, no NUL byte (nlohmann would stop there), nesting <= 64.
+  static Status check_json_text(std::string_view text);
   static Result<Scene> load_file(const std::string& path);
 
   // Human help for every field: key, default, unit, range, meaning.
