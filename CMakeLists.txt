@@ -15,6 +15,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(GRANLAB_CORE_ONLY "Build only the DEM core, its tests and benchmark (no gRPC/SQLite)" OFF)
 option(GRANLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GRANLAB_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
+option(GRANLAB_FUZZ "Build the libFuzzer targets (tests/fuzz) with ASan+UBSan; needs clang++" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # Rebuilds of several checkouts (worktrees, CI legs) reuse objects when ccache
@@ -25,6 +26,16 @@ if(GRANLAB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 if(GRANLAB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(GRANLAB_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "GRANLAB_FUZZ needs clang: -DCMAKE_CXX_COMPILER=clang++ (deploy/setup.sh fuzz does it)")
+  endif()
+  # Everything instrumented for coverage and sanitizers; only the fuzz
+  # targets link libFuzzer's main (tests/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(GRANLAB_NATIVE)

@@ -4,9 +4,12 @@
 #   deploy/setup.sh test           install, build, run the test suite
 #   deploy/setup.sh test-sanitize  the same under ASan + UBSan (build-asan/)
 #   deploy/setup.sh bench          install, build, run the benchmarks
+#   deploy/setup.sh fuzz           clang + libFuzzer (ASan+UBSan) on the scene parser and the
+#                                  request validation, FUZZ_SECONDS (60) each (build-fuzz/)
 #   deploy/setup.sh build          install and build only
 # Environment: BUILD_DIR (default build), JOBS (default nproc),
 # GRANLAB_LONG=1 runs the long physics tests at full length.
+# FUZZ_SECONDS (default 60) is the time per fuzz target of `fuzz`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
@@ -50,6 +53,40 @@ case "$cmd" in
   bench)
     install_deps; build "${BUILD_DIR:-build}"
     "${BUILD_DIR:-build}/bin/granlab-bench" "${@:2}" ;;
+  fuzz)
+    install_deps
+    if ! command -v clang++ >/dev/null; then
+      echo "setup: installing clang" >&2
+      export DEBIAN_FRONTEND=noninteractive
+      apt-get update -qq
+      apt-get install -y -qq -o DPkg::Lock::Timeout=600 --no-install-recommends clang >/dev/null
+    fi
+    cmake -S "$ROOT" -B build-fuzz -G Ninja -DGRANLAB_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++ \
+      -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+    cmake --build build-fuzz -j "$JOBS" --target fuzz_scene fuzz_request
+    # Each target starts from a scratch copy of its checked-in corpus; new
+    # interesting inputs stay in build-fuzz/, a crash input is written to
+    # build-fuzz/crash-* (add it to tests/fuzz/corpus/<target>/ with the fix).
+    for t in scene request; do
+      work=build-fuzz/corpus-$t
+      mkdir -p "$work"
+      cp -n tests/fuzz/corpus/$t/* "$work"/
+      dict=()
+      [[ -f tests/fuzz/$t.dict ]] && dict=(-dict=tests/fuzz/$t.dict)
+      echo "setup: fuzzing $t for ${FUZZ_SECONDS:-60} s" >&2
+      rc=0
+      UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1 \
+        build-fuzz/bin/fuzz_$t "$work" "${dict[@]}" -max_total_time="${FUZZ_SECONDS:-60}" \
+        -max_len=65536 -rss_limit_mb=2048 -timeout=10 -artifact_prefix=build-fuzz/crash-$t- \
+        -print_final_stats=1 >build-fuzz/fuzz-$t.log 2>&1 || rc=$?
+      grep -E "^(Done|stat::number_of_executed_units|stat::new_units_added|stat::peak_rss_mb)|ERROR|SUMMARY" \
+        build-fuzz/fuzz-$t.log || true
+      if ((rc)); then
+        tail -60 build-fuzz/fuzz-$t.log >&2
+        echo "setup: fuzz_$t found a failing input (build-fuzz/crash-$t-*)" >&2
+        exit 1
+      fi
+    done ;;
   demo)
     install_deps; build "${BUILD_DIR:-build}"
     exec "$ROOT/deploy/demo.sh" "${BUILD_DIR:-build}" ;;

@@ -52,6 +52,7 @@ struct ServeArgs {
   int lease_seconds = 30;
   int max_attempts = 3;
   int max_jobs = 10000;
+  int max_watches = 256;
   std::string tls_cert, tls_key;
   std::string auth = "auto";
   std::string port_file;
@@ -84,6 +85,7 @@ int serve(const ServeArgs& a) {
   so.queue.lease_seconds = a.lease_seconds;
   so.queue.max_attempts = a.max_attempts;
   so.limits.max_jobs = a.max_jobs;
+  so.max_watch_streams = a.max_watches;
   so.local_plaintext_port = a.workers > 0;
   auto server = Server::start(**store, so);
   if (!server.ok()) return fail(exit_code(server.status()), server.status().message());
@@ -203,6 +205,10 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--max-jobs-per-sweep", sa.max_jobs, "largest sweep accepted")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000000));
+  serve_cmd->add_option("--max-watches", sa.max_watches,
+                        "concurrent Watch streams; one more gets RESOURCE_EXHAUSTED (clients retry)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
   auto* cert = serve_cmd->add_option("--tls-cert", sa.tls_cert, "PEM certificate chain (enables TLS)");
   auto* key = serve_cmd->add_option("--tls-key", sa.tls_key, "PEM private key");
   cert->needs(key);

@@ -151,6 +151,7 @@ struct Core {
   std::mutex stop_mu;
   std::condition_variable stop_cv;
   bool stopping = false;
+  std::atomic<int> watch_streams{0};
 
   Core(Store& s, ServerOptions o, bool req) : store(s), opt(std::move(o)), tokens_required(req), queue(s, opt.queue) {}
 
@@ -357,6 +358,18 @@ class GranlabService final : public v1::Granlab::Service {
     if (auto s = c_.user(ctx, who); !s.ok()) return s;
     SweepRow sweep;
     if (auto s = c_.visible_sweep(who, req->sweep_id(), sweep); !s.ok()) return s;
+    // Admission: a bounded number of streams; the extra one is refused, not queued.
+    struct Slot {
+      std::atomic<int>& n;
+      ~Slot() { --n; }
+    } slot{c_.watch_streams};
+    if (const int n = ++c_.watch_streams; n > c_.opt.max_watch_streams) {
+      spdlog::warn("watch of sweep {} by {} refused: {} streams open (--max-watches {})", req->sweep_id(), who.name,
+                   n - 1, c_.opt.max_watch_streams);
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "the server already serves " + std::to_string(c_.opt.max_watch_streams) +
+                  " watch streams (--max-watches); retry later, or poll GetSweep"};
+    }
     std::int64_t seen = 0;
     bool first = true;
     for (;;) {
@@ -519,6 +532,8 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   if (opt.queue.max_attempts < 1 || opt.queue.max_attempts > 1000)
     return Status::InvalidArgument("--max-attempts = " + std::to_string(opt.queue.max_attempts) +
                                    ": must be in [1, 1000]");
+  if (opt.max_watch_streams < 1)
+    return Status::InvalidArgument("--max-watches = " + std::to_string(opt.max_watch_streams) + ": must be >= 1");
   if (opt.limits.max_jobs < 1)
     return Status::InvalidArgument("--max-jobs-per-sweep = " + std::to_string(opt.limits.max_jobs) + ": must be >= 1");
 

@@ -24,6 +24,10 @@ struct ServerOptions {
   SweepLimits limits;
   std::string code_version = granlab::kGitDescribe;   // stamped on queued jobs; part of the de-duplication key
   double watch_poll_s = 0.5;                // Watch polls the store this often
+  // Concurrent Watch streams (each holds a server thread for its lifetime).
+  // One more is refused with RESOURCE_EXHAUSTED (clients retry with backoff
+  // or poll), so watchers cannot starve the workers' reports. --max-watches.
+  int max_watch_streams = 256;
   // With TLS, also listen on a plaintext 127.0.0.1 port for the local pool's
   // workers (tokens are still required there). Without TLS the main port is
   // used and local_port() == port().

@@ -34,3 +34,23 @@ if(TARGET granlab_server_lib)
                          SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   endforeach()
 endif()
+
+# Fuzzing (tests/fuzz): the scene parser and the server's request validation.
+# Default build: each target's LLVMFuzzerTestOneInput replays the regression
+# corpus tests/fuzz/corpus/<target> (ctest fuzz.replay.*). With GRANLAB_FUZZ
+# (clang): the libFuzzer executables fuzz_scene and fuzz_request, run by
+# `deploy/setup.sh fuzz` (FUZZ_SECONDS each, default 60).
+if(TARGET granlab_server_lib)
+  set(FUZZ_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
+  foreach(t scene request)
+    if(GRANLAB_FUZZ)
+      add_executable(fuzz_${t} ${FUZZ_DIR}/fuzz_${t}.cc)
+      target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+    else()
+      add_executable(fuzz_${t} ${FUZZ_DIR}/fuzz_${t}.cc ${FUZZ_DIR}/replay_main.cc)
+      add_test(NAME fuzz.replay.${t} COMMAND fuzz_${t} ${FUZZ_DIR}/corpus/${t})
+    endif()
+  endforeach()
+  target_link_libraries(fuzz_scene PRIVATE granlab_core)
+  target_link_libraries(fuzz_request PRIVATE granlab_server_lib)
+endif()
