@@ -249,8 +249,8 @@ struct Shared {
 };
 
 struct ClientStats {
-  Lat submit, get_sweep, list_jobs, get_table;
-  int64_t sweeps = 0, jobs = 0, known = 0, errors = 0;
+  Lat submit, get_sweep, list_jobs, get_table, watch;
+  int64_t sweeps = 0, jobs = 0, known = 0, errors = 0, watch_refused = 0;
 };
 
 void client_loop(const std::string& addr, int id, Shared& sh, ClientStats& st) {
@@ -314,6 +314,27 @@ void client_loop(const std::string& addr, int id, Shared& sh, ClientStats& st) {
       auto s = stub->GetTable(&c, q, &r);
       if (s.ok()) st.get_table.add(t0);
       else ++st.errors, sh.error("GetTable", s);
+    }
+    {
+      // Watch: time to the first event, then hang up. Past the server's
+      // --max-watches the stream is refused (RESOURCE_EXHAUSTED): counted,
+      // not an error; that is the server's admission control.
+      grpc::ClientContext c;
+      deadline(c);
+      pb::WatchRequest q;
+      q.set_sweep_id(rs.sweep_id());
+      auto t0 = Clock::now();
+      auto reader = stub->Watch(&c, q);
+      pb::WatchEvent ev;
+      if (reader->Read(&ev)) {
+        st.watch.add(t0);
+        c.TryCancel();
+        (void)reader->Finish();
+      } else {
+        auto s = reader->Finish();
+        if (s.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) ++st.watch_refused;
+        else ++st.errors, sh.error("Watch", s);
+      }
     }
   }
 }
@@ -606,7 +627,7 @@ int run(const Options& opt) {
   ClientStats c;
   for (auto& x : cs) {
     c.submit.merge(x.submit), c.get_sweep.merge(x.get_sweep), c.list_jobs.merge(x.list_jobs);
-    c.get_table.merge(x.get_table);
+    c.get_table.merge(x.get_table), c.watch.merge(x.watch), c.watch_refused += x.watch_refused;
     c.sweeps += x.sweeps, c.jobs += x.jobs, c.known += x.known, c.errors += x.errors;
   }
   WorkerStats w;
@@ -658,6 +679,9 @@ int run(const Options& opt) {
   kv("list_jobs_p99_ms", c.list_jobs.pct(0.99));
   kv("get_table_p50_ms", c.get_table.pct(0.50));
   kv("get_table_p99_ms", c.get_table.pct(0.99));
+  kv("watch_first_event_p50_ms", c.watch.pct(0.50));
+  kv("watch_first_event_p99_ms", c.watch.pct(0.99));
+  kv("watches_refused", c.watch_refused);
   kv("lease_p50_ms", w.lease.pct(0.50));
   kv("lease_p99_ms", w.lease.pct(0.99));
   kv("report_p50_ms", w.report.pct(0.50));

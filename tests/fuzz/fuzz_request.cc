@@ -13,6 +13,8 @@
 #include <cstdlib>
 #include <string_view>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "core/scene.h"
 #include "granlab.pb.h"
 #include "server/records.h"
@@ -28,6 +30,12 @@ void check_rejection(const granlab::Status& s, const char* what) {
 }
 
 }  // namespace
+
+// Protobuf logs every invalid UTF-8 string it parses; quiet, to keep the run fast.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
