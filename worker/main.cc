@@ -3,6 +3,7 @@
 // jobs from granlab-server (worker/serve.h; absent with GRANLAB_CORE_ONLY).
 #include <CLI/CLI.hpp>
 
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +14,7 @@
 
 #include "core/protocol.h"
 #include "core/records_json.h"
+#include "core/snapshot_json.h"
 #ifdef GRANLAB_WITH_SERVE
 #include "serve.h"
 #endif
@@ -56,7 +58,11 @@ class RunObserver : public ProtocolObserver {
                  j.phi_min_deg ? (fmt(*j.phi_min_deg) + " deg").c_str() : j.phi_min_reason.c_str(),
                  static_cast<long long>(j.states), elapsed());
   }
+  void on_snapshot(const SnapshotRecord& s) override {
+    if (json_ && snapshots_) std::cout << to_json(s).dump() << "\n" << std::flush;
+  }
   bool should_stop() override { return stop_after_ > 0 && states_ >= stop_after_; }
+  bool snapshots_ = true;
 
  private:
   static std::string fmt(double v) {
@@ -84,7 +90,7 @@ class RunObserver : public ProtocolObserver {
 };
 
 int run_scene(const std::string& path, bool json, const std::string& checkpoint_out, const std::string& resume_in,
-              std::int64_t stop_after) {
+              std::int64_t stop_after, bool snapshots) {
   auto scene = Scene::load_file(path);
   if (!scene.ok()) {
     std::cerr << "granlab-worker: " << scene.status().message() << "\n";
@@ -112,6 +118,7 @@ int run_scene(const std::string& path, bool json, const std::string& checkpoint_
   std::fprintf(stderr, "granlab-worker: %zu grains, dt %.4g s, pipeline %s\n",
                sys.scene().clumps() ? sys.state().b.size() : sys.state().p.size(), sys.dt(), sys.pipeline().c_str());
   RunObserver obs(*scene, json, stop_after);
+  obs.snapshots_ = snapshots;
   const Status st = proto->run(obs);
   std::fprintf(stderr, "\n");
   if (!checkpoint_out.empty()) {
@@ -137,10 +144,12 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   auto* run = app.add_subcommand("run", "run one scene file standalone; progress on stderr");
   std::string scene_path, ckpt, resume;
-  bool json = false;
+  bool json = false, no_snapshots = false;
   std::int64_t stop_after = 0;
   run->add_option("scene", scene_path, "scene JSON file (see `granlab-worker fields`)")->required();
-  run->add_flag("--json", json, "print one JSON object per state, cycle and job on stdout");
+  run->add_flag("--json", json, "print one JSON object per state, cycle, snapshot and job on stdout");
+  run->add_flag("--no-snapshots", no_snapshots,
+                "with --json: leave out the snapshot rows (positions and contact forces, for `granlab plot packing`)");
   run->add_option("--checkpoint", ckpt, "write a checkpoint to this file when the run stops or ends");
   run->add_option("--resume", resume, "resume from this checkpoint (same scene file)");
   run->add_option("--stop-after-states", stop_after, "stop after this many states (with --checkpoint: resumable)");
@@ -152,7 +161,13 @@ int main(int argc, char** argv) {
   if (const char* e = std::getenv("GRANLAB_TOKEN"); e && *e) so.token = e;
   serve->add_option("--server", so.server, "granlab-server address host:port (env GRANLAB_SERVER)")
       ->capture_default_str();
-  serve->add_option("--token", so.token, "worker token (default: env GRANLAB_TOKEN); sent as authorization: Bearer");
+  auto* token_opt =
+      serve->add_option("--token", so.token, "worker token (default: env GRANLAB_TOKEN); sent as authorization: Bearer");
+  std::string token_file;
+  if (const char* e = std::getenv("GRANLAB_TOKEN_FILE"); e && *e) token_file = e;
+  serve->add_option("--token-file", token_file,
+                    "read the worker token from this file (env GRANLAB_TOKEN_FILE); keeps it out of `ps` and the "
+                    "environment; --token wins over it, it wins over GRANLAB_TOKEN");
   serve->add_flag("--tls", so.tls, "connect with TLS (system CA roots unless --ca-cert)");
   serve->add_option("--ca-cert", so.ca_cert, "PEM file of the CA that signed the server certificate (implies --tls)")
       ->check(CLI::ExistingFile);
@@ -176,7 +191,23 @@ int main(int argc, char** argv) {
     return 0;
   }
 #ifdef GRANLAB_WITH_SERVE
-  if (*serve) return granlab::serve::run_serve(so);
+  if (*serve) {
+    if (!token_file.empty() && token_opt->count() == 0) {
+      std::ifstream in(token_file);
+      std::stringstream ss;
+      if (in) ss << in.rdbuf();
+      std::string tok = ss.str();
+      while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.back()))) tok.pop_back();
+      while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.front()))) tok.erase(0, 1);
+      if (!in || tok.empty() || tok.find_first_of(" \t\r\n") != std::string::npos) {
+        std::cerr << "granlab-worker: --token-file '" << token_file
+                  << "': cannot read one token from it (missing, unreadable, empty or several words)\n";
+        return 2;
+      }
+      so.token = tok;
+    }
+    return granlab::serve::run_serve(so);
+  }
 #endif
-  return run_scene(scene_path, json, ckpt, resume, stop_after);
+  return run_scene(scene_path, json, ckpt, resume, stop_after, !no_snapshots);
 }

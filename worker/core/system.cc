@@ -6,7 +6,9 @@
 #include <cstring>
 #include <sstream>
 
+#include "core/clump_contacts.h"
 #include "core/deposition.h"
+#include "core/measure.h"
 #include "core/radii.h"
 #include "core/restitution.h"
 #include "core/serial.h"
@@ -28,6 +30,13 @@ unsigned force_entry(State& s, const ForceCtx& c) {
 }
 
 unsigned (*pick_forces(Features f))(State&, const ForceCtx&) {
+  // Clumps always rotate (SPEC §1): weighted kernels exist only with rotation.
+  constexpr Features w100{true, false, false, true}, w110{true, true, false, true}, w101{true, false, true, true},
+      w111{true, true, true, true};
+  if (f == w100) return &force_entry<w100>;
+  if (f == w110) return &force_entry<w110>;
+  if (f == w101) return &force_entry<w101>;
+  if (f == w111) return &force_entry<w111>;
   constexpr Features k000{false, false, false}, k100{true, false, false}, k010{false, true, false},
       k110{true, true, false}, k001{false, false, true}, k101{true, false, true}, k011{false, true, true},
       k111{true, true, true};
@@ -83,8 +92,8 @@ Result<System> System::build(const Scene& scene) {
   Rng rng(static_cast<std::uint64_t>(scene.seed));
   const double rmax = scene.r_max();
   // Clumps are deposited as their circumscribed disks (geometric deposition
-  // of non-convex bodies is out of scope); the first compression closes the
-  // extra space. bf = circumscribed radius / member-disk radius.
+  // of non-convex bodies is out of scope) and then closed up to the onset of
+  // load (close_clump_voids). bf = circumscribed radius / member-disk radius.
   const double bf = scene.clumps() ? 1.0 + 2.0 * scene.angularity / std::sqrt(3.0) : 1.0;
   DepositionInput in;
   in.width = scene.width_rmax * rmax;
@@ -127,7 +136,74 @@ Result<System> System::build(const Scene& scene) {
     if (scene.clumps()) g.theta = rng.uniform(0.0, 2.0 * kPi);
     lay.grains.push_back(g);
   }
-  return from_layout(scene, lay);
+  Result<System> sys = from_layout(scene, lay);
+  if (!sys.ok() || !scene.clumps()) return sys;
+  if (Status st = sys->close_clump_voids(); !st.ok()) return st;
+  return sys;
+}
+
+// Circumscribed disks leave space the clumps' real shapes do not fill (at
+// beta = 0.9 the clumps' porosity is near 0.5, and eps_max = 0.15 of the
+// protocol would end before any load). The sample is closed before the
+// protocol starts: affine strain steps (0.5% of the height while the pistons
+// carry nothing, 0.1% once they do), each followed by a quick-min relaxation
+// (quench(); no damping model needed), until both pistons carry sigma_unload,
+// the stress every later cycle starts from. A packing at the mere onset of
+// load is not enough: it is fragile, and the first relaxation of the protocol
+// un-jams it into a gas (seen at beta = 0.9). The protocol's eps = 0 is that
+// state, as for disks it is the deposited one; the clock and step count
+// restart at zero.
+Status System::close_clump_voids() {
+  // The quick-min of quench() stops bodies; at the end all are at rest.
+  struct AtRest {
+    System& s;
+    ~AtRest() {
+      for (std::size_t b = 0; b < s.s_.nb_sample; ++b) s.s_.b.vx[b] = s.s_.b.vy[b] = s.s_.b.omega[b] = 0.0;
+      clumps_scatter(s.s_, 0, s.s_.nb_sample, false);
+      s.refresh_forces();
+    }
+  } at_rest{*this};
+  const double target = scene_.sigma_unload_mpa * 1e6 * width_ * 2.0 * scene_.r_av;  // N (stress x W t)
+  double closed = 0.0;  // strain applied so far
+  while (closed < 0.6) {  // far beyond any void a deposit of circumscribed disks leaves
+    for (int q = 0; q < 100; ++q) {
+      if (Status st = run(20); !st.ok()) return st;
+      quench();
+    }
+    const double f = std::min(-piston_force(0), piston_force(1));
+    if (f >= target) {
+      s_.time = 0;
+      s_.steps = 0;
+      return Status::Ok();
+    }
+    const double step = f > 1e-3 * target ? 0.001 : 0.005;
+    double fb = 0, ft = 0;
+    sample_height(*this, &fb, &ft);
+    strain_y(step, 0.5 * (fb + ft));
+    closed += step;
+  }
+  return Status::Numerical("clumps: the deposit carries no load after closing it by 60% of its height (angularity " +
+                           std::to_string(scene_.angularity) + ")");
+}
+
+// Quick-min: a body moving against its force (or turning against its
+// torque) is stopped; the others keep going downhill. A minimiser that needs
+// no damping model and leaves the contact law alone.
+void System::quench() {
+  if (scene_.clumps()) {
+    BodyArrays& B = s_.b;
+    for (std::size_t b = 0; b < s_.nb_sample; ++b) {
+      if (B.vx[b] * B.fx[b] + B.vy[b] * B.fy[b] < 0.0) B.vx[b] = B.vy[b] = 0.0;
+      if (B.omega[b] * B.torque[b] < 0.0) B.omega[b] = 0.0;
+    }
+    clumps_scatter(s_, 0, s_.nb_sample, false);
+  } else {
+    ParticleArrays& p = s_.p;
+    for (std::size_t i = 0; i < s_.n_sample; ++i) {
+      if (p.vx[i] * p.fx[i] + p.vy[i] * p.fy[i] < 0.0) p.vx[i] = p.vy[i] = 0.0;
+      if (feat_.rotation && p.omega[i] * p.torque[i] < 0.0) p.omega[i] = 0.0;
+    }
+  }
 }
 
 Result<System> System::from_layout(const Scene& scene, const Layout& layout) {
@@ -249,6 +325,7 @@ Status System::compose() {
   feat_.rotation = sc.rotating();
   feat_.tangential = sc.mu > 0.0;
   feat_.tsuji = sc.damping == Damping::kRestitution;
+  feat_.weighted = sc.clumps();
   force_fn_ = pick_forces(feat_);
   body_damping_ = sc.damping == Damping::kCundall   ? BodyDamping::kCundall
                   : sc.damping == Damping::kViscous ? BodyDamping::kViscous
@@ -309,6 +386,7 @@ void System::size_dt(double overlap_ratio) {
 
 void System::rebuild() {
   rebuild_pairs(s_, plp_);
+  if (feat_.weighted) group_clump_pairs(s_);
   if (feat_.tsuji) {
     // eta = c(e) sqrt(m_eff k_n sqrt(R_eff)), m_eff from the bodies' inverse masses.
     s_.eta.resize(s_.pairs.size());
@@ -327,6 +405,7 @@ unsigned System::compute_forces() {
   std::fill(p.fx.begin(), p.fx.end(), 0.0);
   std::fill(p.fy.begin(), p.fy.end(), 0.0);
   if (feat_.rotation) std::fill(p.torque.begin(), p.torque.end(), 0.0);
+  if (feat_.weighted) clump_contact_weights(s_, width_, s_.pair_w);
   const unsigned flags = force_fn_(s_, fctx_);
   if (scene_.clumps()) clumps_gather(s_);
   return flags;
@@ -540,8 +619,11 @@ double System::elastic_energy() const {
     const double d = std::sqrt(dx * dx + dy * dy);
     const double xi = pr.sumr - d;
     if (xi <= 0.0) continue;
-    e += hertz_energy(pr.sqrt_reff, xi, scene_.kn);
-    if (feat_.tangential) e += spring_energy(std::sqrt(xi) * pr.sqrt_reff, s_.history[k], scene_.ks);
+    // Clumps: the weights of the last force evaluation (the energy of a
+    // physical contact is counted once, like its force).
+    const double wk = feat_.weighted ? s_.pair_w[k] : 1.0;
+    e += wk * hertz_energy(pr.sqrt_reff, xi, scene_.kn);
+    if (feat_.tangential) e += wk * spring_energy(std::sqrt(xi) * pr.sqrt_reff, s_.history[k], scene_.ks);
   }
   return e;
 }
@@ -577,17 +659,19 @@ System::ForceBalance System::force_balance() const {
   } else {
     for (std::size_t i = 0; i < s_.n_sample; ++i, ++nb) net += std::hypot(p.fx[i], p.fy[i]);
   }
-  double fc = 0;
-  std::int64_t nc = 0;
-  for (const Pair& pr : s_.pairs) {
+  // Mean over physical contacts: a clump's member contacts count by weight.
+  double fc = 0, nc = 0;
+  for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
+    const Pair& pr = s_.pairs[k];
     const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
     const double xi = pr.sumr - std::sqrt(dx * dx + dy * dy);
     if (xi <= 0) continue;
-    fc += std::sqrt(xi) * pr.sqrt_reff * scene_.kn * xi;
-    ++nc;
+    const double wk = feat_.weighted ? s_.pair_w[k] : 1.0;
+    fc += wk * std::sqrt(xi) * pr.sqrt_reff * scene_.kn * xi;
+    nc += wk;
   }
   fb.mean_net = nb ? net / static_cast<double>(nb) : 0.0;
-  fb.mean_contact = nc ? fc / static_cast<double>(nc) : 0.0;
+  fb.mean_contact = nc > 0 ? fc / nc : 0.0;
   return fb;
 }
 
@@ -602,6 +686,7 @@ std::string System::pipeline() const {
   std::ostringstream o;
   o << "bodies=" << (scene_.clumps() ? "clumps" : "disks") << " forces<rotation=" << feat_.rotation
     << ",tangential=" << feat_.tangential << ",damping=" << (feat_.tsuji ? "tsuji" : "study_gamma")
+    << (feat_.weighted ? ",member_weights=1" : "")
     << "> integrate<rotation=" << feat_.rotation << ",body_damping=" << damping_name(body_damping_) << ">";
   return o.str();
 }
@@ -702,6 +787,7 @@ Status System::restore(std::string_view bytes) {
   if (!consistent) return Status::InvalidArgument("checkpoint: inconsistent state arrays");
   s_ = std::move(s);
   index_rows(s_);
+  if (feat_.weighted) group_clump_pairs(s_);
   size_dt(dto);
   dt_ = dt;
   fctx_.dt = ictx_.dt = dt_;
