@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "granlab.grpc.pb.h"
+#include "server/sqlite.h"
 #include "server/tables.h"
 
 namespace granlab::server {
@@ -31,6 +32,16 @@ grpc::Status to_grpc(const Status& s) {
     case granlab::StatusCode::kInvalidArgument: return {StatusCode::INVALID_ARGUMENT, s.message()};
     case granlab::StatusCode::kFailedPrecondition: return {StatusCode::FAILED_PRECONDITION, s.message()};
     default:
+      // A busy or full store is the server's passing condition, not a bug:
+      // the client may retry (workers do, with backoff, keeping their rows).
+      if (is_store_busy(s)) {
+        spdlog::warn("{}", s.message());
+        return {StatusCode::UNAVAILABLE, s.message()};
+      }
+      if (is_store_full(s)) {
+        spdlog::warn("{}", s.message());
+        return {StatusCode::RESOURCE_EXHAUSTED, s.message()};
+      }
       spdlog::error("internal error: {}", s.ToString());
       return {StatusCode::INTERNAL, s.ToString()};
   }
@@ -97,6 +108,38 @@ std::string read_file(const std::string& path, Status& err) {
   return ss.str();
 }
 
+// gRPC answers a request whose bytes do not parse as the method's message
+// (truncated, garbage, invalid UTF-8 in a string field) with INTERNAL and an
+// empty message (proto3 has no required fields to name), or "No payload".
+// Found by the hostile-input tests; principle 5 wants INVALID_ARGUMENT.
+// Every INTERNAL of our own handlers carries a message, so the rewrite only
+// ever touches gRPC's own parse failures.
+class ParseErrorInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit ParseErrorInterceptor(std::string method) : method_(std::move(method)) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* m) override {
+    if (m->QueryInterceptionHookPoint(grpc::experimental::InterceptionHookPoints::PRE_SEND_STATUS)) {
+      const grpc::Status s = m->GetSendStatus();
+      if (s.error_code() == StatusCode::INTERNAL && (s.error_message().empty() || s.error_message() == "No payload")) {
+        spdlog::warn("{}: a request that is not a valid protobuf message; answered INVALID_ARGUMENT", method_);
+        m->ModifySendStatus(invalid("request: the bytes are not a valid message for " + method_ +
+                                    " (truncated, garbage, or a string field that is not UTF-8); nothing was done"));
+      }
+    }
+    m->Proceed();
+  }
+
+ private:
+  std::string method_;
+};
+
+class ParseErrorInterceptorFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  grpc::experimental::Interceptor* CreateServerInterceptor(grpc::experimental::ServerRpcInfo* info) override {
+    return new ParseErrorInterceptor(info->method() ? info->method() : "?");
+  }
+};
+
 }  // namespace
 
 // Shared by both services: the store, the queue, auth and shutdown state.
@@ -108,6 +151,7 @@ struct Core {
   std::mutex stop_mu;
   std::condition_variable stop_cv;
   bool stopping = false;
+  std::atomic<int> watch_streams{0};
 
   Core(Store& s, ServerOptions o, bool req) : store(s), opt(std::move(o)), tokens_required(req), queue(s, opt.queue) {}
 
@@ -118,6 +162,12 @@ struct Core {
     auto it = md.find("authorization");
     std::string header;
     if (it != md.end()) header.assign(it->second.data(), it->second.size());
+    if (spdlog::should_log(spdlog::level::trace)) {
+      // Metadata keys and sizes only: a value may be a credential.
+      std::string keys;
+      for (const auto& [k, v] : md) keys += fmt::format(" {}({} bytes)", std::string_view(k.data(), k.size()), v.size());
+      spdlog::trace("rpc from {}: metadata{}", ctx->peer(), keys);
+    }
     auto tok = bearer_token(header);
     if (!tok.ok()) return {StatusCode::UNAUTHENTICATED, tok.status().message()};
     if (tok->empty()) {
@@ -137,6 +187,7 @@ struct Core {
       return {StatusCode::UNAUTHENTICATED, "unknown or revoked token"};
     }
     out = **id;
+    spdlog::debug("rpc from {}: token of '{}' ({})", ctx->peer(), out.name, role_name(out.role));
     return grpc::Status::OK;
   }
 
@@ -307,6 +358,18 @@ class GranlabService final : public v1::Granlab::Service {
     if (auto s = c_.user(ctx, who); !s.ok()) return s;
     SweepRow sweep;
     if (auto s = c_.visible_sweep(who, req->sweep_id(), sweep); !s.ok()) return s;
+    // Admission: a bounded number of streams; the extra one is refused, not queued.
+    struct Slot {
+      std::atomic<int>& n;
+      ~Slot() { --n; }
+    } slot{c_.watch_streams};
+    if (const int n = ++c_.watch_streams; n > c_.opt.max_watch_streams) {
+      spdlog::warn("watch of sweep {} by {} refused: {} streams open (--max-watches {})", req->sweep_id(), who.name,
+                   n - 1, c_.opt.max_watch_streams);
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "the server already serves " + std::to_string(c_.opt.max_watch_streams) +
+                  " watch streams (--max-watches); retry later, or poll GetSweep"};
+    }
     std::int64_t seen = 0;
     bool first = true;
     for (;;) {
@@ -430,6 +493,9 @@ class WorkerService final : public v1::Worker::Service {
     else if (req->kind() == v1::ReportRequest::CYCLE) kind = ReportKind::kCycle;
     else if (req->kind() == v1::ReportRequest::SNAPSHOT) kind = ReportKind::kSnapshot;
     else return invalid("kind = " + std::to_string(req->kind()) + ": must be STATE, CYCLE or SNAPSHOT");
+    spdlog::trace("report job {} {} {} ({} bytes) by '{}'", req->job_id(),
+                  kind == ReportKind::kState ? "state" : kind == ReportKind::kCycle ? "cycle" : "snapshot",
+                  req->index(), req->json().size(), who.name);
     return to_grpc(c_.queue.report(req->job_id(), req->lease_id(), kind, req->index(), req->json()));
   }
 
@@ -486,12 +552,14 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
     return Status::InvalidArgument("--tls-cert and --tls-key: give both or neither");
   auto required = check_listen_policy(opt.listen, tls, opt.auth);
   if (!required.ok()) return required.status();
-  if (opt.queue.lease_seconds < 3 || opt.queue.lease_seconds > 86400)
+  if (opt.queue.lease_seconds < 1 || opt.queue.lease_seconds > 86400)
     return Status::InvalidArgument("--lease-seconds = " + std::to_string(opt.queue.lease_seconds) +
-                                   ": must be in [3, 86400]");
+                                   ": must be in [1, 86400]");
   if (opt.queue.max_attempts < 1 || opt.queue.max_attempts > 1000)
     return Status::InvalidArgument("--max-attempts = " + std::to_string(opt.queue.max_attempts) +
                                    ": must be in [1, 1000]");
+  if (opt.max_watch_streams < 1)
+    return Status::InvalidArgument("--max-watches = " + std::to_string(opt.max_watch_streams) + ": must be >= 1");
   if (opt.limits.max_jobs < 1)
     return Status::InvalidArgument("--max-jobs-per-sweep = " + std::to_string(opt.limits.max_jobs) + ": must be >= 1");
 
@@ -519,6 +587,11 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   b.AddListeningPort(opt.listen, creds, &impl->port);
   if (tls && opt.local_plaintext_port)
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &impl->local_port);
+  {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    interceptors.push_back(std::make_unique<ParseErrorInterceptorFactory>());
+    b.experimental().SetInterceptorCreators(std::move(interceptors));
+  }
   b.RegisterService(impl->user_svc.get());
   b.RegisterService(impl->worker_svc.get());
   // Checkpoints may be up to max_checkpoint_bytes; leave room for the framing.

@@ -29,6 +29,35 @@ if(TARGET granlab_server_lib)
     GRANLAB_CLI_BIN="$<TARGET_FILE:granlab>")
   add_dependencies(server_tests granlab-server granlab-worker granlab)
   gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # Fault tests at length (tests/server/test_faults_*.cc, FaultsLong.DISABLED_*):
+  # label `long`; they run only with GRANLAB_LONG=1 in the environment
+  # (`GRANLAB_LONG=1 ctest -L long`), else they report SKIPPED at once.
+  foreach(t WorkersSigkilledMidJob100Trials ServerSigkilledMidSweep25Trials)
+    add_test(NAME long.faults.${t}
+             COMMAND server_tests --gtest_also_run_disabled_tests --gtest_filter=FaultsLong.DISABLED_${t})
+    set_tests_properties(long.faults.${t} PROPERTIES LABELS long TIMEOUT 3600
+                         SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  endforeach()
+endif()
+
+# Fuzzing (tests/fuzz): the scene parser and the server's request validation.
+# Default build: each target's LLVMFuzzerTestOneInput replays the regression
+# corpus tests/fuzz/corpus/<target> (ctest fuzz.replay.*). With GRANLAB_FUZZ
+# (clang): the libFuzzer executables fuzz_scene and fuzz_request, run by
+# `deploy/setup.sh fuzz` (FUZZ_SECONDS each, default 60).
+if(TARGET granlab_server_lib)
+  set(FUZZ_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
+  foreach(t scene request)
+    if(GRANLAB_FUZZ)
+      add_executable(fuzz_${t} ${FUZZ_DIR}/fuzz_${t}.cc)
+      target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+    else()
+      add_executable(fuzz_${t} ${FUZZ_DIR}/fuzz_${t}.cc ${FUZZ_DIR}/replay_main.cc)
+      add_test(NAME fuzz.replay.${t} COMMAND fuzz_${t} ${FUZZ_DIR}/corpus/${t})
+    endif()
+  endforeach()
+  target_link_libraries(fuzz_scene PRIVATE granlab_core)
+  target_link_libraries(fuzz_request PRIVATE granlab_server_lib)
 endif()
 
 # Deployment files (deploy/): offline checks of the systemd units and the
