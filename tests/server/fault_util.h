@@ -283,14 +283,15 @@ inline std::unique_ptr<v1::Granlab::Stub> user_stub(const std::string& address) 
 }
 
 // A sweep of `seeds` jobs of the tiny scene with `cycles` cycles.
-inline v1::SubmitSweepRequest tiny_sweep(const std::string& name, int seeds, int cycles, int first_seed = 1) {
+inline v1::SubmitSweepRequest tiny_sweep(const std::string& name, int seeds, int cycles, int first_seed = 1,
+                                         const std::string& base_scene = tiny_scene()) {
   v1::SubmitSweepRequest req;
   auto* spec = req.mutable_spec();
   spec->set_name(name);
   spec->set_seeds(seeds);
   spec->set_first_seed(first_seed);
   spec->set_cycles(cycles);
-  spec->set_base_scene_json(tiny_scene());
+  spec->set_base_scene_json(base_scene);
   return req;
 }
 

@@ -166,7 +166,9 @@ TEST(FaultsStore, AFullDiskIsRefusedCleanlyAndTheWorkerWaitsWithItsRows) {
 
   ASSERT_TRUE(wait_done(db, 90)) << worker.log();
   EXPECT_TRUE(worker_hit) << "the worker never met the full disk:\n" << worker.log();
-  if (worker_hit) EXPECT_NE(worker.log().find("delivered after"), std::string::npos) << worker.log();
+  if (worker_hit) {
+    EXPECT_NE(worker.log().find("delivered after"), std::string::npos) << worker.log();
+  }
   const auto rows = expect_job_matches_reference(dir, db, 1);
   EXPECT_EQ(sql_one(db, "PRAGMA integrity_check"), "ok");
   EXPECT_EQ(sql_one(db, "SELECT COUNT(*) FROM sweeps"), "1");
