@@ -235,8 +235,13 @@ grep -h "job $VICTIM: leased" "$LOG"/w-"$J2"_*.out | sed 's/^/    /'
 grep -q "job $VICTIM: leased .*resuming at state $CKPT\$" "$LOG"/w-"$J2"_*.out || die "job $VICTIM was not resumed at state $CKPT"
 read -r RESUMED FROM < <(sql "select json_extract(profile_json, '\$.resumed'), json_extract(profile_json, '\$.resumed_from_index')
                               from jobs where id = ?" "$VICTIM" | tr '|' ' ')
-[ "$RESUMED" = 1 ] && [ "$FROM" = "$CKPT" ] || die "job $VICTIM profile: resumed=$RESUMED from $FROM, expected from $CKPT"
-say "job $VICTIM resumed from state $CKPT (profile: resumed_from_index $FROM), attempts $(sql "select attempts from jobs where id = ?" "$VICTIM")"
+# The profile names the job's last resumption: the scancel checkpoint, or a
+# later one when the requeued task (scontrol requeue above) was the one
+# running the victim and stopped it again.
+LAST=$(grep -h "job $VICTIM: leased .*resuming at state" "$LOG"/w-"$J2"_*.out | sed 's/.*resuming at state //' | sort -n | tail -1)
+[ "$RESUMED" = 1 ] && [ "$FROM" = "$LAST" ] && [ "$FROM" -ge "$CKPT" ] ||
+  die "job $VICTIM profile: resumed=$RESUMED from $FROM, expected from its last resumption $LAST (>= $CKPT)"
+say "job $VICTIM resumed from state $CKPT after scancel (profile: last resumed_from_index $FROM), attempts $(sql "select attempts from jobs where id = ?" "$VICTIM")"
 
 # ---- the store: contiguous, no duplicates, equal to uninterrupted runs ----
 for id in $(sql "select id from jobs order by id"); do
