@@ -26,6 +26,15 @@ const char* job_state_name(JobState s) {
   return "queued";
 }
 
+namespace {
+// A retried report of a stored row is acknowledged (above each call); a new
+// row for a job that is no longer running is refused.
+Status no_more_reports(std::int64_t job_id, JobState status) {
+  return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
+                                    "; it takes no more reports");
+}
+}  // namespace
+
 std::optional<JobState> parse_job_state(std::string_view n) {
   for (JobState s : {JobState::kQueued, JobState::kRunning, JobState::kDone, JobState::kFailed, JobState::kCancelled})
     if (n == job_state_name(s)) return s;
@@ -648,9 +657,7 @@ Status Store::report_state(std::int64_t job_id, std::int64_t lease_id, const Sta
     GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, c.idx).step());
     if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
   }
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; it takes no more reports");
+  if (status != JobState::kRunning) return no_more_reports(job_id, status);
   const std::int64_t seq = next_seq();
   {
     GL_ASSIGN(Stmt st, db.prepare(
@@ -720,9 +727,7 @@ Status Store::report_cycle(std::int64_t job_id, std::int64_t lease_id, const Cyc
     GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, c.cycle).step());
     if (dup) return Status::Ok();
   }
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; it takes no more reports");
+  if (status != JobState::kRunning) return no_more_reports(job_id, status);
   const std::int64_t seq = next_seq();
   {
     GL_ASSIGN(Stmt st, db.prepare(
@@ -766,9 +771,7 @@ Status Store::report_snapshot(std::int64_t job_id, std::int64_t lease_id, const 
     GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, c.idx).step());
     if (dup) return Status::Ok();
   }
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; it takes no more reports");
+  if (status != JobState::kRunning) return no_more_reports(job_id, status);
   {
     GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
     GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());

@@ -147,14 +147,14 @@ Result<System> System::build(const Scene& scene) {
 // protocol would end before any load). The sample is closed before the
 // protocol starts: affine strain steps (0.5% of the height while the pistons
 // carry nothing, 0.1% once they do), each followed by a quick-min relaxation
-// (quench(); no damping model needed), until both pistons carry sigma_unload,
+// (quench_clumps(); no damping model needed), until both pistons carry sigma_unload,
 // the stress every later cycle starts from. A packing at the mere onset of
 // load is not enough: it is fragile, and the first relaxation of the protocol
 // un-jams it into a gas (seen at beta = 0.9). The protocol's eps = 0 is that
 // state, as for disks it is the deposited one; the clock and step count
 // restart at zero.
 Status System::close_clump_voids() {
-  // The quick-min of quench() stops bodies; at the end all are at rest.
+  // The quick-min of quench_clumps() stops bodies; at the end all are at rest.
   struct AtRest {
     System& s;
     ~AtRest() {
@@ -168,7 +168,7 @@ Status System::close_clump_voids() {
   while (closed < 0.6) {  // far beyond any void a deposit of circumscribed disks leaves
     for (int q = 0; q < 100; ++q) {
       if (Status st = run(20); !st.ok()) return st;
-      quench();
+      quench_clumps();
     }
     const double f = std::min(-piston_force(0), piston_force(1));
     if (f >= target) {
@@ -186,24 +186,16 @@ Status System::close_clump_voids() {
                            std::to_string(scene_.angularity) + ")");
 }
 
-// Quick-min: a body moving against its force (or turning against its
-// torque) is stopped; the others keep going downhill. A minimiser that needs
-// no damping model and leaves the contact law alone.
-void System::quench() {
-  if (scene_.clumps()) {
-    BodyArrays& B = s_.b;
-    for (std::size_t b = 0; b < s_.nb_sample; ++b) {
-      if (B.vx[b] * B.fx[b] + B.vy[b] * B.fy[b] < 0.0) B.vx[b] = B.vy[b] = 0.0;
-      if (B.omega[b] * B.torque[b] < 0.0) B.omega[b] = 0.0;
-    }
-    clumps_scatter(s_, 0, s_.nb_sample, false);
-  } else {
-    ParticleArrays& p = s_.p;
-    for (std::size_t i = 0; i < s_.n_sample; ++i) {
-      if (p.vx[i] * p.fx[i] + p.vy[i] * p.fy[i] < 0.0) p.vx[i] = p.vy[i] = 0.0;
-      if (feat_.rotation && p.omega[i] * p.torque[i] < 0.0) p.omega[i] = 0.0;
-    }
+// Quick-min on the sample clumps: a body moving against its force (or
+// turning against its torque) is stopped; the others keep going downhill. A
+// minimiser that needs no damping model and leaves the contact law alone.
+void System::quench_clumps() {
+  BodyArrays& B = s_.b;
+  for (std::size_t b = 0; b < s_.nb_sample; ++b) {
+    if (B.vx[b] * B.fx[b] + B.vy[b] * B.fy[b] < 0.0) B.vx[b] = B.vy[b] = 0.0;
+    if (B.omega[b] * B.torque[b] < 0.0) B.omega[b] = 0.0;
   }
+  clumps_scatter(s_, 0, s_.nb_sample, false);
 }
 
 Result<System> System::from_layout(const Scene& scene, const Layout& layout) {

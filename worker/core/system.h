@@ -114,7 +114,7 @@ class System {
   Status check_state(double e0, bool work_free) const;
   void size_dt(double overlap_ratio);
   Status close_clump_voids();
-  void quench();
+  void quench_clumps();
 
   Scene scene_;
   Features feat_;
