@@ -56,6 +56,9 @@ TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   // The long write transaction, from this process (not the server's).
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  // The worker reports every few ms: wait for the server's write in flight
+  // to finish rather than failing to take the lock (CI saw SQLITE_BUSY here).
+  sqlite3_busy_timeout(h, 10000);
   ASSERT_EQ(sqlite3_exec(h, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
   const auto locked_at = Clock::now();
   const std::string states_locked = sql_one(db, "SELECT COUNT(*) FROM states");
