@@ -22,6 +22,10 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 # for negative arguments; nothing here reads errno after math, and results
 # are unchanged (sqrt is correctly rounded either way).
 add_compile_options(-fno-math-errno)
+# `#pragma omp simd` marks loops whose iterations are independent (the force
+# loop's first pass); no OpenMP runtime, no threads. Contraction into FMA is
+# off so a kernel gives the same bits whichever ISA it was compiled for.
+add_compile_options(-fopenmp-simd -ffp-contract=off)
 # Rebuilds of several checkouts (worktrees, CI legs) reuse objects when ccache
 # is installed; without it nothing changes.
 find_program(GRANLAB_CCACHE ccache)

@@ -4,6 +4,16 @@ configure_file(version.cc.in ${CMAKE_CURRENT_BINARY_DIR}/version.cc @ONLY)
 add_library(granlab_core STATIC ${GRANLAB_CORE_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/version.cc)
 target_include_directories(granlab_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(granlab_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen OpenSSL::Crypto)
+# The force loop's first pass, vectorised for AVX-512 in its own translation
+# unit; chosen at run time only on CPUs that have it (core/forces_dispatch.cc).
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag("-march=x86-64-v4 -mprefer-vector-width=512" GRANLAB_CAN_AVX512)
+if(GRANLAB_CAN_AVX512 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set_source_files_properties(core/forces_avx512.cc PROPERTIES
+    COMPILE_OPTIONS "-march=x86-64-v4;-mprefer-vector-width=512")
+  set_source_files_properties(core/forces_avx512.cc core/forces_dispatch.cc PROPERTIES
+    COMPILE_DEFINITIONS GRANLAB_AVX512_KERNEL=1)
+endif()
 
 add_subdirectory(bench)
 

@@ -73,7 +73,9 @@ int main(int argc, char** argv) {
   app.add_option("--steps-small", steps_small, "timed steps per repeat, small size");
   app.add_option("--repeats", repeats, "timed repeats per case (median printed)")->check(CLI::PositiveNumber);
   app.add_option("--overlap", target, "mean overlap xi/(R_i+R_j) of the jammed packing");
-  app.add_option("--case", only, "run only these cases (default: all)");
+  std::vector<std::string> names;
+  for (const Case& c : all_cases()) names.push_back(c.name);
+  app.add_option("--case", only, "run only these cases (default: all)")->check(CLI::IsMember(names));
   app.add_option("--export-layout", export_layout,
                  "write the jammed layout of the first case run to this file (for the LAMMPS comparison)");
   app.add_option("--seed", seed, "deposition seed");

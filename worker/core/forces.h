@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "core/contact_kernel.h"
+#include "core/forces_args.h"
 #include "core/state.h"
 
 namespace granlab {
@@ -19,10 +20,6 @@ struct ForceCtx {
   double overlap_limit = 0;             // guard: xi/(R_i+R_j) the step is sized for
 };
 
-enum ForceFlags : unsigned {
-  kOverlapExceeded = 1u,
-  kCoincidentCentres = 2u,
-};
 
 template <Features F>
 unsigned compute_pair_forces(State& s, const ForceCtx& c) {
@@ -123,6 +120,88 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
     fy[i] += fyi;
     if constexpr (F.rotation) tq[i] += tqi;
   }
+  return flags;
+}
+
+constexpr unsigned kernel_bits(Features f) {
+  return (f.rotation ? kKernelRotation : 0u) | (f.tangential ? kKernelTangential : 0u) | (f.tsuji ? kKernelTsuji : 0u) |
+         (f.weighted ? kKernelWeighted : 0u);
+}
+
+// Pass 2 of the two-pass kernel (forces_simd.h): adds the per-pair forces in
+// the order of compute_pair_forces above, so the sums are bitwise the same.
+template <Features F>
+void pair_forces_pass2(State& s, const double* __restrict ofx, const double* __restrict ofy,
+                       [[maybe_unused]] const double* __restrict oft) {
+  ParticleArrays& p = s.p;
+  double* __restrict fx = p.fx.data();
+  double* __restrict fy = p.fy.data();
+  [[maybe_unused]] const double* __restrict r = p.r.data();
+  [[maybe_unused]] double* __restrict tq = F.rotation ? p.torque.data() : nullptr;
+  const Pair* __restrict pairs = s.pairs.data();
+  const std::int32_t* __restrict row = s.row_start.data();
+  constexpr bool kTorque = F.rotation && F.tangential;
+  const std::size_t n = p.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t b = row[i], e = row[i + 1];
+    if (b == e) continue;
+    double fxi = 0, fyi = 0;
+    [[maybe_unused]] double tqi = 0;
+    [[maybe_unused]] const double ri = kTorque ? r[i] : 0.0;
+    for (std::int32_t k = b; k < e; ++k) {
+      const std::int32_t j = pairs[k].j;
+      fx[j] += ofx[k];
+      fy[j] += ofy[k];
+      fxi -= ofx[k];
+      fyi -= ofy[k];
+      if constexpr (kTorque) {
+        tqi += oft[k] * ri;
+        tq[j] += oft[k] * r[j];
+      }
+    }
+    fx[i] += fxi;
+    fy[i] += fyi;
+    if constexpr (kTorque) tq[i] += tqi;
+  }
+}
+
+// The two-pass kernel with an ISA-specific pass 1 (forces_args.h).
+template <Features F>
+unsigned compute_pair_forces_two_pass(State& s, const ForceCtx& c,
+                                      unsigned (*pass1)(unsigned, const PairKernelArgs&)) {
+  const std::size_t m = s.pairs.size();
+  constexpr bool kTorque = F.rotation && F.tangential;
+  if (s.pair_fx.size() < m) {
+    s.pair_fx.resize(m);
+    s.pair_fy.resize(m);
+    if (kTorque) s.pair_ft.resize(m);
+  }
+  const ParticleArrays& p = s.p;
+  PairKernelArgs a{};
+  a.x = p.x.data();
+  a.y = p.y.data();
+  a.vx = p.vx.data();
+  a.vy = p.vy.data();
+  a.r = p.r.data();
+  a.omega = F.rotation ? p.omega.data() : nullptr;
+  a.history = F.tangential ? s.history.data() : nullptr;
+  a.eta = F.tsuji ? s.eta.data() : nullptr;
+  a.pair_w = F.weighted ? s.pair_w.data() : nullptr;
+  a.pairs = s.pairs.data();
+  a.pair_count = m;
+  a.out_fx = s.pair_fx.data();
+  a.out_fy = s.pair_fy.data();
+  a.out_ft = kTorque ? s.pair_ft.data() : nullptr;
+  a.kn = c.cp.kn;
+  a.ks = c.cp.ks;
+  a.gamma_n = c.cp.gamma_n;
+  a.gamma_s = c.cp.gamma_s;
+  a.mu = c.cp.mu;
+  a.dt = c.dt;
+  a.tsuji_tangential_ratio = c.tsuji_tangential_ratio;
+  a.overlap_limit = c.overlap_limit;
+  const unsigned flags = pass1(kernel_bits(F), a);
+  pair_forces_pass2<F>(s, a.out_fx, a.out_fy, a.out_ft);
   return flags;
 }
 

@@ -16,6 +16,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/pair.h"
+
 namespace granlab {
 
 // The two axes that change the force loop's memory traffic are compile-time
@@ -44,16 +46,6 @@ struct BodyArrays {  // clumps only
   std::size_t size() const { return x.size(); }
 };
 
-// One neighbour pair (i < j), valid between list rebuilds. `shift` is the
-// periodic image offset added to x_j - x_i, fixed at build time because
-// positions are only wrapped at rebuilds.
-struct Pair {
-  std::int32_t i, j;
-  double shift;
-  double sumr;       // R_i + R_j
-  double sqrt_reff;  // sqrt(R_i R_j / (R_i + R_j))
-};
-
 struct State {
   ParticleArrays p;
   BodyArrays b;
@@ -69,6 +61,9 @@ struct State {
   // of each member contact at the last force evaluation.
   std::vector<std::int32_t> group_start, group_entry;
   std::vector<double> pair_w;
+  // Scratch of the force loop (forces.h): per-pair force on j and tangential
+  // force, overwritten every step, never part of a checkpoint.
+  std::vector<double> pair_fx, pair_fy, pair_ft;
 
   double piston_y[2] = {0, 0};   // cumulative displacement of bottom/top piston
   double piston_v[2] = {0, 0};   // piston velocities (continuous loading)

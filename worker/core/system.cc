@@ -28,26 +28,37 @@ template <Features F>
 unsigned force_entry(State& s, const ForceCtx& c) {
   return compute_pair_forces<F>(s, c);
 }
+template <Features F>
+unsigned force_entry_avx512(State& s, const ForceCtx& c) {
+  return compute_pair_forces_two_pass<F>(s, c, &pair_forces_pass1_avx512);
+}
 
-unsigned (*pick_forces(Features f))(State&, const ForceCtx&) {
+using ForceFn = unsigned (*)(State&, const ForceCtx&);
+
+template <Features F>
+ForceFn force_entry_for(ForceKernel k) {
+  return k == ForceKernel::kAvx512 ? &force_entry_avx512<F> : &force_entry<F>;
+}
+
+ForceFn pick_forces(Features f, ForceKernel k) {
   // Clumps always rotate (SPEC §1): weighted kernels exist only with rotation.
   constexpr Features w100{true, false, false, true}, w110{true, true, false, true}, w101{true, false, true, true},
       w111{true, true, true, true};
-  if (f == w100) return &force_entry<w100>;
-  if (f == w110) return &force_entry<w110>;
-  if (f == w101) return &force_entry<w101>;
-  if (f == w111) return &force_entry<w111>;
+  if (f == w100) return force_entry_for<w100>(k);
+  if (f == w110) return force_entry_for<w110>(k);
+  if (f == w101) return force_entry_for<w101>(k);
+  if (f == w111) return force_entry_for<w111>(k);
   constexpr Features k000{false, false, false}, k100{true, false, false}, k010{false, true, false},
       k110{true, true, false}, k001{false, false, true}, k101{true, false, true}, k011{false, true, true},
       k111{true, true, true};
-  if (f == k000) return &force_entry<k000>;
-  if (f == k100) return &force_entry<k100>;
-  if (f == k010) return &force_entry<k010>;
-  if (f == k110) return &force_entry<k110>;
-  if (f == k001) return &force_entry<k001>;
-  if (f == k101) return &force_entry<k101>;
-  if (f == k011) return &force_entry<k011>;
-  return &force_entry<k111>;
+  if (f == k000) return force_entry_for<k000>(k);
+  if (f == k100) return force_entry_for<k100>(k);
+  if (f == k010) return force_entry_for<k010>(k);
+  if (f == k110) return force_entry_for<k110>(k);
+  if (f == k001) return force_entry_for<k001>(k);
+  if (f == k101) return force_entry_for<k101>(k);
+  if (f == k011) return force_entry_for<k011>(k);
+  return force_entry_for<k111>(k);
 }
 
 template <bool kRot, BodyDamping D>
@@ -318,7 +329,8 @@ Status System::compose() {
   feat_.tangential = sc.mu > 0.0;
   feat_.tsuji = sc.damping == Damping::kRestitution;
   feat_.weighted = sc.clumps();
-  force_fn_ = pick_forces(feat_);
+  force_kernel_ = best_force_kernel();
+  force_fn_ = pick_forces(feat_, force_kernel_);
   body_damping_ = sc.damping == Damping::kCundall   ? BodyDamping::kCundall
                   : sc.damping == Damping::kViscous ? BodyDamping::kViscous
                                                     : BodyDamping::kNone;
@@ -674,11 +686,31 @@ double System::piston_force(int which) const {
   return f;
 }
 
+std::vector<ForceKernel> available_force_kernels() {
+  std::vector<ForceKernel> k{ForceKernel::kScalar};
+  if (avx512_kernel_usable()) k.push_back(ForceKernel::kAvx512);
+  return k;
+}
+
+ForceKernel best_force_kernel() { return available_force_kernels().back(); }
+
+const char* force_kernel_name(ForceKernel k) { return k == ForceKernel::kAvx512 ? "avx512" : "scalar"; }
+
+Status System::set_force_kernel(ForceKernel k) {
+  const auto avail = available_force_kernels();
+  if (std::find(avail.begin(), avail.end(), k) == avail.end())
+    return Status::FailedPrecondition(std::string("force kernel ") + force_kernel_name(k) +
+                                      " is not available on this CPU or in this build");
+  force_kernel_ = k;
+  force_fn_ = pick_forces(feat_, k);
+  return Status::Ok();
+}
+
 std::string System::pipeline() const {
   std::ostringstream o;
   o << "bodies=" << (scene_.clumps() ? "clumps" : "disks") << " forces<rotation=" << feat_.rotation
     << ",tangential=" << feat_.tangential << ",damping=" << (feat_.tsuji ? "tsuji" : "study_gamma")
-    << (feat_.weighted ? ",member_weights=1" : "")
+    << (feat_.weighted ? ",member_weights=1" : "") << ",kernel=" << force_kernel_name(force_kernel_)
     << "> integrate<rotation=" << feat_.rotation << ",body_damping=" << damping_name(body_damping_) << ">";
   return o.str();
 }

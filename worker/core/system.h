@@ -32,6 +32,14 @@ struct Layout {
   std::vector<GrainSpec> grains;
 };
 
+// Implementations of the pair-force loop, chosen once per System: the fused
+// scalar loop (any x86-64), or the two-pass loop whose first pass is
+// vectorised for AVX-512 (forces_simd.h). They compute the same bits.
+enum class ForceKernel { kScalar, kAvx512 };
+std::vector<ForceKernel> available_force_kernels();  // scalar first, best last
+ForceKernel best_force_kernel();
+const char* force_kernel_name(ForceKernel k);
+
 struct Profile {
   double neighbour_s = 0, forces_s = 0, integrate_s = 0, guards_s = 0;
   std::int64_t steps = 0, rebuilds = 0, retries = 0;
@@ -83,6 +91,9 @@ class System {
   const Scene& scene() const { return scene_; }
   Features features() const { return feat_; }
   std::string pipeline() const;
+  // The force kernel (best available by default; all give the same bits).
+  ForceKernel force_kernel() const { return force_kernel_; }
+  Status set_force_kernel(ForceKernel k);
   double dt() const { return dt_; }
   double contact_period() const { return t_c_; }
   double width() const { return width_; }
@@ -127,6 +138,7 @@ class System {
   IntegrateCtx ictx_;
   PairListParams plp_;
   BodyDamping body_damping_ = BodyDamping::kNone;
+  ForceKernel force_kernel_ = ForceKernel::kScalar;
   unsigned (*force_fn_)(State&, const ForceCtx&) = nullptr;
   void (*kick_drift_fn_)(State&, const IntegrateCtx&, double) = nullptr;
   void (*kick_fn_)(State&, const IntegrateCtx&) = nullptr;

@@ -1,0 +1,42 @@
+// What the ISA-specific force pass sees: raw pointers and scalars only (see
+// forces_simd.h for why), and the scene's Features as bits.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "core/pair.h"
+
+namespace granlab {
+
+enum ForceFlags : unsigned {
+  kOverlapExceeded = 1u,
+  kCoincidentCentres = 2u,
+};
+
+enum KernelBits : unsigned {
+  kKernelRotation = 1u,
+  kKernelTangential = 2u,
+  kKernelTsuji = 4u,
+  kKernelWeighted = 8u,
+};
+
+struct PairKernelArgs {
+  const double *x, *y, *vx, *vy, *r, *omega;  // omega: rotation only
+  double* history;                            // tangential only
+  const double *eta, *pair_w;                 // tsuji / weighted only
+  const Pair* pairs;
+  std::size_t pair_count;
+  double* out_fx;  // per pair: force on j
+  double* out_fy;
+  double* out_ft;  // per pair: tangential force f (rotation with tangential only)
+  double kn, ks, gamma_n, gamma_s, mu, dt, tsuji_tangential_ratio, overlap_limit;
+};
+
+// Pass 1 compiled for x86-64-v4 with 512-bit vectors (forces_avx512.cc).
+// Only call it when avx512_kernel_usable() is true. Returns ForceFlags.
+unsigned pair_forces_pass1_avx512(unsigned bits, const PairKernelArgs& a);
+// Built into this binary and supported by this CPU and OS.
+bool avx512_kernel_usable();
+
+}  // namespace granlab
