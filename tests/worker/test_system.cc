@@ -44,8 +44,8 @@ TEST(Composition, NonRotatingDisksHaveNoAngularState) {
   EXPECT_TRUE(sys.state().p.torque.empty());
   EXPECT_TRUE(sys.state().p.inv_inertia.empty());
   EXPECT_TRUE(sys.state().b.x.empty());
-  EXPECT_EQ(sys.pipeline(),
-            "bodies=disks forces<rotation=0,tangential=1,damping=study_gamma> integrate<rotation=0,body_damping=none>");
+  EXPECT_EQ(sys.pipeline(), std::string("bodies=disks forces<rotation=0,tangential=1,damping=study_gamma,kernel=") +
+                                force_kernel_name(best_force_kernel()) + "> integrate<rotation=0,body_damping=none>");
   ASSERT_TRUE(sys.run(100).ok());
 }
 
@@ -54,8 +54,8 @@ TEST(Composition, FrictionlessHasNoHistory) {
   System sys = make(s, jammed_layout(8, 8, 1e-3, 1));
   EXPECT_FALSE(sys.features().tangential);
   EXPECT_TRUE(sys.state().history.empty());
-  EXPECT_EQ(sys.pipeline(),
-            "bodies=disks forces<rotation=1,tangential=0,damping=study_gamma> integrate<rotation=1,body_damping=none>");
+  EXPECT_EQ(sys.pipeline(), std::string("bodies=disks forces<rotation=1,tangential=0,damping=study_gamma,kernel=") +
+                                force_kernel_name(best_force_kernel()) + "> integrate<rotation=1,body_damping=none>");
 }
 
 TEST(Composition, DampingModelsAreChosenOnce) {

@@ -1,0 +1,116 @@
+// Every force kernel this CPU can run gives the same bits as the fused scalar
+// loop, for every composition of effects: same positions, velocities, spins,
+// forces and spring histories after thousands of steps with list rebuilds,
+// sliding contacts and contacts opening and closing. That is what makes the
+// choice of kernel a pure speed decision (a job resumed on another machine
+// continues the same trajectory).
+#include <cstring>
+#include <vector>
+
+#include "core/rng.h"
+#include "test_helpers.h"
+
+namespace granlab {
+namespace {
+
+using testing::make;
+using testing::undamped_scene;
+
+// A compressed, jittered arrangement with random velocities and spins large
+// enough that contacts slide, open and close and the list is rebuilt.
+Layout agitated_layout(int nx, int ny, double r, std::uint64_t seed) {
+  Rng rng(seed);
+  Layout l;
+  const double a = 2.0 * r * 0.97;
+  l.width = nx * a;
+  for (int iy = 0; iy < ny; ++iy)
+    for (int ix = 0; ix < nx; ++ix) {
+      GrainSpec g;
+      g.r = r * (1.0 - 0.4 * rng.uniform());
+      g.x = (ix + 0.5 + 0.1 * (rng.uniform() - 0.5)) * a;
+      g.y = (iy + 0.5) * a;
+      g.vx = 0.2 * (rng.uniform() - 0.5);
+      g.vy = 0.2 * (rng.uniform() - 0.5);
+      g.omega = 200.0 * (rng.uniform() - 0.5);
+      g.group = iy == 0 ? 1 : (iy == ny - 1 ? 2 : 0);
+      l.grains.push_back(g);
+    }
+  return l;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
+}
+
+struct Composition {
+  const char* name;
+  double mu;
+  bool rotation;
+  Damping damping;
+  double angularity;
+};
+
+class ForceKernels : public ::testing::TestWithParam<Composition> {};
+
+TEST_P(ForceKernels, EveryAvailableKernelGivesTheScalarLoopsBits) {
+  const auto kernels = available_force_kernels();
+  ASSERT_FALSE(kernels.empty());
+  ASSERT_EQ(kernels.front(), ForceKernel::kScalar);
+  if (kernels.size() == 1) GTEST_SKIP() << "only the scalar kernel runs on this CPU/build";
+  const Composition c = GetParam();
+  Scene s = undamped_scene(c.mu, c.rotation);
+  s.damping = c.damping;
+  s.angularity = c.angularity;
+  s.gamma_n = 2e-7;  // the study's viscous terms, so they are exercised too
+  s.gamma_s = 2e-7;
+  const Layout l = agitated_layout(16, 16, 1e-3, 7);
+
+  System ref = make(s, l);
+  ASSERT_TRUE(ref.set_force_kernel(ForceKernel::kScalar).ok());
+  ASSERT_TRUE(ref.run(3000).ok());
+  ASSERT_GT(ref.state().rebuilds, 2) << "the case must rebuild the list";
+  ASSERT_GT(ref.contacts(), 0);
+  for (ForceKernel k : kernels) {
+    if (k == ForceKernel::kScalar) continue;
+    System sys = make(s, l);
+    ASSERT_TRUE(sys.set_force_kernel(k).ok());
+    EXPECT_NE(sys.pipeline().find(std::string("kernel=") + force_kernel_name(k)), std::string::npos);
+    ASSERT_TRUE(sys.run(3000).ok());
+    const ParticleArrays &a = ref.state().p, &b = sys.state().p;
+    EXPECT_TRUE(same_bits(a.x, b.x)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(a.y, b.y)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(a.vx, b.vx)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(a.vy, b.vy)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(a.fx, b.fx)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(a.fy, b.fy)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(a.omega, b.omega)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(a.torque, b.torque)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(ref.state().history, sys.state().history)) << force_kernel_name(k);
+    EXPECT_TRUE(same_bits(ref.state().b.theta, sys.state().b.theta)) << force_kernel_name(k);
+    EXPECT_EQ(ref.state_hash(), sys.state_hash()) << force_kernel_name(k);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Compositions, ForceKernels,
+    ::testing::Values(Composition{"frictionless", 0.0, false, Damping::kNone, 0.0},
+                      Composition{"frictionless_rotating", 0.0, true, Damping::kNone, 0.0},
+                      Composition{"nonrotating", 0.5, false, Damping::kNone, 0.0},
+                      Composition{"rotating", 0.5, true, Damping::kNone, 0.0},
+                      Composition{"rotating_restitution", 0.5, true, Damping::kRestitution, 0.0},
+                      Composition{"nonrotating_restitution", 0.3, false, Damping::kRestitution, 0.0},
+                      Composition{"rotating_cundall", 0.5, true, Damping::kCundall, 0.0},
+                      Composition{"clumps", 0.5, true, Damping::kNone, 0.5},
+                      Composition{"clumps_restitution", 0.5, true, Damping::kRestitution, 0.5}),
+    [](const ::testing::TestParamInfo<Composition>& i) { return std::string(i.param.name); });
+
+TEST(ForceKernels, TheDefaultIsTheBestAvailableAndNamedInThePipeline) {
+  System sys = make(undamped_scene(0.3, true), agitated_layout(6, 6, 1e-3, 1));
+  EXPECT_EQ(sys.force_kernel(), best_force_kernel());
+  EXPECT_NE(sys.pipeline().find(std::string("kernel=") + force_kernel_name(best_force_kernel())), std::string::npos);
+  ASSERT_TRUE(sys.set_force_kernel(ForceKernel::kScalar).ok());
+  EXPECT_NE(sys.pipeline().find("kernel=scalar"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace granlab
