@@ -79,6 +79,9 @@ int main(int argc, char** argv) {
   app.add_option("--export-layout", export_layout,
                  "write the jammed layout of the first case run to this file (for the LAMMPS comparison)");
   app.add_option("--seed", seed, "deposition seed");
+  double skin_rmax = Scene{}.skin_rmax;
+  app.add_option("--skin-rmax", skin_rmax, "Verlet skin / Rmax of the timed runs (the scene default unless set)")
+      ->check(CLI::Range(0.0, 2.0));
   CLI11_PARSE(app, argc, argv);
 
   std::vector<std::pair<std::string, std::pair<double, double>>> sizes;
@@ -114,6 +117,7 @@ int main(int argc, char** argv) {
       const Layout& layout = jams[c.clumps].layout;
       Scene sc = base;
       c.modify(sc);
+      sc.skin_rmax = skin_rmax;
       auto make = [&]() { return System::from_layout(sc, layout); };
       {  // warm-up: caches, page faults, CPU frequency
         auto w = make();

@@ -2,39 +2,42 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 
 namespace granlab {
 namespace {
 
 template <class T>
-void permute(std::vector<T>& v, const std::vector<std::int32_t>& order, std::size_t begin, std::size_t count,
+void permute(std::vector<T>& v, std::vector<T>& tmp, const std::vector<std::int32_t>& order, std::size_t count,
              std::size_t stride) {
   if (v.empty()) return;
-  std::vector<T> tmp(v.begin() + begin, v.begin() + begin + count * stride);
+  tmp.assign(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(count * stride));
   for (std::size_t k = 0; k < count; ++k)
-    for (std::size_t m = 0; m < stride; ++m) v[begin + k * stride + m] = tmp[order[k] * stride + m];
+    for (std::size_t m = 0; m < stride; ++m) v[k * stride + m] = tmp[order[k] * stride + m];
 }
 
-void permute_particles(ParticleArrays& p, const std::vector<std::int32_t>& order, std::size_t count,
-                       std::size_t stride) {
+void permute_particles(ParticleArrays& p, PairListScratch& w, std::size_t count, std::size_t stride) {
   for (auto* v : {&p.x, &p.y, &p.vx, &p.vy, &p.fx, &p.fy, &p.r, &p.omega, &p.torque, &p.inv_mass, &p.inv_inertia,
                   &p.lx, &p.ly})
-    permute(*v, order, 0, count, stride);
-  permute(p.id, order, 0, count, stride);
+    permute(*v, w.tmp, w.order, count, stride);
+  permute(p.id, w.tmp_id, w.order, count, stride);
 }
 
-void permute_bodies(BodyArrays& b, const std::vector<std::int32_t>& order, std::size_t count) {
+void permute_bodies(BodyArrays& b, PairListScratch& w, std::size_t count) {
   for (auto* v : {&b.x, &b.y, &b.theta, &b.vx, &b.vy, &b.omega, &b.fx, &b.fy, &b.torque, &b.inv_mass,
                   &b.inv_inertia})
-    permute(*v, order, 0, count, 1);
-  permute(b.id, order, 0, count, 1);
+    permute(*v, w.tmp, w.order, count, 1);
+  permute(b.id, w.tmp_id, w.order, count, 1);
 }
 
-struct OldContact {
-  std::int32_t i, j;
-  double xs;
-};
+// Stable counting sort of [0, key.size()) by key in [0, nkeys): the order of
+// std::stable_sort by key, in O(N).
+void counting_order(const std::vector<int>& key, int nkeys, std::vector<int>& start, std::vector<std::int32_t>& order) {
+  start.assign(static_cast<std::size_t>(nkeys) + 1, 0);
+  for (int k : key) ++start[k + 1];
+  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+  order.resize(key.size());
+  for (std::size_t u = 0; u < key.size(); ++u) order[start[key[u]]++] = static_cast<std::int32_t>(u);
+}
 
 }  // namespace
 
@@ -45,19 +48,18 @@ void index_rows(State& s) {
   for (std::size_t i = 0; i < n; ++i) s.row_start[i + 1] += s.row_start[i];
 }
 
-void rebuild_pairs(State& s, const PairListParams& prm) {
+void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
   ParticleArrays& p = s.p;
   const std::size_t n = p.size();
   const double W = prm.width;
 
-  // 1. Contacts whose history must survive, by stable particle id.
-  std::vector<std::pair<std::int64_t, std::int64_t>> old_ids;
-  std::vector<double> old_xs;
+  // 1. Contacts whose history must survive, by current index (mapped through
+  // the re-sorting below).
+  w.old.clear();
   if (prm.tangential) {
     for (std::size_t k = 0; k < s.pairs.size(); ++k) {
       if (s.history[k] == 0.0) continue;
-      old_ids.emplace_back(p.id[s.pairs[k].i], p.id[s.pairs[k].j]);
-      old_xs.push_back(s.history[k]);
+      w.old.push_back({s.pairs[k].i, s.pairs[k].j, s.history[k]});
     }
   }
 
@@ -83,6 +85,7 @@ void rebuild_pairs(State& s, const PairListParams& prm) {
     ymax = std::max(ymax, y);
   }
   const int ny = std::max(1, static_cast<int>(std::floor((ymax - ymin) / cs)) + 1);
+  const int ncell = nx * ny;
   auto cell_of = [&](double x, double y) {
     int cx = static_cast<int>((x - std::floor(x / W) * W) / cw);
     cx = std::clamp(cx, 0, nx - 1);
@@ -92,109 +95,108 @@ void rebuild_pairs(State& s, const PairListParams& prm) {
 
   // 4. Re-sort the sample range along the cell order: neighbours end up
   // close in memory, which is what the force loop's gathers need.
+  const std::size_t stride = prm.clumps ? 3 : 1;
+  const std::size_t units = prm.clumps ? s.nb_sample : s.n_sample;
+  bool moved = false;
   if (prm.reorder) {
-    const std::size_t units = prm.clumps ? s.nb_sample : s.n_sample;
-    std::vector<int> key(units);
+    w.key.resize(units);
     for (std::size_t u = 0; u < units; ++u)
-      key[u] = prm.clumps ? cell_of(s.b.x[u], s.b.y[u]) : cell_of(p.x[u], p.y[u]);
-    std::vector<std::int32_t> order(units);
-    std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return key[a] < key[b]; });
-    bool moved = false;
-    for (std::size_t u = 0; u < units && !moved; ++u) moved = order[u] != static_cast<std::int32_t>(u);
+      w.key[u] = prm.clumps ? cell_of(s.b.x[u], s.b.y[u]) : cell_of(p.x[u], p.y[u]);
+    counting_order(w.key, ncell, w.start, w.order);
+    for (std::size_t u = 0; u < units && !moved; ++u) moved = w.order[u] != static_cast<std::int32_t>(u);
     if (moved) {
-      if (prm.clumps) {
-        permute_bodies(s.b, order, units);
-        permute_particles(p, order, units, 3);
-      } else {
-        permute_particles(p, order, units, 1);
-      }
+      if (prm.clumps) permute_bodies(s.b, w, units);
+      permute_particles(p, w, units, stride);
+      w.inverse.resize(units);
+      for (std::size_t u = 0; u < units; ++u) w.inverse[w.order[u]] = static_cast<std::int32_t>(u);
     }
   }
 
-  // 5. Bin particles into cells (counting sort).
-  std::vector<int> cell(n);
-  std::vector<int> start(static_cast<std::size_t>(nx) * ny + 1, 0);
+  // 5. Bin particles into cells (counting sort; items ascend within a cell).
+  w.cell.resize(n);
+  w.start.assign(static_cast<std::size_t>(ncell) + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    cell[i] = cell_of(p.x[i], p.y[i]);
-    ++start[cell[i] + 1];
+    w.cell[i] = cell_of(p.x[i], p.y[i]);
+    ++w.start[w.cell[i] + 1];
   }
-  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-  std::vector<std::int32_t> items(n);
-  {
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) items[fill[cell[i]]++] = static_cast<std::int32_t>(i);
-  }
+  for (std::size_t c = 1; c < w.start.size(); ++c) w.start[c] += w.start[c - 1];
+  w.items.resize(n);
+  w.fill.assign(w.start.begin(), w.start.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) w.items[w.fill[w.cell[i]]++] = static_cast<std::int32_t>(i);
+  const int* start = w.start.data();
+  const std::int32_t* items = w.items.data();
   // Unique x-neighbour columns (a box only 1 or 2 cells wide must not visit a
   // column twice, or pairs would be duplicated).
-  std::vector<int> xcols;
+  int xcols[3];
+  const double half_w = 0.5 * W;
 
   // 6. Half list: each pair once with i < j, rows sorted by j.
   s.pairs.clear();
-  std::vector<Pair> row;
+  s.row_start.assign(n + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const int cx = cell[i] % nx, cy = cell[i] / nx;
-    xcols.clear();
+    const int cx = w.cell[i] % nx, cy = w.cell[i] / nx;
+    int ncols = 0;
     for (int d = -1; d <= 1; ++d) {
       const int c = ((cx + d) % nx + nx) % nx;
-      if (std::find(xcols.begin(), xcols.end(), c) == xcols.end()) xcols.push_back(c);
+      if (std::find(xcols, xcols + ncols, c) == xcols + ncols) xcols[ncols++] = c;
     }
     const bool i_fixed = i >= s.n_sample;
-    row.clear();
+    const auto ii = static_cast<std::int32_t>(i);
+    const double xi = p.x[i], yi = p.y[i], ri = p.r[i];
+    w.row.clear();
     for (int yy = std::max(0, cy - 1); yy <= std::min(ny - 1, cy + 1); ++yy) {
-      for (int c : xcols) {
-        const int cc = yy * nx + c;
-        for (int k = start[cc]; k < start[cc + 1]; ++k) {
-          const auto j = static_cast<std::size_t>(items[k]);
-          if (j <= i) continue;
-          if (i_fixed && j >= s.n_sample) continue;  // rigid pistons do not interact with themselves
-          if (prm.clumps && i / 3 == j / 3) continue;  // members of one clump never interact
-          double dx = p.x[j] - p.x[i];
-          const double shift = -W * std::nearbyint(dx / W);
+      for (int q = 0; q < ncols; ++q) {
+        const int cc = yy * nx + xcols[q];
+        const int e = start[cc + 1];
+        if (e == start[cc] || items[e - 1] <= ii) continue;  // every item of the cell is <= i
+        for (int k = start[cc]; k < e; ++k) {
+          const std::int32_t j = items[k];
+          if (j <= ii) continue;
+          if (i_fixed && static_cast<std::size_t>(j) >= s.n_sample) continue;  // rigid pistons: not with themselves
+          if (prm.clumps && ii / 3 == j / 3) continue;  // members of one clump never interact
+          double dx = p.x[j] - xi;
+          // The nearest image: -W round(dx/W), without a division in the
+          // common case |dx| <= 1.5 W (only clump members in the narrowest
+          // boxes reach further).
+          double shift = dx > half_w ? -W : (dx < -half_w ? W : 0.0);
+          if (dx > 3.0 * half_w || dx < -3.0 * half_w) shift = -W * std::nearbyint(dx / W);
           dx += shift;
-          const double dy = p.y[j] - p.y[i];
-          const double cut = p.r[i] + p.r[j] + prm.skin;
+          const double dy = p.y[j] - yi;
+          const double cut = ri + p.r[j] + prm.skin;
           if (dx * dx + dy * dy >= cut * cut) continue;
-          const double sumr = p.r[i] + p.r[j];
-          row.push_back(Pair{static_cast<std::int32_t>(i), static_cast<std::int32_t>(j), shift, sumr,
-                             std::sqrt(p.r[i] * p.r[j] / sumr)});
+          const double sumr = ri + p.r[j];
+          w.row.push_back(Pair{ii, j, shift, sumr, std::sqrt(ri * p.r[j] / sumr)});
         }
       }
     }
-    std::sort(row.begin(), row.end(), [](const Pair& a, const Pair& b) { return a.j < b.j; });
-    s.pairs.insert(s.pairs.end(), row.begin(), row.end());
+    std::sort(w.row.begin(), w.row.end(), [](const Pair& a, const Pair& b) { return a.j < b.j; });
+    s.pairs.insert(s.pairs.end(), w.row.begin(), w.row.end());
+    s.row_start[i + 1] = static_cast<std::int32_t>(s.pairs.size());
   }
 
-  // 7. Carry history: old contacts mapped to current indices, then a merge
-  // with the (i, j)-sorted new list.
+  // 7. Carry history: each old contact, at its new indices, found in its row.
   if (prm.tangential) {
     s.history.assign(s.pairs.size(), 0.0);
-    if (!old_ids.empty()) {
-      std::int64_t max_id = 0;
-      for (std::int64_t id : p.id) max_id = std::max(max_id, id);
-      std::vector<std::int32_t> index_of(static_cast<std::size_t>(max_id) + 1, -1);
-      for (std::size_t i = 0; i < n; ++i) index_of[p.id[i]] = static_cast<std::int32_t>(i);
-      std::vector<OldContact> old(old_ids.size());
-      for (std::size_t k = 0; k < old_ids.size(); ++k) {
-        std::int32_t a = index_of[old_ids[k].first], b = index_of[old_ids[k].second];
-        // Swapping i and j flips n and t but leaves the slip rate
-        // (v_j - v_i).t - (w_i R_i + w_j R_j) and so the spring unchanged.
-        if (a > b) std::swap(a, b);
-        old[k] = {a, b, old_xs[k]};
-      }
-      std::sort(old.begin(), old.end(),
-                [](const OldContact& u, const OldContact& v) { return u.i != v.i ? u.i < v.i : u.j < v.j; });
-      std::size_t q = 0;
-      for (std::size_t k = 0; k < s.pairs.size() && q < old.size(); ++k) {
-        const Pair& pr = s.pairs[k];
-        while (q < old.size() && (old[q].i < pr.i || (old[q].i == pr.i && old[q].j < pr.j))) ++q;
-        if (q < old.size() && old[q].i == pr.i && old[q].j == pr.j) s.history[k] = old[q].xs;
-      }
+    auto now = [&](std::int32_t q) -> std::int32_t {
+      if (!moved) return q;
+      const auto u = static_cast<std::size_t>(q) / stride;
+      if (u >= units) return q;  // pistons are never re-sorted
+      return static_cast<std::int32_t>(static_cast<std::size_t>(w.inverse[u]) * stride + static_cast<std::size_t>(q) % stride);
+    };
+    for (const PairListScratch::OldContact& c : w.old) {
+      std::int32_t a = now(c.i), b = now(c.j);
+      // Swapping i and j flips n and t but leaves the slip rate
+      // (v_j - v_i).t - (w_i R_i + w_j R_j) and so the spring unchanged.
+      if (a > b) std::swap(a, b);
+      for (std::int32_t k = s.row_start[a]; k < s.row_start[a + 1]; ++k)
+        if (s.pairs[k].j == b) {
+          s.history[k] = c.xs;
+          break;
+        }
     }
   } else {
     s.history.clear();
   }
-  index_rows(s);
   // Reference positions for the displacement test of the next rebuild.
   if (prm.clumps) {
     s.x_ref.assign(s.b.x.begin(), s.b.x.begin() + s.nb_sample);

@@ -20,11 +20,25 @@ struct PairListParams {
   bool reorder = true;     // re-sort sample particles/bodies by cell at rebuilds
 };
 
+// Buffers reused from one rebuild to the next (no allocation per rebuild once
+// they have grown); their contents never outlive a call.
+struct PairListScratch {
+  struct OldContact {
+    std::int32_t i, j;
+    double xs;
+  };
+  std::vector<OldContact> old;
+  std::vector<int> key, cell, start, fill;
+  std::vector<std::int32_t> order, inverse, items;
+  std::vector<double> tmp;
+  std::vector<std::int64_t> tmp_id;
+  std::vector<Pair> row;
+};
+
 // Rebuilds s.pairs (and s.history) for the current positions. Wraps x into
 // [0, width) first, optionally re-sorts the sample range along the cell
 // order, and carries over the history of pairs that exist before and after.
-// Returns the number of particles whose relative order changed (0 if none).
-void rebuild_pairs(State& s, const PairListParams& prm);
+void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& scratch);
 
 // Recomputes s.row_start from s.pairs (after a restore).
 void index_rows(State& s);

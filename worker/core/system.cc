@@ -389,7 +389,7 @@ void System::size_dt(double overlap_ratio) {
 }
 
 void System::rebuild() {
-  rebuild_pairs(s_, plp_);
+  rebuild_pairs(s_, plp_, pair_scratch_);
   if (feat_.weighted) group_clump_pairs(s_);
   if (feat_.tsuji) {
     // eta = c(e) sqrt(m_eff k_n sqrt(R_eff)), m_eff from the bodies' inverse masses.

@@ -137,6 +137,7 @@ class System {
   ForceCtx fctx_;
   IntegrateCtx ictx_;
   PairListParams plp_;
+  PairListScratch pair_scratch_;
   BodyDamping body_damping_ = BodyDamping::kNone;
   ForceKernel force_kernel_ = ForceKernel::kScalar;
   unsigned (*force_fn_)(State&, const ForceCtx&) = nullptr;
