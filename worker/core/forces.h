@@ -138,7 +138,7 @@ void pair_forces_pass2(State& s, const double* __restrict ofx, const double* __r
   double* __restrict fy = p.fy.data();
   [[maybe_unused]] const double* __restrict r = p.r.data();
   [[maybe_unused]] double* __restrict tq = F.rotation ? p.torque.data() : nullptr;
-  const Pair* __restrict pairs = s.pairs.data();
+  const std::int32_t* __restrict pj = s.pc_j.data();
   const std::int32_t* __restrict row = s.row_start.data();
   constexpr bool kTorque = F.rotation && F.tangential;
   const std::size_t n = p.size();
@@ -149,7 +149,7 @@ void pair_forces_pass2(State& s, const double* __restrict ofx, const double* __r
     [[maybe_unused]] double tqi = 0;
     [[maybe_unused]] const double ri = kTorque ? r[i] : 0.0;
     for (std::int32_t k = b; k < e; ++k) {
-      const std::int32_t j = pairs[k].j;
+      const std::int32_t j = pj[k];
       fx[j] += ofx[k];
       fy[j] += ofy[k];
       fxi -= ofx[k];
@@ -187,7 +187,11 @@ unsigned compute_pair_forces_two_pass(State& s, const ForceCtx& c,
   a.history = F.tangential ? s.history.data() : nullptr;
   a.eta = F.tsuji ? s.eta.data() : nullptr;
   a.pair_w = F.weighted ? s.pair_w.data() : nullptr;
-  a.pairs = s.pairs.data();
+  a.pair_i = s.pc_i.data();
+  a.pair_j = s.pc_j.data();
+  a.pair_shift = s.pc_shift.data();
+  a.pair_sumr = s.pc_sumr.data();
+  a.pair_sqrt_reff = s.pc_sqrt_reff.data();
   a.pair_count = m;
   a.out_fx = s.pair_fx.data();
   a.out_fy = s.pair_fy.data();

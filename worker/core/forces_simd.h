@@ -34,7 +34,11 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
   [[maybe_unused]] double* __restrict hist = a.history;
   [[maybe_unused]] const double* __restrict eta = a.eta;
   [[maybe_unused]] const double* __restrict pw = a.pair_w;
-  const Pair* __restrict pairs = a.pairs;
+  const std::int32_t* __restrict pi = a.pair_i;
+  const std::int32_t* __restrict pj = a.pair_j;
+  const double* __restrict pshift = a.pair_shift;
+  const double* __restrict psumr = a.pair_sumr;
+  const double* __restrict psqrt_reff = a.pair_sqrt_reff;
   double* __restrict ofx = a.out_fx;
   double* __restrict ofy = a.out_fy;
   [[maybe_unused]] double* __restrict oft = a.out_ft;
@@ -46,9 +50,9 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
   unsigned over = 0, coincident = 0;
 #pragma omp simd reduction(| : over, coincident)
   for (std::size_t k = 0; k < m; ++k) {
-    const std::int32_t i = pairs[k].i, j = pairs[k].j;
-    const double sumr = pairs[k].sumr;
-    const double dx = x[j] - x[i] + pairs[k].shift;
+    const std::int32_t i = pi[k], j = pj[k];
+    const double sumr = psumr[k];
+    const double dx = x[j] - x[i] + pshift[k];
     const double dy = y[j] - y[i];
     const double d2 = dx * dx + dy * dy;
     coincident |= d2 == 0.0 ? 1u : 0u;
@@ -61,7 +65,7 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
     over |= xi > lim_ratio * sumr ? 1u : 0u;
     const double dvx = vx[j] - vx[i], dvy = vy[j] - vy[i];
     const double xidot = -(dvx * nx + dvy * ny);
-    const double sq = std::sqrt(xi) * pairs[k].sqrt_reff;  // sqrt(xi R_eff)
+    const double sq = std::sqrt(xi) * psqrt_reff[k];  // sqrt(xi R_eff)
     double fn;
     [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
     if constexpr (kTsuji) {

@@ -64,6 +64,10 @@ struct State {
   // Scratch of the force loop (forces.h): per-pair force on j and tangential
   // force, overwritten every step, never part of a checkpoint.
   std::vector<double> pair_fx, pair_fy, pair_ft;
+  // Two-pass kernel only: `pairs` as columns (contiguous vector loads instead
+  // of strided gathers), refreshed whenever `pairs` changes (pair_columns).
+  std::vector<std::int32_t> pc_i, pc_j;
+  std::vector<double> pc_shift, pc_sumr, pc_sqrt_reff;
 
   double piston_y[2] = {0, 0};   // cumulative displacement of bottom/top piston
   double piston_v[2] = {0, 0};   // piston velocities (continuous loading)

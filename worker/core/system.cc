@@ -390,6 +390,7 @@ void System::size_dt(double overlap_ratio) {
 
 void System::rebuild() {
   rebuild_pairs(s_, plp_, pair_scratch_);
+  if (force_kernel_ != ForceKernel::kScalar) pair_columns(s_);
   if (feat_.weighted) group_clump_pairs(s_);
   if (feat_.tsuji) {
     // eta = c(e) sqrt(m_eff k_n sqrt(R_eff)), m_eff from the bodies' inverse masses.
@@ -703,6 +704,7 @@ Status System::set_force_kernel(ForceKernel k) {
                                       " is not available on this CPU or in this build");
   force_kernel_ = k;
   force_fn_ = pick_forces(feat_, k);
+  if (k != ForceKernel::kScalar) pair_columns(s_);
   return Status::Ok();
 }
 
@@ -811,6 +813,7 @@ Status System::restore(std::string_view bytes) {
   if (!consistent) return Status::InvalidArgument("checkpoint: inconsistent state arrays");
   s_ = std::move(s);
   index_rows(s_);
+  if (force_kernel_ != ForceKernel::kScalar) pair_columns(s_);
   if (feat_.weighted) group_clump_pairs(s_);
   size_dt(dto);
   dt_ = dt;
