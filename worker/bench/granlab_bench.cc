@@ -52,7 +52,7 @@ void write_layout(const std::string& path, const Layout& l, const System& sys) {
   o.precision(17);
   o << "# granlab jammed layout: x y r group (0 sample, 1 bottom piston, 2 top piston), SI units\n";
   o << "# width " << l.width << " dt " << sys.dt() << " kn " << s.kn << " ks " << s.ks << " mu " << s.mu << " rho "
-    << s.rho << " rotation " << (s.rotating() ? 1 : 0) << "\n";
+    << s.rho << " rotation " << (s.rotating() ? 1 : 0) << " skin_rmax " << s.skin_rmax << "\n";
   for (const GrainSpec& g : l.grains) o << g.x << " " << g.y << " " << g.r << " " << g.group << "\n";
 }
 

@@ -27,8 +27,12 @@ template <BodyDamping D>
 inline double damped_accel(double f, double v, double inv_m, const IntegrateCtx& c) {
   if constexpr (D == BodyDamping::kCundall) {
     // F - alpha |F| sign(v): opposes motion, independent of speed (PFC, YADE).
-    const double sv = (v > 0.0) - (v < 0.0);
-    return (f - c.cundall_alpha * std::fabs(f) * sv) * inv_m;
+    // Written with copysign and a select, not sign(v) as a number: the same
+    // bits for every finite v (x * +-1 is exact), and no int conversion, so
+    // the loops vectorise.
+    const double damp = c.cundall_alpha * std::fabs(f);
+    const double d = v != 0.0 ? std::copysign(damp, v) : 0.0;
+    return (f - d) * inv_m;
   } else if constexpr (D == BodyDamping::kViscous) {
     return f * inv_m - c.viscous_eta * v;
   } else {
@@ -80,36 +84,59 @@ inline double clumps_displacement(const State& s, double lever) {
   return d + piston_displacement(s);
 }
 
+// Raw restrict pointers and a local copy of the context: with std::vector
+// indexing the compiler must assume the arrays (and the context) alias, and
+// leaves the loops scalar.
 template <bool kRot, BodyDamping D>
-void disks_kick_drift(State& s, const IntegrateCtx& c) {
+void disks_kick_drift(State& s, const IntegrateCtx& ctx) {
+  const IntegrateCtx c = ctx;
   ParticleArrays& p = s.p;
   const double h = 0.5 * c.dt, dt = c.dt;
   double d2 = 0.0;
+  double* __restrict x = p.x.data();
+  double* __restrict y = p.y.data();
+  double* __restrict vx = p.vx.data();
+  double* __restrict vy = p.vy.data();
+  const double* __restrict fx = p.fx.data();
+  const double* __restrict fy = p.fy.data();
+  const double* __restrict im = p.inv_mass.data();
   const double* __restrict xr = s.x_ref.data();
   const double* __restrict yr = s.y_ref.data();
-  for (std::size_t i = 0; i < s.n_sample; ++i) {
-    const double im = p.inv_mass[i];
-    p.vx[i] += h * damped_accel<D>(p.fx[i], p.vx[i], im, c);
-    p.vy[i] += h * damped_accel<D>(p.fy[i], p.vy[i], im, c);
-    p.x[i] += dt * p.vx[i];
-    p.y[i] += dt * p.vy[i];
-    const double dx = p.x[i] - xr[i], dy = p.y[i] - yr[i];
+  [[maybe_unused]] double* __restrict om = kRot ? p.omega.data() : nullptr;
+  [[maybe_unused]] const double* __restrict tq = kRot ? p.torque.data() : nullptr;
+  [[maybe_unused]] const double* __restrict ii = kRot ? p.inv_inertia.data() : nullptr;
+  const std::size_t n = s.n_sample;
+  for (std::size_t i = 0; i < n; ++i) {
+    vx[i] += h * damped_accel<D>(fx[i], vx[i], im[i], c);
+    vy[i] += h * damped_accel<D>(fy[i], vy[i], im[i], c);
+    x[i] += dt * vx[i];
+    y[i] += dt * vy[i];
+    const double dx = x[i] - xr[i], dy = y[i] - yr[i];
     d2 = std::max(d2, dx * dx + dy * dy);
-    if constexpr (kRot) p.omega[i] += h * damped_accel<D>(p.torque[i], p.omega[i], p.inv_inertia[i], c);
+    if constexpr (kRot) om[i] += h * damped_accel<D>(tq[i], om[i], ii[i], c);
   }
   drift_pistons(s, dt);
   s.disp_since_build = std::sqrt(d2) + piston_displacement(s);
 }
 
 template <bool kRot, BodyDamping D>
-void disks_kick(State& s, const IntegrateCtx& c) {
+void disks_kick(State& s, const IntegrateCtx& ctx) {
+  const IntegrateCtx c = ctx;  // see disks_kick_drift
   ParticleArrays& p = s.p;
   const double h = 0.5 * c.dt;
-  for (std::size_t i = 0; i < s.n_sample; ++i) {
-    const double im = p.inv_mass[i];
-    p.vx[i] += h * damped_accel<D>(p.fx[i], p.vx[i], im, c);
-    p.vy[i] += h * damped_accel<D>(p.fy[i], p.vy[i], im, c);
-    if constexpr (kRot) p.omega[i] += h * damped_accel<D>(p.torque[i], p.omega[i], p.inv_inertia[i], c);
+  double* __restrict vx = p.vx.data();
+  double* __restrict vy = p.vy.data();
+  const double* __restrict fx = p.fx.data();
+  const double* __restrict fy = p.fy.data();
+  const double* __restrict im = p.inv_mass.data();
+  [[maybe_unused]] double* __restrict om = kRot ? p.omega.data() : nullptr;
+  [[maybe_unused]] const double* __restrict tq = kRot ? p.torque.data() : nullptr;
+  [[maybe_unused]] const double* __restrict ii = kRot ? p.inv_inertia.data() : nullptr;
+  const std::size_t n = s.n_sample;
+  for (std::size_t i = 0; i < n; ++i) {
+    vx[i] += h * damped_accel<D>(fx[i], vx[i], im[i], c);
+    vy[i] += h * damped_accel<D>(fy[i], vy[i], im[i], c);
+    if constexpr (kRot) om[i] += h * damped_accel<D>(tq[i], om[i], ii[i], c);
   }
 }
 

@@ -23,7 +23,7 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
-SKIN_RMAX = 0.1  # granlab Scene::skin_rmax default (the bench does not change it)
+SKIN_RMAX = 0.1  # granlab Scene::skin_rmax default, for layouts whose header lacks skin_rmax
 STYLES = ("hertz", "granular")
 STYLE_NAMES = {"hertz": "gran/hertz/history", "granular": "granular hertz+mindlin"}
 
@@ -378,7 +378,7 @@ def main():
                 gl_note = "layout_replay, one run (diagnostic only)"
             data = os.path.join(tmp, "%s_%s.data" % (size, case))
             rmax = write_data(data, hdr, grains)
-            skin = SKIN_RMAX * rmax
+            skin = hdr.get("skin_rmax", SKIN_RMAX) * rmax  # the skin granlab ran with (--skin-rmax)
             m1_expect = 4.0 / 3.0 * math.pi * grains[0][2] ** 3 * hdr["rho"]
             print("  %d grains (%d sample, %d bottom, %d top), dt=%.6g s, kn=%g ks=%g mu=%g rho=%g, skin=%.4g m"
                   % (len(grains), sum(g[3] == 0 for g in grains), sum(g[3] == 1 for g in grains),
