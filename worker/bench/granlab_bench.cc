@@ -82,7 +82,11 @@ int main(int argc, char** argv) {
   double skin_rmax = Scene{}.skin_rmax;
   app.add_option("--skin-rmax", skin_rmax, "Verlet skin / Rmax of the timed runs (the scene default unless set)")
       ->check(CLI::Range(0.0, 2.0));
+  std::string kernel = force_kernel_name(best_force_kernel());
+  app.add_option("--kernel", kernel, "force kernel of the timed runs (default: the best this CPU runs)")
+      ->check(CLI::IsMember({"scalar", "avx512"}));
   CLI11_PARSE(app, argc, argv);
+  const ForceKernel fk = kernel == "avx512" ? ForceKernel::kAvx512 : ForceKernel::kScalar;
 
   std::vector<std::pair<std::string, std::pair<double, double>>> sizes;
   if (size != "small") sizes.push_back({"large", {100.0, 200.0}});
@@ -118,7 +122,13 @@ int main(int argc, char** argv) {
       Scene sc = base;
       c.modify(sc);
       sc.skin_rmax = skin_rmax;
-      auto make = [&]() { return System::from_layout(sc, layout); };
+      auto make = [&]() -> Result<System> {
+        auto r = System::from_layout(sc, layout);
+        if (r.ok()) {
+          if (Status st = r->set_force_kernel(fk); !st.ok()) return st;
+        }
+        return r;
+      };
       {  // warm-up: caches, page faults, CPU frequency
         auto w = make();
         if (!w.ok()) {
@@ -163,19 +173,26 @@ int main(int argc, char** argv) {
           "case=%s size=%s grains=%zu contacts_per_grain=%.3f steps=%lld particle_steps_per_s=%.4g "
           "min=%.4g max=%.4g repeats=%d dt=%.6g rebuilds=%lld forces=%.0f%% integrate=%.0f%% neighbour=%.0f%% "
           "guards=%.0f%% contacts_start=%lld contacts_end=%lld fy_bottom_start=%.9g fy_bottom_end=%.9g "
-          "fy_top_start=%.9g fy_top_end=%.9g\n",
+          "fy_top_start=%.9g fy_top_end=%.9g kernel=%s\n",
           c.name.c_str(), sname.c_str(), grains, 2.0 * static_cast<double>(c0) / static_cast<double>(grains),
           static_cast<long long>(steps), med, *std::min_element(rate.begin(), rate.end()),
           *std::max_element(rate.begin(), rate.end()), repeats, dt, static_cast<long long>(prof.rebuilds),
           100 * prof.forces_s / tot, 100 * prof.integrate_s / tot, 100 * prof.neighbour_s / tot,
           100 * prof.guards_s / tot, static_cast<long long>(c0), static_cast<long long>(c1), f0[0], f1[0], f0[1],
-          f1[1]);
+          f1[1], kernel.c_str());
       std::fflush(stdout);
     }
     // Per-effect cost relative to the bare scene (time per particle-step).
     if (rates.count("bare")) {
       std::printf("# %s: cost per particle-step relative to bare (1.00 = same):", sname.c_str());
       for (const auto& [name, r] : rates) std::printf(" %s=%.2f", name.c_str(), rates["bare"] / r);
+      std::printf("\n");
+    }
+    // The frictionless bare packing rearranges and rebuilds its list far more
+    // often; against the frictional non-rotating case each effect stands alone.
+    if (rates.count("nonrot")) {
+      std::printf("# %s: cost per particle-step relative to nonrot (1.00 = same):", sname.c_str());
+      for (const auto& [name, r] : rates) std::printf(" %s=%.2f", name.c_str(), rates["nonrot"] / r);
       std::printf("\n");
     }
   }
