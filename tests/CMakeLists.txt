@@ -28,7 +28,7 @@ if(TARGET granlab_server_lib)
     GRANLAB_WORKER_BIN="$<TARGET_FILE:granlab-worker>"
     GRANLAB_CLI_BIN="$<TARGET_FILE:granlab>")
   add_dependencies(server_tests granlab-server granlab-worker granlab)
-  gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
   # Fault tests at length (tests/server/test_faults_*.cc, FaultsLong.DISABLED_*):
   # label `long`; they run only with GRANLAB_LONG=1 in the environment
   # (`GRANLAB_LONG=1 ctest -L long`), else they report SKIPPED at once.

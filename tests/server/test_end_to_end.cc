@@ -141,7 +141,7 @@ TEST(EndToEnd, RestartMidJobResumesFromTheCheckpointWithIdenticalRows) {
   auto* spec = req.mutable_spec();
   spec->set_name("restart");
   spec->set_seeds(1);
-  spec->set_cycles(3);
+  spec->set_cycles(5);  // stopped in cycle 2: three more cycles of margin on a fast machine
   spec->set_base_scene_json(testing::tiny_scene());
   std::int64_t sweep_id = 0, job_id = 0;
   {

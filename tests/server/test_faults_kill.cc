@@ -144,6 +144,13 @@ void server_kill_trials(int want, std::uint64_t seed) {
   for (int i = 0; i < 2; ++i) workers.push_back(start_worker(dir, server->address(), std::to_string(i)));
   Proc watch({GRANLAB_CLI_BIN, "watch", "--plain", "--server", server->address(), std::to_string(sweep.sweep_id())},
              dir.file("watch.log"));
+  // The watch must have connected once before the first kill (a watch that
+  // never reached the server gives up, by design); its first draw proves it.
+  {
+    const auto until = Clock::now() + std::chrono::seconds(30);
+    while (watch.log().empty() && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_FALSE(watch.log().empty()) << "granlab watch printed nothing in 30 s";
+  }
 
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> pause(0.5, 1.5);

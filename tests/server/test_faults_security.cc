@@ -104,7 +104,13 @@ TEST(FaultsSecurity, RealServerRefusesBadCredentialsAndNoTokenReachesAnyLogAtTra
 
   // A worker of our own with a worker token, next to the server's pool.
   Proc own = start_worker(dir, server.address(), "own", 0.2, worker_tok);
-  const std::vector<std::string> pool = pool_tokens(server.proc().pid());
+  // The pool forks its worker from a background thread: wait until it has
+  // exec'd with its token in the environment.
+  std::vector<std::string> pool = pool_tokens(server.proc().pid());
+  for (const auto until = Clock::now() + std::chrono::seconds(10); pool.size() != 1 && Clock::now() < until;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    pool = pool_tokens(server.proc().pid());
+  }
   EXPECT_EQ(pool.size(), 1u) << "could not read the pool worker's token";
 
   // Alice follows her sweep with the CLI (token from the environment).

@@ -59,7 +59,12 @@ TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   // The worker reports every few ms: wait for the server's write in flight
   // to finish rather than failing to take the lock (CI saw SQLITE_BUSY here).
   sqlite3_busy_timeout(h, 10000);
-  ASSERT_EQ(sqlite3_exec(h, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+  // Pause the worker while taking the lock so its stream of commits cannot
+  // starve the busy handler on a slow disk; it resumes against the lock.
+  ::kill(worker.pid(), SIGSTOP);
+  const int begin_rc = sqlite3_exec(h, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr);
+  ::kill(worker.pid(), SIGCONT);
+  ASSERT_EQ(begin_rc, SQLITE_OK) << sqlite3_errmsg(h);
   const auto locked_at = Clock::now();
   const std::string states_locked = sql_one(db, "SELECT COUNT(*) FROM states");
 

@@ -277,7 +277,11 @@ TEST(HostileInput, TruncatedAndGarbageProtobufsAreRejectedAndChangeNothing) {
 }
 
 TEST(HostileInput, MalformedWorkerRowsAreRejectedWithoutTouchingTheStore) {
-  LiveServer srv;
+  // One lease, no heartbeats, ~25 large hostile reports: a lease that cannot
+  // expire even under a sanitizer on a loaded machine.
+  ServerOptions o;
+  o.queue.lease_seconds = 600;
+  LiveServer srv(o);
   ASSERT_TRUE(submit(srv, spec_with_scene(testing::tiny_scene())).ok());
   v1::LeaseResponse lease;
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), {}, &lease).ok());

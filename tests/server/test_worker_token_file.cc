@@ -32,7 +32,7 @@ TEST(WorkerTokenFile, AValidFileServesABadOneIsRefusedAMissingOneIsAUsageError) 
             0);
   std::ofstream(bad) << "not-a-token\n";
   const std::string worker = std::string(GRANLAB_WORKER_BIN) + " serve --server 127.0.0.1:" +
-                             std::to_string(server.port()) + " --max-idle-s 0.5";
+                             std::to_string(server.port()) + " --max-idle-s 2";  // room for a slow start
   // A valid token file: the worker connects with it and exits 0 when idle.
   EXPECT_EQ(exit_status("GRANLAB_TOKEN_FILE=" + good + " " + worker + " 2> " + log), 0) << testing::slurp(log);
   EXPECT_NE(testing::slurp(log).find("(plaintext, token)"), std::string::npos) << testing::slurp(log);
