@@ -7,7 +7,6 @@
 #include <cstring>
 #include <vector>
 
-#include "core/rng.h"
 #include "test_helpers.h"
 
 namespace granlab {
@@ -19,23 +18,14 @@ using testing::undamped_scene;
 // A compressed, jittered arrangement with random velocities and spins large
 // enough that contacts slide, open and close and the list is rebuilt.
 Layout agitated_layout(int nx, int ny, double r, std::uint64_t seed) {
-  Rng rng(seed);
-  Layout l;
-  const double a = 2.0 * r * 0.97;
-  l.width = nx * a;
-  for (int iy = 0; iy < ny; ++iy)
-    for (int ix = 0; ix < nx; ++ix) {
-      GrainSpec g;
-      g.r = r * (1.0 - 0.4 * rng.uniform());
-      g.x = (ix + 0.5 + 0.1 * (rng.uniform() - 0.5)) * a;
-      g.y = (iy + 0.5) * a;
-      g.vx = 0.2 * (rng.uniform() - 0.5);
-      g.vy = 0.2 * (rng.uniform() - 0.5);
-      g.omega = 200.0 * (rng.uniform() - 0.5);
-      g.group = iy == 0 ? 1 : (iy == ny - 1 ? 2 : 0);
-      l.grains.push_back(g);
-    }
-  return l;
+  testing::GridLayout o;
+  o.spacing = 0.97;
+  o.y_squeeze = 1.0;
+  o.delta = 0.4;
+  o.jitter = 0.1;
+  o.speed = 0.2;
+  o.spin = 200.0;
+  return testing::grid_layout(nx, ny, r, seed, o);
 }
 
 bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {

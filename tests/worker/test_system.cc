@@ -12,27 +12,15 @@ namespace granlab {
 namespace {
 
 using testing::make;
+using testing::GridLayout;
 using testing::undamped_scene;
 
 // A jittered, slightly compressed square arrangement of nx x ny disks, the
 // bottom and top rows as pistons, small random velocities.
 Layout jammed_layout(int nx, int ny, double r, std::uint64_t seed, double delta = 0.3) {
-  Rng rng(seed);
-  Layout l;
-  const double a = 2.0 * r * 0.99;
-  l.width = nx * a;
-  for (int iy = 0; iy < ny; ++iy)
-    for (int ix = 0; ix < nx; ++ix) {
-      GrainSpec g;
-      g.r = r * (1.0 - delta * rng.uniform());
-      g.x = (ix + 0.5 + 0.05 * (rng.uniform() - 0.5)) * a;
-      g.y = (iy + 0.5) * a * 0.98;
-      g.vx = 0.01 * (rng.uniform() - 0.5);
-      g.vy = 0.01 * (rng.uniform() - 0.5);
-      g.group = iy == 0 ? 1 : (iy == ny - 1 ? 2 : 0);
-      l.grains.push_back(g);
-    }
-  return l;
+  GridLayout o;
+  o.delta = delta;
+  return testing::grid_layout(nx, ny, r, seed, o);
 }
 
 TEST(Composition, NonRotatingDisksHaveNoAngularState) {

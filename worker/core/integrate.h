@@ -84,24 +84,26 @@ inline double clumps_displacement(const State& s, double lever) {
   return d + piston_displacement(s);
 }
 
-// Raw restrict pointers and a local copy of the context: with std::vector
-// indexing the compiler must assume the arrays (and the context) alias, and
-// leaves the loops scalar.
-template <bool kRot, BodyDamping D>
-void disks_kick_drift(State& s, const IntegrateCtx& ctx) {
+// One half kick (v += dt/2 a), then with kDrift the drift (x += dt v);
+// returns the largest squared displacement from the reference positions
+// (kDrift only). Raw restrict pointers and a local copy of the context: with
+// std::vector indexing the compiler must assume the arrays (and the context)
+// alias, and leaves the loop scalar.
+template <bool kRot, BodyDamping D, bool kDrift>
+double disks_half_step(State& s, const IntegrateCtx& ctx) {
   const IntegrateCtx c = ctx;
   ParticleArrays& p = s.p;
   const double h = 0.5 * c.dt, dt = c.dt;
   double d2 = 0.0;
-  double* __restrict x = p.x.data();
-  double* __restrict y = p.y.data();
+  [[maybe_unused]] double* __restrict x = p.x.data();
+  [[maybe_unused]] double* __restrict y = p.y.data();
   double* __restrict vx = p.vx.data();
   double* __restrict vy = p.vy.data();
   const double* __restrict fx = p.fx.data();
   const double* __restrict fy = p.fy.data();
   const double* __restrict im = p.inv_mass.data();
-  const double* __restrict xr = s.x_ref.data();
-  const double* __restrict yr = s.y_ref.data();
+  [[maybe_unused]] const double* __restrict xr = s.x_ref.data();
+  [[maybe_unused]] const double* __restrict yr = s.y_ref.data();
   [[maybe_unused]] double* __restrict om = kRot ? p.omega.data() : nullptr;
   [[maybe_unused]] const double* __restrict tq = kRot ? p.torque.data() : nullptr;
   [[maybe_unused]] const double* __restrict ii = kRot ? p.inv_inertia.data() : nullptr;
@@ -109,35 +111,27 @@ void disks_kick_drift(State& s, const IntegrateCtx& ctx) {
   for (std::size_t i = 0; i < n; ++i) {
     vx[i] += h * damped_accel<D>(fx[i], vx[i], im[i], c);
     vy[i] += h * damped_accel<D>(fy[i], vy[i], im[i], c);
-    x[i] += dt * vx[i];
-    y[i] += dt * vy[i];
-    const double dx = x[i] - xr[i], dy = y[i] - yr[i];
-    d2 = std::max(d2, dx * dx + dy * dy);
+    if constexpr (kDrift) {
+      x[i] += dt * vx[i];
+      y[i] += dt * vy[i];
+      const double dx = x[i] - xr[i], dy = y[i] - yr[i];
+      d2 = std::max(d2, dx * dx + dy * dy);
+    }
     if constexpr (kRot) om[i] += h * damped_accel<D>(tq[i], om[i], ii[i], c);
   }
-  drift_pistons(s, dt);
+  return d2;
+}
+
+template <bool kRot, BodyDamping D>
+void disks_kick_drift(State& s, const IntegrateCtx& c) {
+  const double d2 = disks_half_step<kRot, D, true>(s, c);
+  drift_pistons(s, c.dt);
   s.disp_since_build = std::sqrt(d2) + piston_displacement(s);
 }
 
 template <bool kRot, BodyDamping D>
-void disks_kick(State& s, const IntegrateCtx& ctx) {
-  const IntegrateCtx c = ctx;  // see disks_kick_drift
-  ParticleArrays& p = s.p;
-  const double h = 0.5 * c.dt;
-  double* __restrict vx = p.vx.data();
-  double* __restrict vy = p.vy.data();
-  const double* __restrict fx = p.fx.data();
-  const double* __restrict fy = p.fy.data();
-  const double* __restrict im = p.inv_mass.data();
-  [[maybe_unused]] double* __restrict om = kRot ? p.omega.data() : nullptr;
-  [[maybe_unused]] const double* __restrict tq = kRot ? p.torque.data() : nullptr;
-  [[maybe_unused]] const double* __restrict ii = kRot ? p.inv_inertia.data() : nullptr;
-  const std::size_t n = s.n_sample;
-  for (std::size_t i = 0; i < n; ++i) {
-    vx[i] += h * damped_accel<D>(fx[i], vx[i], im[i], c);
-    vy[i] += h * damped_accel<D>(fy[i], vy[i], im[i], c);
-    if constexpr (kRot) om[i] += h * damped_accel<D>(tq[i], om[i], ii[i], c);
-  }
+void disks_kick(State& s, const IntegrateCtx& c) {
+  (void)disks_half_step<kRot, D, false>(s, c);
 }
 
 // --- clumps: three disks per rigid body ----------------------------------
