@@ -645,19 +645,25 @@ Result<bool> Store::heartbeat(std::int64_t job_id, std::int64_t lease_id, int le
   return false;
 }
 
+Result<bool> Store::already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
+                                     std::int64_t key) {
+  JobState status{};
+  GL_TRY(check_lease(job_id, lease_id, status));
+  GL_ASSIGN(Stmt st, writer_->prepare(stored_sql));
+  GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, key).step());
+  if (dup) return true;
+  if (status != JobState::kRunning) return no_more_reports(job_id, status);
+  return false;
+}
+
 Status Store::report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c,
                            const std::string& json) {
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
-  {
-    GL_ASSIGN(Stmt st, db.prepare("SELECT 1 FROM states WHERE job_id = ? AND idx = ?"));
-    GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, c.idx).step());
-    if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
-  }
-  if (status != JobState::kRunning) return no_more_reports(job_id, status);
+  GL_ASSIGN(bool dup,
+            already_reported(job_id, lease_id, "SELECT 1 FROM states WHERE job_id = ? AND idx = ?", c.idx));
+  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
   const std::int64_t seq = next_seq();
   {
     GL_ASSIGN(Stmt st, db.prepare(
@@ -720,14 +726,9 @@ Status Store::report_cycle(std::int64_t job_id, std::int64_t lease_id, const Cyc
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
-  {
-    GL_ASSIGN(Stmt st, db.prepare("SELECT 1 FROM cycles WHERE job_id = ? AND cycle = ?"));
-    GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, c.cycle).step());
-    if (dup) return Status::Ok();
-  }
-  if (status != JobState::kRunning) return no_more_reports(job_id, status);
+  GL_ASSIGN(bool dup,
+            already_reported(job_id, lease_id, "SELECT 1 FROM cycles WHERE job_id = ? AND cycle = ?", c.cycle));
+  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
   const std::int64_t seq = next_seq();
   {
     GL_ASSIGN(Stmt st, db.prepare(
@@ -764,14 +765,9 @@ Status Store::report_snapshot(std::int64_t job_id, std::int64_t lease_id, const 
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
-  {
-    GL_ASSIGN(Stmt st, db.prepare("SELECT 1 FROM snapshots WHERE job_id = ? AND idx = ?"));
-    GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, c.idx).step());
-    if (dup) return Status::Ok();
-  }
-  if (status != JobState::kRunning) return no_more_reports(job_id, status);
+  GL_ASSIGN(bool dup,
+            already_reported(job_id, lease_id, "SELECT 1 FROM snapshots WHERE job_id = ? AND idx = ?", c.idx));
+  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
   {
     GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
     GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());

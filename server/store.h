@@ -224,6 +224,12 @@ class Store {
   void release_reader(std::unique_ptr<Db> db);
   std::int64_t next_seq() { return ++seq_; }
   Status check_lease(std::int64_t job_id, std::int64_t lease_id, JobState& status);
+  // The start of every report, inside the caller's write transaction: the
+  // lease must be the job's; a re-sent row (`stored_sql` finds job_id, key)
+  // is a duplicate (true: acknowledge, change nothing); a job that stopped
+  // running takes no more rows.
+  Result<bool> already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
+                                std::int64_t key);
   Status rewind_to_checkpoint(std::int64_t job_id);
   Status mark_changed(std::int64_t job_id);
 
