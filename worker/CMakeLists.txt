@@ -11,8 +11,20 @@ check_cxx_compiler_flag("-march=x86-64-v4 -mprefer-vector-width=512" GRANLAB_CAN
 if(GRANLAB_CAN_AVX512 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set_source_files_properties(core/forces_avx512.cc PROPERTIES
     COMPILE_OPTIONS "-march=x86-64-v4;-mprefer-vector-width=512")
-  set_source_files_properties(core/forces_avx512.cc core/forces_dispatch.cc PROPERTIES
+  set_property(SOURCE core/forces_avx512.cc core/forces_dispatch.cc APPEND PROPERTY
     COMPILE_DEFINITIONS GRANLAB_AVX512_KERNEL=1)
+endif()
+# The same pass for AVX2-only CPUs (AMD Zen 2/3, older Intel). Without masked
+# vector ops GCC will only if-convert the pass's selects when it may evaluate
+# both arms (-fno-trapping-math: no FP traps are enabled here); the bitwise
+# kernel test (tests/worker/test_force_kernels.cc) shows the bits are the
+# scalar loop's. GCC's emulated gathers beat vgatherdpd on Zen 3 (3.9e7 vs
+# 3.1e7 particle-steps/s), so the default tuning stays.
+check_cxx_compiler_flag("-march=x86-64-v3" GRANLAB_CAN_AVX2)
+if(GRANLAB_CAN_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set_source_files_properties(core/forces_avx2.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v3;-fno-trapping-math")
+  set_property(SOURCE core/forces_avx2.cc core/forces_dispatch.cc APPEND PROPERTY
+    COMPILE_DEFINITIONS GRANLAB_AVX2_KERNEL=1)
 endif()
 
 add_subdirectory(bench)

@@ -84,9 +84,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 2.0));
   std::string kernel = force_kernel_name(best_force_kernel());
   app.add_option("--kernel", kernel, "force kernel of the timed runs (default: the best this CPU runs)")
-      ->check(CLI::IsMember({"scalar", "avx512"}));
+      ->check(CLI::IsMember({"scalar", "avx2", "avx512"}));
   CLI11_PARSE(app, argc, argv);
-  const ForceKernel fk = kernel == "avx512" ? ForceKernel::kAvx512 : ForceKernel::kScalar;
+  const ForceKernel fk = kernel == "avx512" ? ForceKernel::kAvx512
+                         : kernel == "avx2" ? ForceKernel::kAvx2
+                                            : ForceKernel::kScalar;
 
   std::vector<std::pair<std::string, std::pair<double, double>>> sizes;
   if (size != "small") sizes.push_back({"large", {100.0, 200.0}});

@@ -37,5 +37,9 @@ struct PairKernelArgs {
 unsigned pair_forces_pass1_avx512(unsigned bits, const PairKernelArgs& a);
 // Built into this binary and supported by this CPU and OS.
 bool avx512_kernel_usable();
+// The same pass compiled for x86-64-v3 (AVX2, 256-bit; forces_avx2.cc), for
+// CPUs without AVX-512. Only call it when avx2_kernel_usable() is true.
+unsigned pair_forces_pass1_avx2(unsigned bits, const PairKernelArgs& a);
+bool avx2_kernel_usable();
 
 }  // namespace granlab

@@ -1,5 +1,6 @@
-// CPU check for the AVX-512 force pass, compiled for baseline x86-64 (the
-// pass itself is in forces_avx512.cc, compiled for x86-64-v4).
+// CPU checks for the vector force passes, compiled for baseline x86-64 (the
+// passes are in forces_avx512.cc and forces_avx2.cc, compiled for x86-64-v4
+// and x86-64-v3).
 #include "core/forces_args.h"
 
 namespace granlab {
@@ -12,6 +13,18 @@ bool avx512_kernel_usable() {
   return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
          __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&
          __builtin_cpu_supports("avx512vl");
+#else
+  return false;
+#endif
+}
+
+bool avx2_kernel_usable() {
+#if defined(GRANLAB_AVX2_KERNEL) && defined(__x86_64__)
+  // x86-64-v3 = AVX, AVX2, BMI1/2, F16C, FMA, LZCNT, MOVBE; libgcc also checks
+  // that the OS saves the YMM state.
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi") &&
+         __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("f16c") && __builtin_cpu_supports("movbe");
 #else
   return false;
 #endif

@@ -9,7 +9,7 @@
 // Same expressions and the same summation order as compute_pair_forces, and
 // no FMA contraction (-ffp-contract=off), so both kernels give the same bits
 // (tests/worker/test_force_kernels.cc). This header is included only by the
-// ISA-specific translation unit (forces_avx512.cc); its template sits in an
+// ISA-specific translation units (forces_avx512.cc, forces_avx2.cc); its template sits in an
 // anonymous namespace so no instantiation compiled for a wider ISA can be
 // merged by the linker into code that runs on any x86-64. It therefore sees
 // raw pointers only, never std::vector (whose out-of-line members could be).

@@ -32,12 +32,21 @@ template <Features F>
 unsigned force_entry_avx512(State& s, const ForceCtx& c) {
   return compute_pair_forces_two_pass<F>(s, c, &pair_forces_pass1_avx512);
 }
+template <Features F>
+unsigned force_entry_avx2(State& s, const ForceCtx& c) {
+  return compute_pair_forces_two_pass<F>(s, c, &pair_forces_pass1_avx2);
+}
 
 using ForceFn = unsigned (*)(State&, const ForceCtx&);
 
 template <Features F>
 ForceFn force_entry_for(ForceKernel k) {
-  return k == ForceKernel::kAvx512 ? &force_entry_avx512<F> : &force_entry<F>;
+  switch (k) {
+    case ForceKernel::kAvx512: return &force_entry_avx512<F>;
+    case ForceKernel::kAvx2: return &force_entry_avx2<F>;
+    case ForceKernel::kScalar: break;
+  }
+  return &force_entry<F>;
 }
 
 ForceFn pick_forces(Features f, ForceKernel k) {
@@ -689,13 +698,21 @@ double System::piston_force(int which) const {
 
 std::vector<ForceKernel> available_force_kernels() {
   std::vector<ForceKernel> k{ForceKernel::kScalar};
+  if (avx2_kernel_usable()) k.push_back(ForceKernel::kAvx2);
   if (avx512_kernel_usable()) k.push_back(ForceKernel::kAvx512);
   return k;
 }
 
 ForceKernel best_force_kernel() { return available_force_kernels().back(); }
 
-const char* force_kernel_name(ForceKernel k) { return k == ForceKernel::kAvx512 ? "avx512" : "scalar"; }
+const char* force_kernel_name(ForceKernel k) {
+  switch (k) {
+    case ForceKernel::kAvx512: return "avx512";
+    case ForceKernel::kAvx2: return "avx2";
+    case ForceKernel::kScalar: break;
+  }
+  return "scalar";
+}
 
 Status System::set_force_kernel(ForceKernel k) {
   const auto avail = available_force_kernels();

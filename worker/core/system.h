@@ -35,7 +35,7 @@ struct Layout {
 // Implementations of the pair-force loop, chosen once per System: the fused
 // scalar loop (any x86-64), or the two-pass loop whose first pass is
 // vectorised for AVX-512 (forces_simd.h). They compute the same bits.
-enum class ForceKernel { kScalar, kAvx512 };
+enum class ForceKernel { kScalar, kAvx2, kAvx512 };
 std::vector<ForceKernel> available_force_kernels();  // scalar first, best last
 ForceKernel best_force_kernel();
 const char* force_kernel_name(ForceKernel k);
