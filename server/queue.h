@@ -13,6 +13,10 @@
 // stored after the checkpoint), so the resumed run's rows land exactly where
 // the lost run's would have. At max_attempts it is FAILED with the reason.
 //
+// Release: a worker that stops after uploading a checkpoint (SIGTERM,
+// scancel, preemption) hands the job back; it is requeued at once like an
+// expired lease, but without counting an attempt: stopping is not a fault.
+//
 // Fail: a job the worker reports as failed is FAILED at once: the physics is
 // deterministic, so a retry would fail the same way. Resubmitting an
 // identical job requeues it (Store::submit_sweep).
@@ -69,6 +73,8 @@ class Queue {
   Status complete(std::int64_t job_id, std::int64_t lease_id, const std::string& job_json,
                   const std::string& profile_json);
   Status fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error);
+  // The worker stopped after a checkpoint: queued again now, no attempt counted.
+  Status release(std::int64_t job_id, std::int64_t lease_id) { return store_.release(job_id, lease_id); }
   // One expiry pass now (the reaper's work; tests call it with a moved clock).
   Result<ExpiryResult> expire_now();
 

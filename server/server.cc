@@ -521,6 +521,17 @@ class WorkerService final : public v1::Worker::Service {
     return to_grpc(st);
   }
 
+  grpc::Status Release(ServerContext* ctx, const v1::ReleaseRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    if (req->reason().size() > 200) return to_grpc(Status::InvalidArgument("reason: more than 200 bytes"));
+    Status st = c_.queue.release(req->job_id(), req->lease_id());
+    if (st.ok())
+      spdlog::info("job {} released by its worker ({}): queued again from its checkpoint", req->job_id(),
+                   req->reason().empty() ? "no reason given" : req->reason());
+    return to_grpc(st);
+  }
+
  private:
   grpc::Status check(ServerContext* ctx, Identity& who, std::int64_t job_id) {
     if (auto s = c_.worker(ctx, who); !s.ok()) return s;

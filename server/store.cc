@@ -945,6 +945,23 @@ Result<int> Store::release_leases(const std::string& leased_by) {
   return static_cast<int>(ids.size());
 }
 
+Status Store::release(std::int64_t job_id, std::int64_t lease_id) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  JobState status{};
+  GL_TRY(check_lease(job_id, lease_id, status));
+  if (status != JobState::kRunning)
+    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
+                                      "; there is nothing to release");
+  GL_TRY(rewind_to_checkpoint(job_id));
+  GL_ASSIGN(Stmt st, db.prepare(
+                         "UPDATE jobs SET status = 'queued', lease_id = NULL, lease_expires = NULL, "
+                         "changed_seq = ? WHERE id = ?"));
+  GL_TRY(st.bind(1, next_seq()).bind(2, job_id).run());
+  return txn->commit();
+}
+
 Result<int> Store::extend_running_leases(double until) {
   std::lock_guard<std::mutex> lk(write_mu_);
   GL_ASSIGN(Stmt st, writer_->prepare(

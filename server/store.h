@@ -195,6 +195,10 @@ class Store {
   // given credential (the local pool on a clean shutdown: its workers have
   // checkpointed and exited).
   Result<int> release_leases(const std::string& leased_by);
+  // Requeues one running job whose worker stopped after its last checkpoint
+  // (Release RPC), without counting an attempt; rows past the checkpoint are
+  // deleted as on expiry. A lease that is not the job's: FAILED_PRECONDITION.
+  Status release(std::int64_t job_id, std::int64_t lease_id);
   // Moves every running job's lease expiry to at least `until`. At start the
   // server gives workers that outlived its restart one lease period to get
   // their heartbeats through, instead of requeueing their jobs at once.

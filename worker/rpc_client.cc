@@ -148,6 +148,13 @@ grpc::Status WorkerClient::fail(const v1::FailRequest& req, double timeout_s) {
   return stub_->Fail(&ctx, req, &resp);
 }
 
+grpc::Status WorkerClient::release(const v1::ReleaseRequest& req, double timeout_s) {
+  grpc::ClientContext ctx;
+  prepare(ctx, timeout_s);
+  v1::ReportResponse resp;
+  return stub_->Release(&ctx, req, &resp);
+}
+
 Backoff::Backoff(double initial_s, double max_s)
     : initial_(initial_s),
       max_(max_s),

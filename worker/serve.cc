@@ -275,6 +275,17 @@ class JobRun {
     return JobEnd::kFailed;
   }
 
+  // After the stop's checkpoint: hands the job back so that another worker can
+  // resume it now rather than when the lease expires (which is what happens if
+  // this does not get through within the stop grace).
+  bool release() {
+    v1::ReleaseRequest req;
+    req.set_job_id(lease_.job_id());
+    req.set_lease_id(lease_.lease_id());
+    req.set_reason("the worker was asked to stop (SIGTERM/SIGINT)");
+    return until_ack("release", [&] { return client_.release(req, kCallTimeout); }) == Call::kOk;
+  }
+
   // Uploads a checkpoint; returns how to go on, or nullopt to keep running.
   std::optional<JobEnd> checkpoint(const Protocol& pr) {
     const auto t = Clock::now();
@@ -472,8 +483,10 @@ JobEnd JobRun::run_job() {
     if (auto end = checkpoint(pr)) return *end;
     obs.checkpointed();
     if (Control::get().stopping()) {
-      logf("job %lld: stopped at state %lld; the server resumes it from the checkpoint", job(),
-           static_cast<long long>(pr.next_index()));
+      const bool handed_back = release();
+      logf("job %lld: stopped at state %lld; %s", job(), static_cast<long long>(pr.next_index()),
+           handed_back ? "released: the server queues it again from the checkpoint now"
+                       : "not released: the server queues it again from the checkpoint when the lease expires");
       return JobEnd::kStopped;
     }
   }
@@ -564,8 +577,14 @@ int run_serve(const ServeOptions& opt) {
         idle_logged = false;
         backoff.reset();
         if (ctl.stopping()) {
-          logf("stopping: job %lld not started; the server requeues it when its lease expires",
-               static_cast<long long>(lease.job_id()));
+          v1::ReleaseRequest rel;
+          rel.set_job_id(lease.job_id());
+          rel.set_lease_id(lease.lease_id());
+          rel.set_reason("the worker was asked to stop before starting the job");
+          const bool ok = (*client)->release(rel, kCallTimeout).ok();
+          logf("stopping: job %lld not started; %s", static_cast<long long>(lease.job_id()),
+               ok ? "released: the server queues it again now"
+                  : "not released: the server queues it again when its lease expires");
           return 0;
         }
         const JobEnd end = JobRun(**client, opt, lease, host, worker_id).run();

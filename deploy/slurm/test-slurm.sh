@@ -11,8 +11,8 @@
 #    with no local pool, tokens required.
 # 2. Submits a small sweep and the project's batch script as a 2-task array.
 # 3. When a job is past a checkpoint and mid-cycle, `scancel`s the array: the
-#    workers must checkpoint and exit 0, the server requeue the job (attempts
-#    1) keeping exactly the rows up to the checkpoint.
+#    workers must checkpoint, release the job and exit 0; the server queues
+#    it again at once (attempts 0) keeping exactly the rows up to the checkpoint.
 # 4. Submits the array again; the job must resume from that checkpoint (not
 #    from state 0) and the sweep complete.
 # 5. Checks the store: every job done, state indices 0..n-1 without gaps or
@@ -185,13 +185,16 @@ for t in 0 1; do
 done
 grep -q "SIGKILL\|Killed" "$LOG"/w-"$J1"_*.out && die "a worker needed SIGKILL"
 
-# The server requeues the job when its 4 s lease expires, keeping the rows up to the checkpoint.
+# The stopping worker hands the job back (Release): queued at once, no attempt
+# counted, the rows kept up to the checkpoint. (Its 4 s lease would requeue it
+# too, but as attempt 1: the attempts column tells which happened.)
 for _ in $(seq 1 100); do [ "$(sql "select status from jobs where id = ?" "$VICTIM")" = queued ] && break; sleep 0.2; done
 read -r STATUS ATTEMPTS STORED CKPT < <(sql "select j.status, j.attempts, (select count(*) from states s where s.job_id = j.id),
                                              c.next_index from jobs j join checkpoints c on c.job_id = j.id where j.id = ?" "$VICTIM" | tr '|' ' ')
 say "job $VICTIM after scancel: status $STATUS, attempts $ATTEMPTS, $STORED states stored, checkpoint at $CKPT"
 [ "$STATUS" = queued ] || die "job $VICTIM is $STATUS, expected queued (requeued)"
-[ "$ATTEMPTS" = 1 ] || die "job $VICTIM attempts $ATTEMPTS, expected 1"
+[ "$ATTEMPTS" = 0 ] || die "job $VICTIM attempts $ATTEMPTS, expected 0 (released by its worker, not expired)"
+grep -q "released: the server queues it again" "$LOG"/w-"$J1"_*.out || die "no worker reported a release"
 [ "$STORED" = "$CKPT" ] || die "job $VICTIM keeps $STORED states, its checkpoint is at $CKPT"
 [ "$CKPT" -ge "$BEFORE" ] || die "checkpoint $CKPT is before the $BEFORE states stored at scancel"
 [ "$(sql "select count(*) from jobs where status = 'done'")" -lt 3 ] || die "the sweep finished before the interruption"

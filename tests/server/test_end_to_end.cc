@@ -131,7 +131,7 @@ TEST(EndToEnd, LocalPoolRunsASweepAndItsRowsMatchAStandaloneRun) {
 }
 
 // A server stopped mid-job (SIGTERM: the pool's worker finishes its state,
-// checkpoints and exits; the server requeues the job) and started again
+// checkpoints, releases the job and exits) and started again
 // resumes the job from its checkpoint, and the rows are still exactly those
 // of an uninterrupted run.
 TEST(EndToEnd, RestartMidJobResumesFromTheCheckpointWithIdenticalRows) {
@@ -168,7 +168,9 @@ TEST(EndToEnd, RestartMidJobResumesFromTheCheckpointWithIdenticalRows) {
     job_id = jobs.jobs(0).id();
     const int status = server.stop();
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << server.log();
-    EXPECT_NE(server.log().find("requeued 1 job(s) of the local pool"), std::string::npos) << server.log();
+    // The pool's worker hands the job back itself (Release) after its checkpoint.
+    EXPECT_NE(server.log().find("job " + std::to_string(job_id) + " released by its worker"), std::string::npos)
+        << server.log();
   }
   {
     auto store = testing::open_store(dir.file("e2e.db"));

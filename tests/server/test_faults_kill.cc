@@ -102,6 +102,50 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   return k;
 }
 
+// A worker asked to stop (SIGTERM: scancel, preemption, a node drain)
+// finishes its state, uploads a checkpoint and hands the job back (Release):
+// with a 600 s lease the job is queued again at once, no attempt counted, and
+// the next worker resumes it to the uninterrupted run's rows.
+TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
+  if (!worker_can_serve()) GTEST_SKIP();
+  TempDir dir;
+  const std::string db = dir.file("stop.db");
+  ServerProc server(dir, db, 0, {"--lease-seconds", "600"}, "a");
+  ASSERT_GT(server.port(), 0) << server.log();
+  auto user = user_stub(server.address());
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("stop", 1, 4), &resp).ok());
+  Proc first = start_worker(dir, server.address(), "first");
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  std::string id;
+  while (Clock::now() < deadline) {
+    const auto r = sql_rows(db, "SELECT id FROM jobs WHERE status = 'running' AND states_done >= 5");
+    if (!r.empty()) {
+      id = r[0][0];
+      break;
+    }
+    ASSERT_EQ(unfinished_jobs(db), 1) << "the job ended before the test could stop its worker";
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(id.empty()) << server.log();
+  const int st = first.stop(SIGTERM);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << first.log();
+  // The worker has exited: the release was acknowledged before, not expired after.
+  EXPECT_EQ(sql_one(db, "SELECT status || ' ' || attempts || ' ' || IFNULL(lease_id, 'none') FROM jobs WHERE id = " +
+                            id),
+            "queued 0 none")
+      << first.log();
+  EXPECT_NE(server.log().find("job " + id + " released by its worker"), std::string::npos) << server.log();
+  EXPECT_NE(first.log().find("released: the server queues it again"), std::string::npos) << first.log();
+  Proc second = start_worker(dir, server.address(), "second");
+  const auto end = Clock::now() + std::chrono::seconds(120);
+  while (unfinished_jobs(db) > 0 && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_EQ(unfinished_jobs(db), 0) << server.log();
+  EXPECT_NE(server.log().find("resuming at state"), std::string::npos) << server.log();
+  EXPECT_GT(expect_job_matches_reference(dir, db, std::atoll(id.c_str())), 0);
+  EXPECT_EQ(sql_one(db, "SELECT attempts FROM jobs WHERE id = " + id), "0");
+}
+
 TEST(FaultsKill, WorkersSigkilledMidJobResumeFromCheckpointsWithIdenticalRows) {
   if (!worker_can_serve()) GTEST_SKIP();
   const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());

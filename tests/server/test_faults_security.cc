@@ -81,6 +81,13 @@ TEST(FaultsSecurity, RealServerRefusesBadCredentialsAndNoTokenReachesAnyLogAtTra
   EXPECT_EQ(worker->Lease(ctx(alice).get(), {}, &lease).error_code(), grpc::StatusCode::PERMISSION_DENIED);
   EXPECT_EQ(worker->Lease(ctx("").get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_EQ(worker->Lease(ctx(forged).get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  // Nor may a user hand back (requeue) a job: Release is a worker call.
+  v1::ReleaseRequest rel;
+  rel.set_job_id(1);
+  rel.set_lease_id(1);
+  v1::ReportResponse rr;
+  EXPECT_EQ(worker->Release(ctx(alice).get(), rel, &rr).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(worker->Release(ctx("").get(), rel, &rr).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   ASSERT_TRUE(user->SubmitSweep(ctx(alice).get(), req, &sweep).ok());
 
   // Bob may not read, watch or cancel alice's sweep.

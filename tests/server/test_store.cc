@@ -410,6 +410,32 @@ TEST(Store, ReleaseRequeuesWithoutCountingAnAttempt) {
             "queued 0 1");
 }
 
+// The Release RPC's store side: one job handed back by the worker holding it.
+TEST(Store, ReleaseOfOneJobRequeuesItFromItsCheckpointAtOnce) {
+  Fixture f;
+  f.submit(2);
+  auto g = f.lease();
+  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
+  ASSERT_TRUE(f.queue.checkpoint(g.job_id, g.lease_id, 1, "ck").ok());
+  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 1, testing::state_json(1)).ok());
+  // Someone else's lease id changes nothing.
+  EXPECT_EQ(f.queue.release(g.job_id, g.lease_id + 1).code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(f.one("SELECT status FROM jobs WHERE id = " + std::to_string(g.job_id)), "running");
+  ASSERT_TRUE(f.queue.release(g.job_id, g.lease_id).ok());
+  // Queued with no attempt counted, the row past the checkpoint gone; the
+  // clock has not moved, so this is not the reaper's doing.
+  EXPECT_EQ(f.one("SELECT status || ' ' || attempts || ' ' || states_done || ' ' || COALESCE(lease_id, 'none') "
+                  "FROM jobs WHERE id = " + std::to_string(g.job_id)),
+            "queued 0 1 none");
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM states WHERE job_id = " + std::to_string(g.job_id)), "1");
+  // A repeated release is stale; the next lease is the same job with its checkpoint.
+  EXPECT_EQ(f.queue.release(g.job_id, g.lease_id).code(), StatusCode::kFailedPrecondition);
+  auto again = f.lease();
+  EXPECT_EQ(again.job_id, g.job_id);
+  EXPECT_EQ(again.checkpoint, "ck");
+  EXPECT_EQ(again.next_index, 1);
+}
+
 TEST(Store, TokensAreStoredAsHashesOnly) {
   Fixture f;
   auto tok = f.store->create_token("alice", Role::kUser);
