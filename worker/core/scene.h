@@ -56,7 +56,9 @@ struct Scene {
   // --- numerics (SPEC §3) ---
   // Defaults of dt_safety, relax_criterion, relax_tol and strain_step: the
   // cheapest values within tolerance of a converged reference in the
-  // accuracy study (README "Choosing accuracy", `granlab study accuracy`).
+  // accuracy study (README "Choosing accuracy", `granlab study accuracy`);
+  // relax_tol from the check at full size (10,728 grains), where 1e-3 leaves
+  // the pistons up to 5% out of balance and K_final 4% off.
   double dt_safety = 0.1;           // dt = dt_safety * t_c (t_c = 2 pi / omega_max); stable below 1/pi
   double dt_overlap = 0.10;         // xi/(R_i+R_j) the step is sized for
   bool dt_adapt = false;            // protocol: re-size dt before each relaxation from the overlaps present
@@ -66,7 +68,7 @@ struct Scene {
 
   // --- relaxation (SPEC §5) ---
   RelaxCriterion relax_criterion = RelaxCriterion::kForceRatio;
-  double relax_tol = 1e-3;          // mean force ratio (or KE/elastic energy)
+  double relax_tol = 1e-4;          // mean force ratio (or KE/elastic energy)
   std::int64_t relax_max_steps = 400000;
   std::int64_t relax_check_every = 200;
 
