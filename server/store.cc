@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/eta.h"
 #include "server/schema.h"
 #include "server/sqlite.h"
 
@@ -109,19 +110,32 @@ JobRow read_job(const Stmt& st) {
     auto j = nlohmann::json::parse(st.text(20), nullptr, false);
     if (j.is_object() && j.contains("wall_s") && j["wall_s"].is_number()) r.wall_s = j["wall_s"].get<double>();
   }
-  // ETA: mean wall time per stored state times the states still expected.
-  // Unknown (-1) until a state has been stored, for queued jobs and for
-  // until_stationary jobs (their length is not known in advance).
-  if (r.status == JobState::kDone || r.status == JobState::kFailed || r.status == JobState::kCancelled) {
-    r.eta_s = 0;
-  } else if (r.status == JobState::kRunning && !r.until_stationary && r.states_done > 0 && r.wall_s > 0) {
-    const double planned = r.cycles_planned * states_per_cycle;
-    const double remaining = std::max(0.0, planned - static_cast<double>(r.states_done));
-    r.eta_s = remaining * r.wall_s / static_cast<double>(r.states_done);
-  } else {
-    r.eta_s = -1;
-  }
+  r.states_per_cycle = states_per_cycle;
+  // ETA: 0 once finished; for a running job refine_eta() reads its states;
+  // unknown (-1) otherwise, and for until_stationary jobs (length unknown).
+  const bool finished = r.status == JobState::kDone || r.status == JobState::kFailed ||
+                        r.status == JobState::kCancelled;
+  r.eta_s = finished ? 0 : -1;
   return r;
+}
+
+// A running job's ETA from the wall times of its stored states in the
+// current and the previous cycle (core/eta.h).
+Status refine_eta(Db& db, JobRow& r) {
+  if (r.status != JobState::kRunning || r.until_stationary || r.states_done <= 0) return Status::Ok();
+  GL_ASSIGN(Stmt st, db.prepare("SELECT cycle, wall_s FROM states WHERE job_id = ? AND cycle >= ? ORDER BY idx"));
+  st.bind(1, r.id).bind(2, static_cast<std::int64_t>(r.cycle - 1));
+  RunWalls w;
+  w.cycles_planned = r.cycles_planned;
+  w.states_per_cycle = r.states_per_cycle;
+  w.cycle = r.cycle;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    (st.i64(0) == r.cycle ? w.current : w.previous).push_back(st.f64(1));
+  }
+  r.eta_s = remaining_wall_s(w);
+  return Status::Ok();
 }
 
 constexpr const char* kSweepSelect =
@@ -509,6 +523,7 @@ Result<std::optional<JobRow>> Store::get_job(std::int64_t id, std::int64_t conte
   GL_ASSIGN(bool row, st.bind(1, id).step());
   if (!row) return std::optional<JobRow>();
   JobRow r = read_job(st);
+  GL_TRY(refine_eta(rd.db(), r));
   if (context_sweep > 0) r.sweep_id = context_sweep;
   return std::optional<JobRow>(std::move(r));
 }
@@ -538,6 +553,7 @@ Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f) {
     out.push_back(read_job(st));
     if (f.sweep_id > 0) out.back().sweep_id = f.sweep_id;
   }
+  for (JobRow& r : out) GL_TRY(refine_eta(rd.db(), r));
   return out;
 }
 

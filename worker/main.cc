@@ -12,6 +12,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "core/eta.h"
 #include "core/protocol.h"
 #include "core/records_json.h"
 #include "core/snapshot_json.h"
@@ -27,7 +28,8 @@ class RunObserver : public ProtocolObserver {
  public:
   RunObserver(const Scene& sc, bool json, std::int64_t stop_after) : sc_(sc), json_(json), stop_after_(stop_after) {
     t0_ = std::chrono::steady_clock::now();
-    per_cycle_ = 2.0 * sc.eps_max / sc.strain_step;
+    walls_.states_per_cycle = 2.0 * sc.eps_max / sc.strain_step;
+    walls_.cycles_planned = sc.until_stationary ? 0 : static_cast<int>(sc.cycles);
   }
   void on_state(const StateRecord& r) override {
     ++states_;
@@ -35,13 +37,20 @@ class RunObserver : public ProtocolObserver {
     if (json_) std::cout << to_json(r).dump() << "\n" << std::flush;
     const double el = elapsed();
     const int n_cycles = static_cast<int>(sc_.until_stationary ? sc_.max_cycles : sc_.cycles);
-    const double frac =
-        std::min(1.0, ((r.cycle - 1) + std::min(1.0, static_cast<double>(r.cycle_index) / per_cycle_)) / n_cycles);
+    if (r.cycle != walls_.cycle) {
+      // A cycle seen from its first state models the next (a resumed run's first one is partial).
+      walls_.previous.clear();
+      if (r.cycle == walls_.cycle + 1 && whole_cycle_) walls_.previous = std::move(walls_.current);
+      walls_.current.clear();
+      walls_.cycle = r.cycle;
+      whole_cycle_ = r.cycle_index == 0;
+    }
+    walls_.current.push_back(r.wall_s);
     std::fprintf(stderr,
                  "\rcycle %d of %d%s  %-6s state %4lld  eps_yy %+.4f  sigma_yy %9.3f MPa  %s  %.3g steps/s  ETA %s   ",
                  r.cycle, n_cycles, sc_.until_stationary ? " (max)" : "", phase_name(r.phase),
                  static_cast<long long>(r.index), r.m.eps_yy, r.m.sigma_yy * 1e-6, r.converged ? "static" : "NOT static",
-                 el > 0 ? static_cast<double>(steps_) / el : 0.0, eta(frac, el).c_str());
+                 el > 0 ? static_cast<double>(steps_) / el : 0.0, eta(remaining_wall_s(walls_)).c_str());
     std::fflush(stderr);
   }
   void on_cycle(const CycleRecord& c) override {
@@ -73,9 +82,8 @@ class RunObserver : public ProtocolObserver {
   double elapsed() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
   }
-  static std::string eta(double frac, double el) {
-    if (frac <= 0) return "?";
-    const double s = el * (1.0 / frac - 1.0);
+  static std::string eta(double s) {
+    if (s < 0) return "?";
     char b[32];
     std::snprintf(b, sizeof b, "%dh%02dm%02ds", static_cast<int>(s / 3600), static_cast<int>(s / 60) % 60,
                   static_cast<int>(s) % 60);
@@ -85,7 +93,8 @@ class RunObserver : public ProtocolObserver {
   bool json_;
   std::int64_t stop_after_;
   std::int64_t states_ = 0, steps_ = 0;
-  double per_cycle_ = 1;
+  RunWalls walls_;
+  bool whole_cycle_ = false;
   std::chrono::steady_clock::time_point t0_;
 };
 

@@ -436,6 +436,40 @@ TEST(Store, ReleaseOfOneJobRequeuesItFromItsCheckpointAtOnce) {
   EXPECT_EQ(again.next_index, 1);
 }
 
+// A running job's ETA comes from its states' wall times (core/eta.h): the
+// previous cycle is the model of the rest once there is one.
+TEST(Store, RunningJobEtaFollowsThePreviousCyclesWallTimes) {
+  Fixture f;
+  auto jobs = make_jobs(1);
+  jobs[0].cycles_planned = 3;
+  jobs[0].states_per_cycle = 4;
+  ASSERT_TRUE(f.store->submit_sweep(f.owner, "eta", "{}", "test-version", jobs, f.now).ok());
+  auto g = f.lease();
+  auto report = [&](std::int64_t idx, int cycle, double wall) {
+    auto j = json::parse(testing::state_json(idx, cycle));
+    j["wall_s"] = wall;
+    ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, idx, j.dump()).ok());
+  };
+  auto eta = [&] {
+    auto r = f.store->get_job(g.job_id);
+    EXPECT_TRUE(r.ok() && *r);
+    return r.ok() && *r ? (**r).eta_s : -2.0;
+  };
+  const double cycle1[] = {0, 4, 1, 3};
+  for (int i = 0; i < 3; ++i) report(i, 1, cycle1[i]);
+  // Cycle 1: the recent mean (5/3 s) times 1 + 2 x 4 states left.
+  EXPECT_DOUBLE_EQ(eta(), 9 * (5.0 / 3.0));
+  report(3, 1, cycle1[3]);
+  report(4, 2, 5);
+  report(5, 2, 1);
+  // Cycle 2, two states in: cycle 1 from its third state (1 + 3) plus one whole cycle 1 (8).
+  EXPECT_DOUBLE_EQ(eta(), 4 + 8);
+  auto listed = f.store->list_jobs(JobFilter{});
+  ASSERT_TRUE(listed.ok());
+  ASSERT_EQ(listed->size(), 1u);
+  EXPECT_DOUBLE_EQ((*listed)[0].eta_s, 12);
+}
+
 TEST(Store, TokensAreStoredAsHashesOnly) {
   Fixture f;
   auto tok = f.store->create_token("alice", Role::kUser);

@@ -20,11 +20,12 @@ bool avx512_kernel_usable() {
 
 bool avx2_kernel_usable() {
 #if defined(GRANLAB_AVX2_KERNEL) && defined(__x86_64__)
-  // x86-64-v3 = AVX, AVX2, BMI1/2, F16C, FMA, LZCNT, MOVBE; libgcc also checks
-  // that the OS saves the YMM state.
+  // x86-64-v3 = AVX, AVX2, BMI1/2, F16C, FMA, LZCNT, MOVBE; the runtime also
+  // checks that the OS saves the YMM state. F16C and MOVBE are not names
+  // clang's builtin knows, and every CPU with AVX2 + FMA + BMI2 has them.
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi") &&
-         __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("f16c") && __builtin_cpu_supports("movbe");
+         __builtin_cpu_supports("bmi2");
 #else
   return false;
 #endif
