@@ -271,7 +271,7 @@ for (jid,) in con.execute("select id from jobs order by id"):
     good = ok_idx and same_s and same_c and states_done == len(idx) and all(rows[i]["index"] == i for i in rows)
     bad += not good
     (attempts,) = con.execute("select attempts from jobs where id = ?", (jid,)).fetchone()
-    print(f"    job {jid}{f' (interrupted {attempts}x)' if attempts else ''}: {len(idx)} states 0..{idx[-1]} "
+    print(f"    job {jid}{f' ({attempts} expired lease(s))' if attempts else ''}: {len(idx)} states 0..{idx[-1]} "
           f"{'contiguous' if ok_idx else 'NOT contiguous'}, {len(cyc)} cycles, "
           f"{'identical to' if same_s and same_c else 'DIFFERENT from'} an uninterrupted run (all fields but wall_s)")
 sys.exit(1 if bad else 0)
