@@ -137,11 +137,29 @@ void disks_kick(State& s, const IntegrateCtx& c) {
 // --- clumps: three disks per rigid body ----------------------------------
 
 // Disk positions and velocities from the body state (exact shape every step).
+// kCached: velocities only, with the angles' cos and sin of the last position
+// scatter (the half kick after the forces: the angles have not moved since).
+template <bool kCached = false>
 inline void clumps_scatter(State& s, std::size_t b0, std::size_t b1, bool positions) {
   BodyArrays& B = s.b;
   ParticleArrays& p = s.p;
+  if (!kCached && positions && s.body_cos.size() < b1) {
+    s.body_cos.resize(B.size());
+    s.body_sin.resize(B.size());
+  }
   for (std::size_t b = b0; b < b1; ++b) {
-    const double cth = std::cos(B.theta[b]), sth = std::sin(B.theta[b]);
+    double cth, sth;
+    if constexpr (kCached) {
+      cth = s.body_cos[b];
+      sth = s.body_sin[b];
+    } else {
+      cth = std::cos(B.theta[b]);
+      sth = std::sin(B.theta[b]);
+      if (positions) {
+        s.body_cos[b] = cth;
+        s.body_sin[b] = sth;
+      }
+    }
     for (std::size_t m = 0; m < 3; ++m) {
       const std::size_t d = 3 * b + m;
       const double ox = cth * p.lx[d] - sth * p.ly[d], oy = sth * p.lx[d] + cth * p.ly[d];
@@ -201,7 +219,7 @@ void clumps_kick(State& s, const IntegrateCtx& c) {
     B.vy[b] += h * damped_accel<D>(B.fy[b], B.vy[b], B.inv_mass[b], c);
     B.omega[b] += h * damped_accel<D>(B.torque[b], B.omega[b], B.inv_inertia[b], c);
   }
-  clumps_scatter(s, 0, s.nb_sample, false);
+  clumps_scatter<true>(s, 0, s.nb_sample, false);
 }
 
 }  // namespace granlab

@@ -122,7 +122,12 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
     counting_order(w.key, ncell, w.start, w.order);
     for (std::size_t u = 0; u < units && !moved; ++u) moved = w.order[u] != static_cast<std::int32_t>(u);
     if (moved) {
-      if (prm.clumps) permute_bodies(s.b, w, units);
+      if (prm.clumps) {
+        permute_bodies(s.b, w, units);
+        // The integrator's cached cos/sin of the angles follow their bodies.
+        permute(s.body_cos, w.tmp, w.order, units, 1);
+        permute(s.body_sin, w.tmp, w.order, units, 1);
+      }
       permute_particles(p, w, units, stride);
       w.inverse.resize(units);
       for (std::size_t u = 0; u < units; ++u) w.inverse[w.order[u]] = static_cast<std::int32_t>(u);

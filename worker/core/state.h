@@ -64,6 +64,9 @@ struct State {
   // Scratch of the force loop (forces.h): per-pair force on j and tangential
   // force, overwritten every step, never part of a checkpoint.
   std::vector<double> pair_fx, pair_fy, pair_ft;
+  // Clumps: cos and sin of each body's angle at the last position scatter,
+  // reused by the velocity scatter of the same step (scratch, not state).
+  std::vector<double> body_cos, body_sin;
   // Two-pass kernel only: `pairs` as columns (contiguous vector loads instead
   // of strided gathers), refreshed whenever `pairs` changes (pair_columns).
   std::vector<std::int32_t> pc_i, pc_j;
