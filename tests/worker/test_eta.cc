@@ -27,7 +27,7 @@ TEST(RunEta, FromTheSecondCycleOnThePreviousCycleIsTheModel) {
   EXPECT_DOUBLE_EQ(remaining_wall_s(w), 0.0);
 }
 
-TEST(RunEta, TheFirstCycleUsesTheRecentStatesNotTheMeanSinceTheStart) {
+TEST(RunEta, TheFirstCycleUsesTheLowerOfTheRecentAndTheOverallMean) {
   RunWalls w;
   w.cycles_planned = 2;
   w.states_per_cycle = 40;
@@ -37,6 +37,11 @@ TEST(RunEta, TheFirstCycleUsesTheRecentStatesNotTheMeanSinceTheStart) {
   w.current = {100};
   w.current.insert(w.current.end(), 12, 1.0);
   EXPECT_DOUBLE_EQ(remaining_wall_s(w), 27.0 + 40.0);
+  // The slow unloading tail: 12 states at 1 s, then 3 at 10 s. The last ten
+  // average 3.7 s, the mean since the start (42/15 = 2.8 s) is the guess.
+  w.current.assign(12, 1.0);
+  w.current.insert(w.current.end(), 3, 10.0);
+  EXPECT_DOUBLE_EQ(remaining_wall_s(w), (42.0 / 15.0) * (25.0 + 40.0));
 }
 
 TEST(RunEta, UnknownWithoutALengthOrATimedState) {

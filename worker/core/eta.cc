@@ -23,9 +23,13 @@ double remaining_wall_s(const RunWalls& w) {
   const std::size_t k = std::min(n, kRecentStates);
   const double recent = std::accumulate(w.current.end() - static_cast<std::ptrdiff_t>(k), w.current.end(), 0.0) /
                         static_cast<double>(k);
-  if (!(recent > 0.0)) return -1.0;
+  const double mean = std::accumulate(w.current.begin(), w.current.end(), 0.0) / static_cast<double>(n);
+  // The slow end of the U: early in the cycle the recent states are the
+  // better guess, in the unloading tail the mean since the start is.
+  const double per_state = std::min(recent, mean);
+  if (!(per_state > 0.0)) return -1.0;
   const double left_here = std::max(0.0, w.states_per_cycle - static_cast<double>(n));
-  return recent * (left_here + later_cycles * w.states_per_cycle);
+  return per_state * (left_here + later_cycles * w.states_per_cycle);
 }
 
 }  // namespace granlab

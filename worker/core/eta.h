@@ -7,7 +7,9 @@
 // So: once a cycle is complete, it is the model — the rest of the current
 // cycle costs what the previous cycle cost from the same state on, and each
 // later cycle what the whole previous one cost. In the first cycle there is
-// no model yet: the mean of the most recent states times the states left.
+// no model yet: the lower of the mean of the last ten states and the mean
+// since the start (the first is right early on, the second in the slow
+// unloading tail), times the states left.
 // Used by `granlab-worker run` (progress line) and the server (job ETA).
 #pragma once
 
