@@ -950,15 +950,17 @@ Result<int> Store::release_leases(const std::string& leased_by) {
       ids.push_back(st.i64(0));
     }
   }
-  for (std::int64_t id : ids) {
-    GL_TRY(rewind_to_checkpoint(id));
-    GL_ASSIGN(Stmt st, db.prepare(
-                           "UPDATE jobs SET status = 'queued', lease_id = NULL, lease_expires = NULL, "
-                           "changed_seq = ? WHERE id = ?"));
-    GL_TRY(st.bind(1, next_seq()).bind(2, id).run());
-  }
+  for (std::int64_t id : ids) GL_TRY(requeue_clean(id));
   GL_TRY(txn->commit());
   return static_cast<int>(ids.size());
+}
+
+Status Store::requeue_clean(std::int64_t job_id) {
+  GL_TRY(rewind_to_checkpoint(job_id));
+  GL_ASSIGN(Stmt st, writer_->prepare(
+                         "UPDATE jobs SET status = 'queued', lease_id = NULL, lease_expires = NULL, "
+                         "changed_seq = ? WHERE id = ?"));
+  return st.bind(1, next_seq()).bind(2, job_id).run();
 }
 
 Status Store::release(std::int64_t job_id, std::int64_t lease_id) {
@@ -970,11 +972,7 @@ Status Store::release(std::int64_t job_id, std::int64_t lease_id) {
   if (status != JobState::kRunning)
     return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
                                       "; there is nothing to release");
-  GL_TRY(rewind_to_checkpoint(job_id));
-  GL_ASSIGN(Stmt st, db.prepare(
-                         "UPDATE jobs SET status = 'queued', lease_id = NULL, lease_expires = NULL, "
-                         "changed_seq = ? WHERE id = ?"));
-  GL_TRY(st.bind(1, next_seq()).bind(2, job_id).run());
+  GL_TRY(requeue_clean(job_id));
   return txn->commit();
 }
 

@@ -236,6 +236,9 @@ class Store {
   Result<bool> already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
                                 std::int64_t key);
   Status rewind_to_checkpoint(std::int64_t job_id);
+  // A running job queued again from its checkpoint without counting an
+  // attempt (a clean stop), inside the caller's write transaction.
+  Status requeue_clean(std::int64_t job_id);
   Status mark_changed(std::int64_t job_id);
 
   std::string path_;

@@ -130,6 +130,14 @@ class Control {
   std::condition_variable cv_;
 };
 
+v1::ReleaseRequest release_request(const v1::LeaseResponse& lease, const char* reason) {
+  v1::ReleaseRequest req;
+  req.set_job_id(lease.job_id());
+  req.set_lease_id(lease.lease_id());
+  req.set_reason(reason);
+  return req;
+}
+
 enum class JobEnd { kCompleted, kFailed, kCancelled, kLost, kStopped, kStopFailed, kAuth };
 
 class JobRun {
@@ -279,10 +287,7 @@ class JobRun {
   // resume it now rather than when the lease expires (which is what happens if
   // this does not get through within the stop grace).
   bool release() {
-    v1::ReleaseRequest req;
-    req.set_job_id(lease_.job_id());
-    req.set_lease_id(lease_.lease_id());
-    req.set_reason("the worker was asked to stop (SIGTERM/SIGINT)");
+    const auto req = release_request(lease_, "the worker was asked to stop (SIGTERM/SIGINT)");
     return until_ack("release", [&] { return client_.release(req, kCallTimeout); }) == Call::kOk;
   }
 
@@ -577,10 +582,7 @@ int run_serve(const ServeOptions& opt) {
         idle_logged = false;
         backoff.reset();
         if (ctl.stopping()) {
-          v1::ReleaseRequest rel;
-          rel.set_job_id(lease.job_id());
-          rel.set_lease_id(lease.lease_id());
-          rel.set_reason("the worker was asked to stop before starting the job");
+          const auto rel = release_request(lease, "the worker was asked to stop before starting the job");
           const bool ok = (*client)->release(rel, kCallTimeout).ok();
           logf("stopping: job %lld not started; %s", static_cast<long long>(lease.job_id()),
                ok ? "released: the server queues it again now"

@@ -64,6 +64,14 @@ struct Fixture {
     EXPECT_TRUE(g.ok()) << g.status().ToString();
     return g.ok() ? *g : LeaseGrant{};
   }
+  // A leased job with state 0 stored, a checkpoint at 1 ("ck") and state 1 past it.
+  LeaseGrant lease_past_a_checkpoint() {
+    LeaseGrant g = lease();
+    EXPECT_TRUE(queue.report(g.job_id, g.lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
+    EXPECT_TRUE(queue.checkpoint(g.job_id, g.lease_id, 1, "ck").ok());
+    EXPECT_TRUE(queue.report(g.job_id, g.lease_id, ReportKind::kState, 1, testing::state_json(1)).ok());
+    return g;
+  }
   std::string one(const std::string& sql) {
     auto t = store->query(sql);
     EXPECT_TRUE(t.ok()) << t.status().ToString();
@@ -398,10 +406,7 @@ TEST(Store, FailIsFinalAndRecordsTheError) {
 TEST(Store, ReleaseRequeuesWithoutCountingAnAttempt) {
   Fixture f;
   f.submit(2);
-  auto g = f.lease();
-  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
-  ASSERT_TRUE(f.queue.checkpoint(g.job_id, g.lease_id, 1, "ck").ok());
-  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 1, testing::state_json(1)).ok());
+  const LeaseGrant g = f.lease_past_a_checkpoint();
   auto n = f.store->release_leases("local");
   ASSERT_TRUE(n.ok());
   EXPECT_EQ(*n, 1);
@@ -414,10 +419,7 @@ TEST(Store, ReleaseRequeuesWithoutCountingAnAttempt) {
 TEST(Store, ReleaseOfOneJobRequeuesItFromItsCheckpointAtOnce) {
   Fixture f;
   f.submit(2);
-  auto g = f.lease();
-  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
-  ASSERT_TRUE(f.queue.checkpoint(g.job_id, g.lease_id, 1, "ck").ok());
-  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 1, testing::state_json(1)).ok());
+  const LeaseGrant g = f.lease_past_a_checkpoint();
   // Someone else's lease id changes nothing.
   EXPECT_EQ(f.queue.release(g.job_id, g.lease_id + 1).code(), StatusCode::kFailedPrecondition);
   EXPECT_EQ(f.one("SELECT status FROM jobs WHERE id = " + std::to_string(g.job_id)), "running");
