@@ -1,0 +1,158 @@
+"""A job's pictures and histograms as numpy arrays (shared by client and store)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+import pandas as pd
+
+# The overlap histogram covers [0, OVERLAP_HIST_MAX) of xi / (R_i + R_j);
+# larger overlaps are counted in `overlap_overflow` (worker/core/measure.h).
+OVERLAP_HIST_MAX = 0.3
+
+
+@dataclass
+class Snapshot:
+    """One stored picture of a packing (worker/core/snapshot_json.h).
+
+    Lengths are in units of Rmax (``length_unit_m`` metres), forces in units
+    of the state's mean normal force (``force_unit_n`` newtons).
+    ``positions`` is (N, 2), ``radii`` and ``group`` (0 sample, 1 bottom
+    piston, 2 top piston) are (N,); ``contacts`` is (M, 2) particle indices
+    with normal forces ``fn`` and tangential forces ``ft`` (M,). Clumps have
+    ``particles_per_body`` = 3 consecutive particles per body.
+    """
+
+    job_id: int
+    index: int
+    cycle: int
+    label: str
+    phase: str
+    positions: np.ndarray
+    radii: np.ndarray
+    group: np.ndarray
+    contacts: np.ndarray
+    fn: np.ndarray
+    ft: np.ndarray
+    width: float
+    face_bottom: float
+    face_top: float
+    length_unit_m: float
+    force_unit_n: float
+    particles_per_body: int
+    row: dict = field(repr=False, default_factory=dict)
+
+    @classmethod
+    def from_row(cls, job_id: int, row: dict) -> "Snapshot":
+        x = np.asarray(row.get("x", []), dtype=np.float64)
+        y = np.asarray(row.get("y", []), dtype=np.float64)
+        ci = np.asarray(row.get("ci", []), dtype=np.int64)
+        cj = np.asarray(row.get("cj", []), dtype=np.int64)
+        return cls(job_id=job_id, index=int(row["index"]), cycle=int(row["cycle"]), label=row.get("label", ""),
+                   phase=row.get("phase", ""), positions=np.column_stack([x, y]).reshape(len(x), 2),
+                   radii=np.asarray(row.get("r", []), dtype=np.float64),
+                   group=np.asarray(row.get("group", []), dtype=np.int8),
+                   contacts=np.column_stack([ci, cj]).reshape(len(ci), 2),
+                   fn=np.asarray(row.get("fn", []), dtype=np.float64),
+                   ft=np.asarray(row.get("ft", []), dtype=np.float64),
+                   width=float(row.get("width", np.nan)), face_bottom=float(row.get("face_bottom", np.nan)),
+                   face_top=float(row.get("face_top", np.nan)),
+                   length_unit_m=float(row.get("length_unit_m", np.nan)),
+                   force_unit_n=float(row.get("force_unit_n", np.nan)),
+                   particles_per_body=int(row.get("particles_per_body", 1)), row=row)
+
+
+@dataclass
+class Histograms:
+    """The contact-angle and overlap counts of one state.
+
+    ``angle_counts[k]`` counts contacts whose angle from the vertical lies in
+    [``angle_edges_deg[k]``, ``angle_edges_deg[k+1]``) over [-90, 90) degrees;
+    ``overlap_counts[k]`` those whose overlap xi / (R_i + R_j) lies in
+    [``overlap_edges[k]``, ``overlap_edges[k+1]``) over [0, 0.3), and
+    ``overlap_overflow`` those beyond. ``angles`` and ``overlaps`` give the
+    same as DataFrames (``lo``, ``hi``, ``count``).
+    """
+
+    job_id: int
+    state: int
+    angle_counts: np.ndarray
+    overlap_counts: np.ndarray
+    overlap_overflow: Optional[int] = None
+
+    @property
+    def angle_edges_deg(self) -> np.ndarray:
+        n = len(self.angle_counts)
+        return -90.0 + 180.0 * np.arange(n + 1) / n
+
+    @property
+    def overlap_edges(self) -> np.ndarray:
+        n = len(self.overlap_counts)
+        return OVERLAP_HIST_MAX * np.arange(n + 1) / n
+
+    @staticmethod
+    def _frame(edges: np.ndarray, counts: np.ndarray) -> pd.DataFrame:
+        return pd.DataFrame({"lo": edges[:-1], "hi": edges[1:], "count": counts})
+
+    @property
+    def angles(self) -> pd.DataFrame:
+        return self._frame(self.angle_edges_deg, self.angle_counts)
+
+    @property
+    def overlaps(self) -> pd.DataFrame:
+        return self._frame(self.overlap_edges, self.overlap_counts)
+
+    @classmethod
+    def from_counts(cls, job_id: int, state: int, angle: Sequence[int], overlap: Sequence[int],
+                    overflow: Optional[int] = None) -> "Histograms":
+        return cls(job_id=job_id, state=state, angle_counts=np.asarray(angle, dtype=np.int64),
+                   overlap_counts=np.asarray(overlap, dtype=np.int64),
+                   overlap_overflow=None if overflow is None else int(overflow))
+
+    @classmethod
+    def from_state_row(cls, job_id: int, row: dict) -> "Histograms":
+        return cls.from_counts(job_id, int(row["index"]), row.get("angle_counts", []),
+                               row.get("overlap_counts", []), row.get("overlap_overflow"))
+
+
+def parse_row(text: str, what: str) -> dict:
+    try:
+        row = json.loads(text)
+    except ValueError as e:
+        raise ValueError(f"{what}: the stored row is not JSON: {e}") from None
+    if not isinstance(row, dict):
+        raise ValueError(f"{what}: the stored row is not a JSON object")
+    return row
+
+
+def pick_snapshot(heads: Sequence[dict], which, cycle: Optional[int], job_id: int) -> dict:
+    """The snapshot to load: ``which`` a state index, a label ("start", "final_load",
+    "end"; with ``cycle`` that cycle's, else the last), or None (the last
+    final-loading state, else the last snapshot: what ``granlab plot packing`` shows)."""
+    from .errors import UsageError
+
+    have = ", ".join(f"{h['index']} ({h['label']}, cycle {h['cycle']})" for h in heads) or "none"
+    if not heads:
+        raise UsageError(f"job {job_id} has no snapshot (the worker stores one at the deposit, at each final "
+                         "loading state and at each cycle's end)")
+    if which is None:
+        best = heads[-1]
+        for h in heads:
+            if h["label"] == "final_load":
+                best = h
+        return best
+    if isinstance(which, str):
+        match = [h for h in heads if h["label"] == which and (cycle is None or h["cycle"] == cycle)]
+        if not match:
+            raise UsageError(f"snapshot {which!r}" + (f" of cycle {cycle}" if cycle is not None else "") +
+                             f": job {job_id} has none; its snapshots: {have}")
+        return match[-1]
+    if isinstance(which, bool) or not isinstance(which, (int, np.integer)):
+        raise UsageError(f"snapshot: {which!r} is neither a state index nor a label (start, final_load, end)")
+    for h in heads:
+        if h["index"] == int(which):
+            return h
+    raise UsageError(f"snapshot {int(which)}: job {job_id} has no snapshot at that state; its snapshots: {have}")
