@@ -19,7 +19,9 @@ JOBS=${JOBS:-$(nproc)}
 APT_PACKAGES=(build-essential cmake ninja-build git pkg-config
   libeigen3-dev libssl-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libsqlite3-dev libspdlog-dev
-  gnuplot-nox lammps python3 systemd)
+  gnuplot-nox lammps python3 systemd
+  python3-grpcio python3-protobuf python3-pandas python3-pytest python3-matplotlib python3-tqdm
+  python3-venv python3-pip)
 
 install_deps() {  # install_deps [PACKAGE...] (default: APT_PACKAGES)
   local missing=() want=("$@")
