@@ -91,7 +91,8 @@ class TqdmProgress:
     def update(self, counts, jobs) -> None:
         if self.bar.total != counts.jobs and counts.jobs > 0:
             self.bar.total = counts.jobs
-        self.bar.n = round(sweep_fraction(counts, jobs) * counts.jobs, 3)
+        # Never backwards: a running job's fraction follows its ETA, which may grow.
+        self.bar.n = max(self.bar.n, round(sweep_fraction(counts, jobs) * counts.jobs, 3))
         self.bar.set_postfix_str(_summary(counts), refresh=False)
         self.bar.refresh()
 
