@@ -17,7 +17,7 @@ import pytest
 import granlab
 import granlab.store
 from granlab._values import parse_values
-from conftest import SWEEP_CLI, SWEEP_KW, TINY, TINY_SETS
+from conftest import SWEEP_CLI, SWEEP_KW, TINY
 
 # ----------------------------------------------------------------- helpers
 
