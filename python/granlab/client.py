@@ -180,8 +180,9 @@ class Client:
         # As the CLI: the cycle setting travels in the spec, not in the base scene.
         c = _values.cycles(cycles)
         if "cycles" in base:
-            from_scene = _values.cycles(base.pop("cycles")) if c is None else None
-            c = c or from_scene
+            from_scene = base.pop("cycles")
+            if c is None:
+                c = _values.cycles(from_scene)
         if c is not None:
             spec.cycles, spec.until_stationary = c
         if base:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import builtins
 import json
 import math
+import numbers
 import os
 import sqlite3
 import urllib.parse
@@ -143,15 +144,16 @@ class Store:
     def _where(prefix: str, sweep, job, what: str):
         def id_of(x, name):
             x = getattr(x, "id", x)
-            if isinstance(x, bool) or not isinstance(x, int) or x < 1:
+            if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < 1:
                 raise UsageError(f"{name}: {x!r} is not an ID (a positive integer)")
             return x
 
         if (sweep is None) == (job is None):
             raise UsageError(f"{what}: give sweep= or job= (one of them)")
         if sweep is not None:
-            return f"{prefix}job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)", (id_of(sweep, "sweep"),)
-        return f"{prefix}job_id = ?", (id_of(job, "job"),)
+            return (f"{prefix}job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)",
+                    (int(id_of(sweep, "sweep")),))
+        return f"{prefix}job_id = ?", (int(id_of(job, "job")),)
 
     # ------------------------------------------------------------ the server's tables
 

@@ -97,6 +97,10 @@ def test_the_cli_knows_the_same_jobs(server, finished_sweep, client):
     twin = client.submit(**dict(SWEEP_KW, mu="0.2:0.4:0.2", name="range twin"))
     assert (twin.submitted_jobs, twin.known_jobs) == (4, 4)
     assert sorted(j.id for j in twin.wait(timeout=30).jobs()) == sorted(j.id for j in finished_sweep.jobs())
+    # The cycle count from the scene travels in the spec, as the CLI sends it.
+    kw = {k: v for k, v in SWEEP_KW.items() if k != "cycles"}
+    from_scene = client.submit(**dict(kw, scene=dict(TINY, cycles=1), name="cycles in the scene"))
+    assert from_scene.known_jobs == 4 and from_scene.spec["cycles"] == 1 and from_scene.spec["base_scene"] == TINY
 
 
 @pytest.mark.parametrize("text", ["0.1:1.0:0.1", "0:1:0.05", "1e-3:5e-3:1e-3", "0.3:0.1:-0.1", "0.1,0.25:0.45:0.1"])
