@@ -7,6 +7,7 @@
 // torques tau_i = +f R_i, tau_j = +f R_j.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 namespace granlab {
@@ -50,6 +51,43 @@ inline double tangential_force(double& xs, double xsdot, double dt, double sq, d
     xs = ksq > 0.0 ? f / ksq : 0.0;
   }
   return f;
+}
+
+// The spring after a relative move made outside the integrator (an affine
+// strain step, a piston jump): the separation goes along a straight line from
+// d0 to d1 (same periodic image) while the pair's surfaces turn by
+// `spin` = R_i dtheta_i + R_j dtheta_j. Dynamics would have integrated
+// xsdot dt = (n x dd) - d(spin) over that path (a x b = a_x b_y - a_y b_x);
+// n x dd = (d x dd)/|d| and d x dd = d0 x d1 is the same all along the line,
+// so the increment is (d0 x d1) * integral of 1/|d| over the part of the path
+// in contact (Simpson's rule: the error is O(|d1 - d0|^4 / |d|^4)). The pair
+// is in contact on one interval of the path (the overlap R_i + R_j - |d| is
+// concave along a line), so a pair that closes during the move starts from a
+// zero spring where it touches, and one open at the end has none.
+// The same concavity makes the Coulomb limit exact at the end: with
+// L = mu k_n xi / k_s (the spring at mu |F_n|, elastic F_n), a spring that
+// slides during the move ends at L(end) as in dynamics, and one that stays
+// below it is not truncated. `xs` is the spring before the move (zero if the
+// pair was open). Returns the spring after it.
+inline double spring_after_move(double xs, double d0x, double d0y, double d1x, double d1y, double sumr, double spin,
+                                double mu_kn_over_ks) {
+  const double r1sq = d1x * d1x + d1y * d1y, s2 = sumr * sumr;
+  if (r1sq >= s2) return 0.0;
+  const double ex = d1x - d0x, ey = d1y - d0y;
+  const double r0sq = d0x * d0x + d0y * d0y;
+  double la = 0.0;  // where on the path the contact closed
+  if (r0sq >= s2) {
+    xs = 0.0;
+    const double a = ex * ex + ey * ey, b = d0x * ex + d0y * ey;
+    const double disc = std::max(0.0, b * b - a * (r0sq - s2));
+    la = std::clamp((r0sq - s2) / (std::sqrt(disc) - b), 0.0, 1.0);  // the smaller root, without cancellation
+  }
+  auto inv_len = [&](double l) { return 1.0 / std::hypot(d0x + l * ex, d0y + l * ey); };
+  const double integral = (1.0 - la) / 6.0 * (inv_len(la) + 4.0 * inv_len(0.5 * (la + 1.0)) + inv_len(1.0));
+  double x = xs + (d0x * d1y - d0y * d1x) * integral - (1.0 - la) * spin;
+  const double lim = mu_kn_over_ks * (sumr - std::sqrt(r1sq));
+  if (std::fabs(x) > lim) x = std::copysign(lim, x);
+  return x;
 }
 
 // Elastic energies (for guards and relaxation criteria).

@@ -69,7 +69,9 @@ double Protocol::strain_centre() const {
 double Protocol::criterion() const {
   if (sys_.scene().relax_criterion == RelaxCriterion::kForceRatio) {
     const auto fb = sys_.force_balance();
-    if (fb.mean_contact <= 0) return fb.mean_net > 0 ? INFINITY : 0.0;
+    // No contacts: no force is out of balance, but a sample of free-flying
+    // grains is a gas, not a static state.
+    if (fb.mean_contact <= 0) return fb.mean_net > 0 || sys_.kinetic_energy() > 0 ? INFINITY : 0.0;
     return fb.mean_net / fb.mean_contact;
   }
   const double ke = sys_.kinetic_energy(), el = sys_.elastic_energy();

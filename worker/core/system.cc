@@ -397,8 +397,10 @@ void System::size_dt(double overlap_ratio) {
   ictx_.viscous_eta = body_damping_ == BodyDamping::kViscous ? scene_.viscous_coeff / t_c_ : 0.0;
 }
 
-void System::rebuild() {
-  rebuild_pairs(s_, plp_, pair_scratch_);
+void System::rebuild(double skin) {
+  PairListParams prm = plp_;
+  prm.skin = skin;
+  rebuild_pairs(s_, prm, pair_scratch_);
   if (force_kernel_ != ForceKernel::kScalar) pair_columns(s_);
   if (feat_.weighted) group_clump_pairs(s_);
   if (feat_.tsuji) {
@@ -545,8 +547,49 @@ Status System::run(std::int64_t steps) {
   return Status::Ok();
 }
 
+template <class Move>
+void System::displace(double max_disp, Move&& move) {
+  const bool clumps = scene_.clumps();
+  ParticleArrays& p = s_.p;
+  bool wide = false;
+  if (feat_.tangential) {
+    // Every pair that can touch during the move must be in the list that
+    // carries its spring: two grains close by up to 2 max_disp.
+    if (s_.disp_since_build + max_disp > 0.5 * skin_) {
+      rebuild(skin_ + 2.0 * max_disp);
+      wide = true;
+    }
+    move_x0_.assign(p.x.begin(), p.x.end());
+    move_y0_.assign(p.y.begin(), p.y.end());
+    if (clumps) move_th0_.assign(s_.b.theta.begin(), s_.b.theta.end());
+  }
+  move();
+  if (feat_.tangential) {
+    const double lim = scene_.mu * scene_.kn / scene_.ks;
+    const bool spin = clumps;  // disks are never turned by a move (they have no angle)
+    for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
+      const Pair& pr = s_.pairs[k];
+      const double d0x = move_x0_[pr.j] - move_x0_[pr.i] + pr.shift, d0y = move_y0_[pr.j] - move_y0_[pr.i];
+      const double d1x = p.x[pr.j] - p.x[pr.i] + pr.shift, d1y = p.y[pr.j] - p.y[pr.i];
+      double turn = 0.0;
+      if (spin) {
+        const std::size_t bi = static_cast<std::size_t>(pr.i) / 3, bj = static_cast<std::size_t>(pr.j) / 3;
+        turn = p.r[pr.i] * (s_.b.theta[bi] - move_th0_[bi]) + p.r[pr.j] * (s_.b.theta[bj] - move_th0_[bj]);
+      }
+      s_.history[k] = spring_after_move(s_.history[k], d0x, d0y, d1x, d1y, pr.sumr, turn, lim);
+    }
+  }
+  s_.disp_since_build = clumps ? clumps_displacement(s_, lever_) : disks_displacement(s_);
+  if (wide || s_.disp_since_build > 0.5 * skin_) rebuild();
+  refresh_forces();
+}
+
 void System::move_pistons(double dy_bottom, double dy_top) {
   const double dy[2] = {dy_bottom, dy_top};
+  displace(std::max(std::fabs(dy_bottom), std::fabs(dy_top)), [&] { shift_pistons(dy); });
+}
+
+void System::shift_pistons(const double dy[2]) {
   for (int k = 0; k < 2; ++k) {
     const std::size_t b = k == 0 ? s_.n_sample : s_.n_bottom, e = k == 0 ? s_.n_bottom : s_.p.size();
     for (std::size_t i = b; i < e; ++i) s_.p.y[i] += dy[k];
@@ -556,20 +599,11 @@ void System::move_pistons(double dy_bottom, double dy_top) {
     }
     s_.piston_y[k] += dy[k];
   }
-  s_.disp_since_build = scene_.clumps() ? clumps_displacement(s_, lever_) : disks_displacement(s_);
-  if (s_.disp_since_build > 0.5 * skin_) rebuild();
-  refresh_forces();
 }
 
 void System::strain_y(double d_eps, double yc) {
   ParticleArrays& p = s_.p;
   const bool clumps = scene_.clumps();
-  if (clumps) {
-    for (std::size_t b = 0; b < s_.nb_sample; ++b) s_.b.y[b] = yc + (s_.b.y[b] - yc) * (1.0 - d_eps);
-    clumps_scatter(s_, 0, s_.nb_sample, true);
-  } else {
-    for (std::size_t i = 0; i < s_.n_sample; ++i) p.y[i] = yc + (p.y[i] - yc) * (1.0 - d_eps);
-  }
   double dy[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {
     const std::size_t b = k == 0 ? s_.n_sample : s_.n_bottom, e = k == 0 ? s_.n_bottom : p.size();
@@ -578,7 +612,17 @@ void System::strain_y(double d_eps, double yc) {
     for (std::size_t i = b; i < e; ++i) face = k == 0 ? std::max(face, p.y[i] + p.r[i]) : std::min(face, p.y[i] - p.r[i]);
     dy[k] = -(face - yc) * d_eps;
   }
-  move_pistons(dy[0], dy[1]);  // also measures the displacement for the list
+  double reach = std::max(std::fabs(dy[0]), std::fabs(dy[1]));
+  for (std::size_t i = 0; i < s_.n_sample; ++i) reach = std::max(reach, std::fabs((p.y[i] - yc) * d_eps));
+  displace(reach, [&] {
+    if (clumps) {
+      for (std::size_t b = 0; b < s_.nb_sample; ++b) s_.b.y[b] = yc + (s_.b.y[b] - yc) * (1.0 - d_eps);
+      clumps_scatter(s_, 0, s_.nb_sample, true);
+    } else {
+      for (std::size_t i = 0; i < s_.n_sample; ++i) p.y[i] = yc + (p.y[i] - yc) * (1.0 - d_eps);
+    }
+    shift_pistons(dy);
+  });
 }
 
 System::OverlapStats System::overlap_stats() const {

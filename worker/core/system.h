@@ -61,8 +61,10 @@ class System {
   void set_piston_velocity(double v_bottom, double v_top);
   // Homogeneous strain increment along y about y_centre (compression for
   // d_eps > 0): sample grains move affinely, each piston rigidly with its
-  // inner face (so the face-to-face height shrinks by exactly d_eps). A better start for the relaxation than moving only the
-  // pistons, which would put the whole step into the piston contacts.
+  // inner face (so the face-to-face height shrinks by exactly d_eps). A
+  // better start for the relaxation than moving only the pistons, which would
+  // put the whole step into the piston contacts. Both moves load the
+  // tangential springs with the displacement they impose (see displace).
   void strain_y(double d_eps, double y_centre);
 
   // Measurements on the current, synchronised state.
@@ -119,11 +121,19 @@ class System {
  private:
   System() = default;
   Status compose();
-  void rebuild();
+  void rebuild(double skin);
+  void rebuild() { rebuild(skin_); }
+  // Moves grains outside the integrator: `move` changes positions only (no
+  // displacement above max_disp, m). Every touching pair's spring is loaded
+  // with the relative displacement the move imposed, as dynamics would load
+  // it (spring_after_move), so a strain step or a piston jump keeps friction.
+  template <class Move>
+  void displace(double max_disp, Move&& move);
   unsigned compute_forces();  // zero, pair loop, gather
   unsigned steps_unguarded(std::int64_t n, std::int64_t& done);
   Status check_state(double e0, bool work_free) const;
   void size_dt(double overlap_ratio);
+  void shift_pistons(const double dy[2]);
   Status close_clump_voids();
   void quench_clumps();
 
@@ -144,6 +154,7 @@ class System {
   void (*kick_drift_fn_)(State&, const IntegrateCtx&, double) = nullptr;
   void (*kick_fn_)(State&, const IntegrateCtx&) = nullptr;
   Profile profile_;
+  std::vector<double> move_x0_, move_y0_, move_th0_;  // displace(): positions before the move (scratch)
 };
 
 }  // namespace granlab
