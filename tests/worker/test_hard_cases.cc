@@ -277,8 +277,12 @@ TEST(HardCaseMonodisperse, SquareCrystalIsAnExactHertzChain) {
     // have the full branch 2r - xi, the two piston contacts the sample's
     // half r - xi/2, so lw_yy = sigma (ny-2)(2r - xi) / h.
     EXPECT_NEAR(m->lw_yy, sigma * (ny - 2) * (2 * r - xi) / m->height, 1e-4 * sigma);
-    EXPECT_EQ(m->coordination, 2.0) << "every sample grain has its two column neighbours";
-    EXPECT_EQ(m->entropy, 0.0) << "all normals vertical: one bin";
+    // The two column neighbours carry the load; the two row neighbours stay
+    // exactly touching (no x motion) and count as contacts without force.
+    EXPECT_EQ(m->coordination, 4.0) << "two column and two row neighbours per sample grain";
+    // Normals in two bins: (ny - 1) nx vertical contacts, (ny - 2) nx horizontal ones.
+    const double pv = (ny - 1.0) / (2.0 * ny - 3.0), ph = 1.0 - pv;
+    EXPECT_NEAR(m->entropy, -pv * std::log(pv) - ph * std::log(ph), 1e-12) << "vertical and horizontal normals";
     EXPECT_NEAR(m->overlap_max, xi / (2 * r), 1e-4 * xi / (2 * r));
     for (double h : sys.state().history) ASSERT_EQ(h, 0.0) << "no tangential slip in an aligned column";
     for (std::size_t i = 0; i < sys.state().n_sample; ++i) {

@@ -31,12 +31,14 @@ ContactForce contact_force(const System& sys, std::size_t k) {
   const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
   const double d = std::sqrt(dx * dx + dy * dy);
   c.xi = pr.sumr - d;
-  if (c.xi <= 0.0 || d == 0.0) {
-    c.xi = std::max(c.xi, 0.0);
-    return c;
-  }
+  if (d == 0.0) return c;
   c.nx = dx / d;
   c.ny = dy / d;
+  c.touching = c.xi > -kTouchTolerance * pr.sumr;
+  if (c.xi <= 0.0) {
+    c.xi = 0.0;
+    return c;
+  }
   const double dvx = p.vx[pr.j] - p.vx[pr.i], dvy = p.vy[pr.j] - p.vy[pr.i];
   const double xidot = -(dvx * c.nx + dvy * c.ny);
   const double sq = std::sqrt(c.xi) * pr.sqrt_reff;
@@ -145,8 +147,12 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
   if (!ah.ok()) return ah.status();
   AngleHistogram hist = std::move(ah).value();
   m.overlap_counts.assign(prm.overlap_bins, 0);
-  double sxx_line = 0, lxx = 0, lyy = 0, lxy = 0, ov_sum = 0;
-  const double x_line = 0.5 * W;
+  double lxx = 0, lyy = 0, lxy = 0, ov_sum = 0;
+  // Cuts one Rmax-diameter apart (at least one, the study's x = W/2): their
+  // mean is the study's estimator with the noise of a single force-chain
+  // crossing averaged out, their scatter its error.
+  const std::int64_t cuts = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(W / (2.0 * sc.r_max()))));
+  std::vector<double> cut_force(static_cast<std::size_t>(cuts), 0.0);
 
   // Clumps: member contacts carry their weights (forces, stresses) and are
   // counted once per physical contact (Z, angles, overlaps); see clump_contacts.h.
@@ -159,7 +165,7 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     const bool i_s = static_cast<std::size_t>(pr.i) < s.n_sample, j_s = static_cast<std::size_t>(pr.j) < s.n_sample;
     if (!i_s && !j_s) continue;
     ContactForce c = contact_force(sys, k);
-    if (c.xi <= 0.0) continue;
+    if (!c.touching) continue;
     if (clumps) {
       c.fn *= weight[k];
       c.f *= weight[k];
@@ -179,13 +185,18 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
       links.emplace_back(i_s ? gi : gj, i_s && j_s ? gj : -1);
     }
 
+    if (c.xi <= 0.0) continue;  // touching only: no force
     // Force on j from i: F = fn n - f t, t = (-ny, nx).
     const double Fx = c.fn * c.nx + c.f * c.ny, Fy = c.fn * c.ny - c.f * c.nx;
-    // Study's line: x components that grains left of x = W/2 exert on grains right of it.
+    // Study's line at each cut x_m = (m + 1/2) W / M: x components that grains
+    // left of it exert on grains right of it (on j if i is left, else on i).
     const double xi_w = p.x[pr.i] - std::floor(p.x[pr.i] / W) * W;
-    const double xj_w = xi_w + (p.x[pr.j] - p.x[pr.i] + pr.shift);
-    if (xi_w < x_line && xj_w >= x_line) sxx_line += Fx;       // i is left, force on j
-    else if (xj_w < x_line && xi_w >= x_line) sxx_line -= Fx;  // j is left, force on i is -F
+    const double dxp = p.x[pr.j] - p.x[pr.i] + pr.shift;
+    const double lo = dxp > 0 ? xi_w : xi_w + dxp, hi = dxp > 0 ? xi_w + dxp : xi_w;
+    const double per = static_cast<double>(cuts) / W;
+    const auto k0 = static_cast<std::int64_t>(std::floor(lo * per - 0.5)) + 1;
+    const auto k1 = static_cast<std::int64_t>(std::floor(hi * per - 0.5));
+    for (std::int64_t q = k0; q <= k1; ++q) cut_force[static_cast<std::size_t>(((q % cuts) + cuts) % cuts)] += dxp > 0 ? Fx : -Fx;
     // Love–Weber from the sample grains' own contacts: sum over sample grains
     // of -f (x_c - x_g), x_c at the middle of the overlap.
     const double xcx = p.x[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.nx, xcy = p.y[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.ny;
@@ -216,7 +227,16 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     }
   }
   const double area = W * m.height;
-  m.sigma_xx_line = sxx_line / (m.height * t);
+  {
+    double mean = 0, var = 0;
+    for (double f : cut_force) mean += f;
+    mean /= static_cast<double>(cuts);
+    for (double f : cut_force) var += (f - mean) * (f - mean);
+    m.line_cuts = cuts;
+    m.sigma_xx_line = mean / (m.height * t);
+    m.sigma_xx_line_err =
+        cuts > 1 ? std::sqrt(var / static_cast<double>(cuts - 1) / static_cast<double>(cuts)) / (m.height * t) : 0.0;
+  }
   m.lw_xx = lxx / (area * t);
   m.lw_yy = lyy / (area * t);
   m.lw_xy = lxy / (area * t);

@@ -31,7 +31,10 @@ struct StateMeasure {
   double height = 0, eps_yy = 0;
   double face_bottom = 0, face_top = 0;
   double sigma_yy_bottom = 0, sigma_yy_top = 0, sigma_yy = 0;  // Pa
-  double sigma_xx_line = 0;                                      // Pa, study's method
+  // Pa, study's method: the mean over `line_cuts` vertical cuts spaced
+  // 2 Rmax (x = W/2 when the box holds one), and its standard error.
+  double sigma_xx_line = 0, sigma_xx_line_err = 0;
+  std::int64_t line_cuts = 0;
   double lw_xx = 0, lw_yy = 0, lw_xy = 0;                        // Pa, Love–Weber tensor
   std::int64_t n_grains = 0;     // sample grains (bodies)
   std::int64_t contacts = 0;     // contacts involving a sample grain
@@ -52,7 +55,13 @@ struct StateMeasure {
 // not overlap.
 struct ContactForce {
   double nx = 0, ny = 0, xi = 0, fn = 0, f = 0;  // normal (i -> j), overlap, normal force, tangential f (F_s on j = -f t)
+  bool touching = false;  // overlap > -kTouchTolerance (R_i + R_j): counted as a contact
 };
+// Grains closer than this fraction of R_i + R_j to tangency touch: the
+// deposit's contacts are tangencies computed in floating point (|xi| ~ 1e-15
+// of R_i + R_j either side of zero), far below any gap that matters. They
+// carry no force but count in Z, the contact angles and S.
+inline constexpr double kTouchTolerance = 1e-9;
 ContactForce contact_force(const System& sys, std::size_t k);
 
 // Sample height between the piston faces (m).

@@ -14,7 +14,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kStrainEps = 1e-9;  // strain comparisons tolerate round-off of accumulated steps
 constexpr std::uint32_t kProtoMagic = 0x474c5052;  // "GLPR"
-constexpr std::uint32_t kProtoVersion = 2;
+constexpr std::uint32_t kProtoVersion = 3;
 
 // FNV-1a over the payload: a flipped or truncated byte is an error, never a
 // silently different resumed run.
@@ -136,8 +136,10 @@ Status Protocol::emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r
   last_eps_ = rec.m.eps_yy;
   last_sigma_yy_ = rec.m.sigma_yy;
   last_sigma_xx_ = rec.m.sigma_xx_line;
+  last_lw_xx_ = rec.m.lw_xx;
   if (phase == Phase::kLoad) {
     cycle_load_.push_back({rec.m.eps_yy, rec.m.sigma_yy, rec.m.sigma_xx_line});
+    cycle_load_lw_xx_.push_back(rec.m.lw_xx);
     final_load_ = FinalLoad{rec.m.coordination, rec.m.porosity, rec.m.entropy, rec.m.angle_counts};
     ++load_states_;
   } else {
@@ -167,11 +169,16 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   double peak = 0;
   for (const auto& s : cycle_load_) peak = std::max(peak, s.sigma_yy);
   const double floor = 1e-6 * peak;
-  std::vector<MohrState> ms;
-  for (const auto& s : cycle_load_)
-    if (s.sigma_yy > floor) ms.push_back({s.sigma_yy, s.sigma_xx});
+  std::vector<MohrState> ms, ms_lw;
+  for (std::size_t k = 0; k < cycle_load_.size(); ++k)
+    if (cycle_load_[k].sigma_yy > floor) {
+      ms.push_back({cycle_load_[k].sigma_yy, cycle_load_[k].sigma_xx});
+      ms_lw.push_back({cycle_load_[k].sigma_yy, cycle_load_lw_xx_[k]});
+    }
   if (auto f = fit_mohr_coulomb(ms); f.ok()) c.mohr = f.value();
   else c.mohr_error = f.status().message();
+  if (auto f = fit_mohr_coulomb(ms_lw); f.ok()) c.mohr_lw = f.value();
+  else c.mohr_lw_error = f.status().message();
   if (auto f = fit_mohr_coulomb_no_cohesion(ms); f.ok()) c.mohr_c0 = f.value();
   else c.mohr_c0_error = f.status().message();
   std::vector<BulkLoadingState> bs;
@@ -215,6 +222,7 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   cycle_index_ = 1;
   load_states_ = unload_states_ = 0;
   cycle_load_.assign(1, BulkLoadingState{last_eps_, last_sigma_yy_, last_sigma_xx_});
+  cycle_load_lw_xx_.assign(1, last_lw_xx_);
   cycle_steps_ = 0;
   cycle_wall_ = 0;
   return Status::Ok();
@@ -258,6 +266,7 @@ Status Protocol::run(ProtocolObserver& obs) {
     // zero overlap, at rest.
     started_ = true;
     cycle_load_.clear();
+    cycle_load_lw_xx_.clear();
     if (Status st = emit_state(obs, Phase::kLoad, Relaxed{0, 0.0, true}, 0.0); !st.ok()) return st;
     emit_snapshot(obs, "start");
     if (obs.should_stop()) return Status::Ok();
@@ -316,6 +325,8 @@ std::string Protocol::checkpoint() const {
   w.put(load_states_);
   w.put(unload_states_);
   w.put_vec(cycle_load_);
+  w.put_vec(cycle_load_lw_xx_);
+  w.put(last_lw_xx_);
   w.put(last_eps_);
   w.put(last_sigma_yy_);
   w.put(last_sigma_xx_);
@@ -371,6 +382,8 @@ Result<Protocol> Protocol::resume(const Scene& scene, std::string_view all) {
   r.get(p.load_states_);
   r.get(p.unload_states_);
   r.get_vec(p.cycle_load_);
+  r.get_vec(p.cycle_load_lw_xx_);
+  r.get(p.last_lw_xx_);
   r.get(p.last_eps_);
   r.get(p.last_sigma_yy_);
   r.get(p.last_sigma_xx_);

@@ -59,6 +59,9 @@ struct CycleRecord {
   int load_states = 0, unload_states = 0;
   std::optional<MohrFit> mohr, mohr_c0;
   std::string mohr_error, mohr_c0_error;
+  // The same envelope with sigma_xx by Love–Weber instead of the line.
+  std::optional<MohrFit> mohr_lw;
+  std::string mohr_lw_error;
   std::optional<BulkModulusAnalysis> bulk;
   std::string bulk_error;
   double coordination = 0, porosity = 0, entropy = 0;  // at the final loading state
@@ -135,7 +138,8 @@ class Protocol {
   // Accumulated for the cycle's analysis: its loading states, and the last
   // state (the first of the next cycle).
   std::vector<BulkLoadingState> cycle_load_;
-  double last_eps_ = 0, last_sigma_yy_ = 0, last_sigma_xx_ = 0;  // the latest state
+  std::vector<double> cycle_load_lw_xx_;  // Love–Weber sigma_xx of the same states
+  double last_eps_ = 0, last_sigma_yy_ = 0, last_sigma_xx_ = 0, last_lw_xx_ = 0;  // the latest state
   struct FinalLoad {
     double coordination = 0, porosity = 0, entropy = 0;
     std::vector<std::uint64_t> angle_counts;

@@ -30,6 +30,8 @@ nlohmann::json to_json(const StateRecord& r) {
       {"sigma_yy_top_mpa", num(m.sigma_yy_top * kMPa)},
       {"sigma_yy_bottom_mpa", num(m.sigma_yy_bottom * kMPa)},
       {"sigma_xx_mpa", num(m.sigma_xx_line * kMPa)},
+      {"sigma_xx_err_mpa", num(m.sigma_xx_line_err * kMPa)},
+      {"line_cuts", m.line_cuts},
       {"sigma_xx_lw_mpa", num(m.lw_xx * kMPa)},
       {"sigma_yy_lw_mpa", num(m.lw_yy * kMPa)},
       {"sigma_xy_lw_mpa", num(m.lw_xy * kMPa)},
@@ -83,6 +85,14 @@ nlohmann::json to_json(const CycleRecord& c) {
                           "mohr_rms_mpa"})
       j[k] = nullptr;
     j["mohr_error"] = c.mohr_error;
+  }
+  if (c.mohr_lw) {
+    j["mu_m_lw"] = num(c.mohr_lw->mu);
+    j["mu_m_lw_stderr"] = opt(c.mohr_lw->mu_stderr);
+    j["cohesion_lw_mpa"] = num(c.mohr_lw->cohesion * kMPa);
+  } else {
+    j["mu_m_lw"] = j["mu_m_lw_stderr"] = j["cohesion_lw_mpa"] = nullptr;
+    j["mohr_lw_error"] = c.mohr_lw_error;
   }
   if (c.mohr_c0) {
     j["mu_m_c0"] = num(c.mohr_c0->mu);

@@ -33,7 +33,7 @@ SnapshotRecord take_snapshot(const System& sys, int cycle, std::int64_t index, b
   }
   for (std::size_t k = 0; k < s.pairs.size(); ++k) {
     const ContactForce c = contact_force(sys, k);
-    if (c.xi <= 0) continue;
+    if (!c.touching) continue;  // as measure(): tangencies count, with zero force
     out.ci.push_back(s.pairs[k].i);
     out.cj.push_back(s.pairs[k].j);
     out.fn.push_back(c.fn);
