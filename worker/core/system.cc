@@ -174,10 +174,18 @@ Result<System> System::build(const Scene& scene) {
 // state, as for disks it is the deposited one; the clock and step count
 // restart at zero.
 Status System::close_clump_voids() {
+  // Closing is the rest of the deposit, and frictionless like it: the
+  // protocol starts, as for disks, from a packing without tangential
+  // history. (With friction the closed packing holds loaded springs out of
+  // balance and its first relaxation un-jams it into a gas that Cundall
+  // damping, which acts on forces only, cannot stop: seen at beta = 0.9.)
+  fctx_.cp.mu = 0.0;
   // The quick-min of quench_clumps() stops bodies; at the end all are at rest.
   struct AtRest {
     System& s;
     ~AtRest() {
+      s.fctx_.cp.mu = s.scene_.mu;
+      std::fill(s.s_.history.begin(), s.s_.history.end(), 0.0);
       for (std::size_t b = 0; b < s.s_.nb_sample; ++b) s.s_.b.vx[b] = s.s_.b.vy[b] = s.s_.b.omega[b] = 0.0;
       clumps_scatter(s.s_, 0, s.s_.nb_sample, false);
       s.refresh_forces();
@@ -565,7 +573,7 @@ void System::displace(double max_disp, Move&& move) {
   }
   move();
   if (feat_.tangential) {
-    const double lim = scene_.mu * scene_.kn / scene_.ks;
+    const double lim = fctx_.cp.mu * scene_.kn / scene_.ks;  // the law in force now (closing clumps: 0)
     const bool spin = clumps;  // disks are never turned by a move (they have no angle)
     for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
       const Pair& pr = s_.pairs[k];
