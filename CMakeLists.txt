@@ -50,13 +50,8 @@ if(GRANLAB_NATIVE)
   add_compile_options(-march=native)
 endif()
 
-# Provenance: the code version stored with every result.
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE GRANLAB_GIT
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT GRANLAB_GIT)
-  set(GRANLAB_GIT "unknown")
-endif()
+# Provenance: the code version stored with every result is written at every
+# build (worker/version.cmake).
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

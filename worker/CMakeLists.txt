@@ -1,7 +1,13 @@
 # The DEM core: no gRPC, no SQLite (ARCHITECTURE principle 1).
 file(GLOB GRANLAB_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cc)
-configure_file(version.cc.in ${CMAKE_CURRENT_BINARY_DIR}/version.cc @ONLY)
-add_library(granlab_core STATIC ${GRANLAB_CORE_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/version.cc)
+set(GRANLAB_VERSION_CC ${CMAKE_CURRENT_BINARY_DIR}/version.cc)
+add_custom_target(granlab_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/version.cc.in
+          -DOUT=${GRANLAB_VERSION_CC} -DPROJECT_VERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/version.cmake
+  BYPRODUCTS ${GRANLAB_VERSION_CC}
+  COMMENT "Code version (git describe)")
+add_library(granlab_core STATIC ${GRANLAB_CORE_SOURCES} ${GRANLAB_VERSION_CC})
+add_dependencies(granlab_core granlab_version)
 target_include_directories(granlab_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(granlab_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen OpenSSL::Crypto)
 # The force loop's first pass, vectorised for AVX-512 in its own translation
