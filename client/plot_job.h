@@ -1,4 +1,4 @@
-// Pictures of one job (issue 8): hysteresis loops, K(sigma_yy), Mohr
+// Pictures of one job: hysteresis loops, K(sigma_yy), Mohr
 // circles, contact-angle histogram and rose, entropy over the states. Each
 // builder turns a job's rows into a gnuplot Figure; nothing is computed here
 // that the worker has not reported, except the geometry of drawing (circles,

@@ -1,4 +1,4 @@
-// Sweep pictures (issue 8): a quantity of the jobs' summary cycles (the limit
+// Sweep pictures: a quantity of the jobs' summary cycles (the limit
 // cycle, or the last) against mu or delta, mean ± standard deviation over
 // seeds, one series per combination of the other parameters; for mu_M
 // against mu also the sliding-plane theory (Eq. 9, SPEC §6) with phi_min

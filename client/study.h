@@ -1,4 +1,4 @@
-// `granlab study accuracy`: what accuracy costs in time (issue 6).
+// `granlab study accuracy`: what accuracy costs in time (docs/accuracy.md).
 //
 // Phase 1 runs the grid one setting at a time around the reference
 // (study_grid.h). From it each axis's cheapest value whose deviations stay

@@ -1,4 +1,4 @@
-// The accuracy study's grid (issue 6): a tightly converged reference scene
+// The accuracy study's grid: a tightly converged reference scene
 // and, per numerical axis, values that each change one or a few scene keys
 // away from it ("one setting at a time"). The grid is data (JSON), so a lab can
 // run its own; default_grid() is the documented one of the README section

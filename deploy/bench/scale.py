@@ -13,9 +13,9 @@ CPU). Per window it reads the server's utime + stime from /proc/PID/stat and
 the stored rows (states + cycles, from the store), and prints the medians
 over the windows: rows/s, server CPU % of one core, server CPU ms per stored
 row, and per idle worker. Then it extrapolates to the study's scale from the
-README's own figures (a full job is ~24 core-hours with the default
-relaxation criterion, ~1 core-hour with force_ratio 1e-3, 15 cycles of
-~114 states).
+figures of docs/benchmarks.md (a full job is ~24 core-hours with the
+kinetic/elastic relaxation criterion, ~1 core-hour with force_ratio 1e-3,
+15 cycles of ~114 states).
 
 Not a timed test: the figures depend on the machine and its load (other
 engineers build on it); read them as orders of magnitude and ratios.
@@ -146,7 +146,7 @@ def main():
     ap.add_argument("--warmup", type=float, default=4.0)
     ap.add_argument("--writer-rows-s", type=float, default=974,
                     help="the store's write capacity in reports/s (granlab-service-bench --clients 0 --workers 16; "
-                         "README, issue 4)")
+                         "docs/benchmarks.md)")
     ap.add_argument("--checkpoint-mb", type=float, default=2.0,
                     help="size of a full-size checkpoint (examples/full.json at state 0: 2.0 MB)")
     args = ap.parse_args()
@@ -164,10 +164,10 @@ def main():
               f"{m['idle_cpu_pct']:.2f}% ({10 * m['idle_cpu_pct'] / n:.3f} ms/s per worker) | {m['machine_pct']:.0f}% |",
               flush=True)
 
-    # Extrapolation. A full-size job (README, issue 3): ~24 core-hours at the
-    # default criterion, ~1 core-hour with force_ratio 1e-3; 15 cycles of ~114
-    # states (small.json: 228 states in 2 cycles; the number of states per
-    # cycle is set by strain_step and eps_max, not by the box size).
+    # Extrapolation. A full-size job (docs/benchmarks.md): ~24 core-hours at
+    # the kinetic/elastic criterion, ~1 core-hour with force_ratio 1e-3; 15
+    # cycles of ~114 states (small.json: 228 states in 2 cycles; the number of
+    # states per cycle is set by strain_step and eps_max, not by the box size).
     rows_per_job = 15 * 114 + 15
     hb_per_s = 1 / 10.0  # lease 30 s: a heartbeat every 10 s
     busiest = max(res, key=lambda n: res[n]["rows_s"])

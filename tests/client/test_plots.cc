@@ -1,4 +1,4 @@
-// `granlab plot` pictures (issue 8), each drawn at small size from the rows
+// `granlab plot` pictures, each drawn at small size from the rows
 // of real runs of the DEM core (a tiny scene, in process) and checked as an
 // image: a PNG of the asked size and an SVG with the expected series.
 #include <gtest/gtest.h>

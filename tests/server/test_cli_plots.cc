@@ -1,4 +1,4 @@
-// `granlab plot` end to end (issue 8): a real server with a local pool runs a
+// `granlab plot` end to end: a real server with a local pool runs a
 // tiny sweep; the CLI draws a job's packing (from its stored snapshot) and
 // loops, and the sweep's pictures, over gRPC; a standalone run's --json file
 // is drawn without a server. Each is checked as an image.

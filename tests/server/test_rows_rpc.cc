@@ -1,4 +1,4 @@
-// GetRows over gRPC (issue 8): a job's stored JSON rows, snapshots listed
+// GetRows over gRPC: a job's stored JSON rows, snapshots listed
 // without their bulk, and the worker's SNAPSHOT reports; errors name the field.
 #include <gtest/gtest.h>
 

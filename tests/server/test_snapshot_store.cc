@@ -1,4 +1,4 @@
-// Snapshot rows in the store (issue 8): stored after their state, checked,
+// Snapshot rows in the store: stored after their state, checked,
 // idempotent, listed without their bulk, and rewound with their states.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// `granlab-worker serve --token-file` / GRANLAB_TOKEN_FILE (issue 7): the way
+// `granlab-worker serve --token-file` / GRANLAB_TOKEN_FILE: the way
 // Slurm, Kubernetes and systemd hand the worker its token without putting it
 // on a command line. Real server and worker processes on loopback.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// The study's protocol end to end (SPEC §5, §6; issue 3): loading/unloading
+// The study's protocol end to end (SPEC §5, §6): loading/unloading
 // cycles on small deposited packings, the JSON output contract, the two
 // sigma_xx methods, checkpoint round trips, determinism and continuous
 // loading. Scenes are small (<= ~900 grains) so the whole file runs in well

@@ -1,6 +1,6 @@
 // The job row's integer fields must be JSON integers: the server checks their
 // type (server/records.cc) and rejected every job that reached a limit cycle
-// while limit_cycle was written as a double (found by the Slurm test, issue 7).
+// while limit_cycle was written as a double (found by the Slurm test).
 #include <gtest/gtest.h>
 
 #include "core/records_json.h"

@@ -1,4 +1,4 @@
-// Snapshots (issue 8): which states get one, what they hold, their JSON row
+// Snapshots: which states get one, what they hold, their JSON row
 // and its checks, and that a resumed run takes the same snapshots.
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // granlab-bench: throughput of the DEM core on jammed reference packings
-// (issue 2). One line per case:
+// (docs/benchmarks.md). One line per case:
 //   case=<name> grains=<N> contacts_per_grain=<Z> steps=<S> particle_steps_per_s=<x> ...
 // Each case starts from the same jammed layout (per size) and is timed
 // `--repeats` times from a fresh system; the median is printed. Effects are

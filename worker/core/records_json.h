@@ -1,5 +1,5 @@
 // JSON forms of the protocol's records: the contract the worker streams, the
-// store keeps and scripts read (issue 3). Stresses in MPa, angles in degrees.
+// store keeps and scripts read. Stresses in MPa, angles in degrees.
 // A fit that failed is null with a "<name>_error" reason, never a number.
 // Wall-time fields are named wall_s so comparisons can drop them.
 #pragma once

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""granlab vs LAMMPS on the same jammed packing (issue 2), one core each.
+"""granlab vs LAMMPS on the same jammed packing, one core each.
 
 For each size and case: runs granlab-bench with --export-layout, converts the
 layout into a LAMMPS data file, runs /usr/bin/lmp with in.granlab (the same
