@@ -203,7 +203,7 @@ Result<Figure> mohr_figure(const JobRows& rows) {
     char t[96];
     std::snprintf(t, sizeof t, "envelope %d: {/Symbol m}_M %.3g, c %.3g MPa", c, mu, coh);
     Series env{t, line_style("lines lw 2 dt 2", c, n), "1:2", {}};
-    // SPEC §6: the fit R = c cos phi_M + C sin phi_M is the line
+    // docs/physics.md, Fits: the fit R = c cos phi_M + C sin phi_M is the line
     // tau = c + mu_M sigma tangent to the circles.
     env.rows.push_back({0.0, coh});
     env.rows.push_back({smax, coh + mu * smax});

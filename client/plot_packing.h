@@ -7,7 +7,7 @@
 // contacts, draw none).
 //
 // gnuplot draws it from datablocks (`with circles`): a 10^4-grain packing
-// renders in about a second (README, "Pictures"), so no second drawing
+// renders in about a second (docs/benchmarks.md, "Pictures"), so no second drawing
 // library is needed.
 #pragma once
 

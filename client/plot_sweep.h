@@ -1,8 +1,8 @@
-// Sweep pictures: a quantity of the jobs' summary cycles (the limit
-// cycle, or the last) against mu or delta, mean ± standard deviation over
-// seeds, one series per combination of the other parameters; for mu_M
-// against mu also the sliding-plane theory (Eq. 9, SPEC §6) with phi_min
-// fitted to the series' jobs.
+// Sweep pictures: a quantity of the jobs' summary cycles (the limit cycle, or
+// the last) against mu or delta, mean ± standard deviation over seeds, one
+// series per combination of the other parameters; for mu_M against mu also the
+// sliding-plane theory (Eq. 9, docs/physics.md, Theory) with phi_min fitted to
+// the series' jobs.
 #pragma once
 
 #include <string>

@@ -1,8 +1,7 @@
 // The accuracy study's grid: a tightly converged reference scene
 // and, per numerical axis, values that each change one or a few scene keys
 // away from it ("one setting at a time"). The grid is data (JSON), so a lab can
-// run its own; default_grid() is the documented one of the README section
-// "Choosing accuracy".
+// run its own; default_grid() is the documented one of docs/accuracy.md.
 #pragma once
 
 #include <string>

@@ -31,7 +31,7 @@ struct Programme {
   std::vector<double> deltas = {0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
   std::vector<double> betas = {0, 0.25, 0.62, 0.9};
   int seeds = 3;
-  double clump_cost_factor = 3.3;  // time per body-step of a 3-disk clump vs a disk (README, granlab-bench)
+  double clump_cost_factor = 3.3;  // time per body-step of a 3-disk clump vs a disk (docs/benchmarks.md)
   int cores = 64;
 };
 

@@ -1,5 +1,5 @@
-# gRPC/protobuf codegen for granlab.v1 (see ../shared notes: module-mode
-# FindProtobuf, APPEND_PATH for flat output).
+# gRPC/protobuf codegen for granlab.v1 (module-mode FindProtobuf, APPEND_PATH
+# for flat output).
 add_library(granlab_proto STATIC granlab/v1/granlab.proto)
 target_link_libraries(granlab_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 target_include_directories(granlab_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})

@@ -1,4 +1,4 @@
-// Credentials and the network policy (ARCHITECTURE principle 6).
+// Credentials and the network policy (docs/architecture.md, Secure by default).
 //
 // Tokens are random 256-bit values shown once; the store keeps only their
 // SHA-256. Every RPC carries `authorization: Bearer <token>` as plain

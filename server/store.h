@@ -1,9 +1,9 @@
 // The SQLite store: every sweep, job, reported row, checkpoint and token.
 //
 // One file in WAL mode (readers never block the writer), synchronous=FULL (an
-// acknowledged report survives a power cut: ARCHITECTURE principle 3),
-// busy_timeout for other processes (`granlab-server token add` while the
-// server runs). The schema is versioned (table schema_version) and migrated
+// acknowledged report survives a power cut: docs/architecture.md, Nothing is
+// lost), busy_timeout for other processes (`granlab-server token add` while
+// the server runs). The schema is versioned (table schema_version) and migrated
 // forward at open; see schema.cc for the tables and views.
 //
 // Concurrency: one writer connection behind a mutex (SQLite has one writer

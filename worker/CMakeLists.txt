@@ -1,4 +1,5 @@
-# The DEM core: no gRPC, no SQLite (ARCHITECTURE principle 1).
+# The DEM core: no gRPC, no SQLite (docs/architecture.md, The core knows
+# nothing of the service).
 file(GLOB GRANLAB_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cc)
 set(GRANLAB_VERSION_CC ${CMAKE_CURRENT_BINARY_DIR}/version.cc)
 add_custom_target(granlab_version

@@ -1,8 +1,8 @@
 // `granlab-worker serve`: the worker's service adapter (proto/CONTRACT.md,
 // "Worker protocol"). It leases jobs from granlab-server over gRPC, runs the
-// DEM protocol of the core (which knows nothing of the service,
-// ARCHITECTURE principle 1), streams every state and cycle row as it is
-// produced, heartbeats, checkpoints and completes or fails the job.
+// DEM protocol of the core (docs/architecture.md, The core knows nothing of
+// the service), streams every state and cycle row as it is produced,
+// heartbeats, checkpoints and completes or fails the job.
 //
 // This header is free of gRPC so main.cc stays cheap to compile.
 #pragma once

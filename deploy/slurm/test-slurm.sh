@@ -6,9 +6,8 @@
 # instead with GRANLAB_SLURM_REQUIRED=1 (as setup.sh test-slurm sets it).
 #
 # 1. Starts munged (unless one answers already), slurmctld and slurmd on
-#    127.0.0.1 with a generated slurm.conf and a fresh state directory
-#    (../shared/notes/slurm-single-node.md), and granlab-server on loopback
-#    with no local pool, tokens required.
+#    127.0.0.1 with a generated slurm.conf and a fresh state directory, and
+#    granlab-server on loopback with no local pool, tokens required.
 # 2. Submits a small sweep and the project's batch script as a 2-task array.
 # 3. When a job is past a checkpoint and mid-cycle, `scancel`s the array: the
 #    workers must checkpoint, release the job and exit 0; the server queues

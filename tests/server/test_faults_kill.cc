@@ -1,4 +1,4 @@
-// Processes killed for real (ARCHITECTURE principle 3, "nothing is lost").
+// Processes killed for real (docs/architecture.md, "Nothing is lost").
 //
 // Workers: granlab-worker processes serve a server with a 1 s lease and
 // checkpoint every 0.2 s; the test SIGKILLs a random worker at random

@@ -1,5 +1,6 @@
-// Security with the real executables (ARCHITECTURE principle 6). The RPC
-// rules themselves (no/wrong token -> UNAUTHENTICATED, other users' sweeps ->
+// Security with the real executables (docs/architecture.md, Secure by
+// default). The RPC rules themselves (no/wrong token -> UNAUTHENTICATED, other
+// users' sweeps ->
 // PERMISSION_DENIED, worker tokens cannot submit, user tokens cannot lease,
 // no non-loopback listening without TLS) are in test_rpc.cc; this file runs
 // them once more against a granlab-server process started with

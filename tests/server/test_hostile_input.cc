@@ -1,13 +1,13 @@
-// The regression corpus of hand-written hostile inputs (ARCHITECTURE
-// principle 5): NaN, inf, 1e308, -0.0, integers past every limit, huge
-// sweeps, 64 MB strings, unknown fields, deeply nested JSON, invalid UTF-8,
-// truncated and garbage protobufs. Each goes to the scene parser directly,
-// to SubmitSweep as base_scene_json, or to the worker Report RPC as a row;
-// raw bytes go through a generic stub so they reach the server unparsed.
+// The regression corpus of hand-written hostile inputs (docs/architecture.md,
+// Clear errors that change nothing): NaN, inf, 1e308, -0.0, integers past every
+// limit, huge sweeps, 64 MB strings, unknown fields, deeply nested JSON,
+// invalid UTF-8, truncated and garbage protobufs. Each goes to the scene parser
+// directly, to SubmitSweep as base_scene_json, or to the worker Report RPC as a
+// row; raw bytes go through a generic stub so they reach the server unparsed.
 // Every rejection must be INVALID_ARGUMENT (or the parser's kInvalidArgument)
-// with a message, nothing may be stored, and nothing may crash (the
-// sanitizer build runs this too). The libFuzzer targets in fuzz/ explore the
-// same entry points at random; their crashes, if any, belong here.
+// with a message, nothing may be stored, and nothing may crash (the sanitizer
+// build runs this too). The libFuzzer targets in fuzz/ explore the same entry
+// points at random; their crashes, if any, belong here.
 #include <gtest/gtest.h>
 
 #include <grpcpp/generic/generic_stub.h>

@@ -1,5 +1,6 @@
-// Two-grain collisions against the analytic Hertz impact (SPEC §2): contact
-// duration, restitution with and without damping, momentum conservation.
+// Two-grain collisions against the analytic Hertz impact (docs/physics.md,
+// Contact law): contact duration, restitution with and without damping,
+// momentum conservation.
 #include <cmath>
 
 #include "test_helpers.h"

@@ -1,7 +1,8 @@
-// Tests of sequential ballistic deposition (SPEC §4, §8): geometric validity
-// of every packing (no overlap, every disk resting on touching, stable
-// supports), bulk coordination and packing fraction in physical ranges,
-// determinism, the exactly-tied monodisperse cases, and input errors.
+// Tests of sequential ballistic deposition (docs/physics.md, Packing and
+// pistons, Numerically hard cases): geometric validity of every packing (no
+// overlap, every disk resting on touching, stable supports), bulk
+// coordination and packing fraction in physical ranges, determinism, the
+// exactly-tied monodisperse cases, and input errors.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -27,8 +28,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kTol = 1e-9;  // relative: overlap and tangency
 
-// SPEC §1: Gaussian radii, mean r_av, sigma = delta r_av, truncated to
-// [r_av - sigma, r_av + sigma] by rejection.
+// docs/physics.md, Grains: Gaussian radii, mean r_av, sigma = delta r_av,
+// truncated to [r_av - sigma, r_av + sigma] by rejection.
 std::function<double(Rng&)> truncated_gaussian(double r_av, double delta) {
   return [r_av, delta](Rng& rng) {
     if (delta == 0.0) return r_av;
@@ -162,8 +163,8 @@ DepositionInput box(double r_av, double delta, double w_rmax, double h_rmax) {
 //   of contacts (~25 of ~2000), so 4 +- 0.2. For delta = 0 exact side and
 //   60° contacts are common (crystallites), which can only add contacts, up
 //   to 6 for a triangular crystal: [3.8, 6].
-// - phi: ballistic deposition with rolling gives about 0.8 in 2D (SPEC §4
-//   and the deposition literature), far above the ~0.5-0.6 of sticking
+// - phi: ballistic deposition with rolling gives about 0.8 in 2D (the
+//   deposition literature), far above the ~0.5-0.6 of sticking
 //   (no-rolling) deposition. Nothing compacts the pile, so it cannot pass
 //   random close packing of polydisperse disks (~0.84-0.86) by much; and a
 //   pile of mechanically stable pockets is not looser than 2D random loose
@@ -222,7 +223,7 @@ TEST(Deposition, MonodisperseManySeedsValid) {
 }
 
 TEST(Deposition, SmallGrainsScaleFree) {
-  // R_av = 0.25 mm (the SPEC default): same protocol in SI units, same
+  // R_av = 0.25 mm (the scene default): same protocol in SI units, same
   // dimensionless outcome as R_av = 1.
   const double delta = 0.5;
   DepositionInput small = box(0.25e-3, delta, 40, 80), unit = box(1.0, delta, 40, 80);
@@ -244,8 +245,8 @@ TEST(Deposition, SmallGrainsScaleFree) {
 }
 
 TEST(Deposition, FullSizeBoxIsFast) {
-  // SPEC §4 production box: W = 100 Rmax, H = 200 Rmax, delta = 0.5
-  // (~11k disks).
+  // The study's box (docs/physics.md, Packing and pistons): W = 100 Rmax,
+  // H = 200 Rmax, delta = 0.5 (~11k disks).
   const double delta = 0.5, rmax = 1.5;
   DepositionInput in = box(1.0, delta, 100, 200);
   Rng rng(2024);
@@ -458,7 +459,8 @@ TEST(Deposition, BadInputsAreInvalidArgumentNamingTheField) {
     expect_invalid(in, "next_radius");
   }
   {
-    DepositionInput in = good;  // box narrower than 4 Rmax (SPEC §8)
+    // A box narrower than 4 Rmax (docs/physics.md, Numerically hard cases).
+    DepositionInput in = good;
     in.next_radius = [](Rng&) { return 1.0; };
     in.width = 3.9;
     expect_invalid(in, "width");

@@ -1,8 +1,9 @@
-// SPEC §8: numerically hard cases that must stay stable. Each case builds a
-// small packing (System::build or System::from_layout), compresses it with
-// strain_y and relaxes it with run, and checks: no error Status (or, where an
-// error is the right outcome, a clear one naming the cause), no NaN, bounded
-// energy, and measure() results finite and inside physical ranges.
+// Numerically hard cases that must stay stable (docs/physics.md, Numerically
+// hard cases). Each case builds a small packing (System::build or
+// System::from_layout), compresses it with strain_y and relaxes it with run,
+// and checks: no error Status (or, where an error is the right outcome, a
+// clear one naming the cause), no NaN, bounded energy, and measure() results
+// finite and inside physical ranges.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -120,8 +121,8 @@ Compressed compress(System& sys, double eps_target, double step, double tol, std
   return c;
 }
 
-// Physical ranges of a relaxed, compressed 2D packing (SPEC §6), with a
-// tolerance per quantity:
+// Physical ranges of a relaxed, compressed 2D packing (docs/physics.md,
+// Measurements), with a tolerance per quantity:
 // - sigma_yy > 0, top and bottom pistons within 5% of their mean (a relaxed
 //   sample is in force balance; 5% leaves room for the residual kinetic
 //   energy of the relaxation tolerance),
@@ -294,11 +295,12 @@ TEST(HardCaseMonodisperse, SquareCrystalIsAnExactHertzChain) {
 
 // --- clumps ------------------------------------------------------------------
 
-// beta = 0.9 clumps deposited by System::build: SPEC §4 wants a deposited
-// packing with touching contacts (Z ~ 4), so the study's first loading
-// (to eps_max = 0.15 from H0) must build up stress. Clumps are deposited as
-// their circumscribed disks (README), which leaves the member disks apart;
-// build then closes the voids up to the onset of load (close_clump_voids).
+// beta = 0.9 clumps deposited by System::build: the protocol starts from a
+// deposited packing with touching contacts (Z ~ 4), so the study's first
+// loading (to eps_max = 0.15 from H0) must build up stress. Clumps are
+// deposited as their circumscribed disks (docs/physics.md, Clumps), which
+// leaves the member disks apart; build then closes the voids up to the onset
+// of load (close_clump_voids).
 // Without that step this failed: no load at all at eps_max. Requirement
 // checked: at eps_max the sample carries more than sigma_unload (5 MPa), with
 // a contact network (Z > 2). Relaxation capped at 20000 steps per state
@@ -369,17 +371,17 @@ Layout layout_of(const System& sys) {
   return l;
 }
 
-// beta -> 0 is a single disk (SPEC §1), so clumps of beta = 1e-3 on exactly
-// the disks' layout must give the disks' results. Tolerances: the members
-// sit 2 beta/sqrt(3) R = 1.2e-3 R from the centre, which changes the
-// overlaps at eps = 0.03 (~2.7e-2 R per contact) by up to ~2.3e-3 R, i.e.
-// contact forces by up to ~15% (Hertz, xi^1.5); the union area grows by
-// ~0.2%. Mass and inertia (three member disks, SPEC §1) only change the
-// relaxation path, not the static state, beyond friction's path dependence
-// (a few % in a 400-grain box). Hence: sigma_yy within 20%, Z within 0.5
-// (the count of contacts per grain), porosity within 0.005, entropy within
-// 0.05 nats. A clump counted as up to 9 member contacts, or 9 member springs
-// in parallel, is far outside these.
+// beta -> 0 is a single disk (docs/physics.md, Clumps), so clumps of
+// beta = 1e-3 on exactly the disks' layout must give the disks' results.
+// Tolerances: the members sit 2 beta/sqrt(3) R = 1.2e-3 R from the centre,
+// which changes the overlaps at eps = 0.03 (~2.7e-2 R per contact) by up to
+// ~2.3e-3 R, i.e. contact forces by up to ~15% (Hertz, xi^1.5); the union
+// area grows by ~0.2%. Mass and inertia (three member disks, docs/physics.md,
+// Clumps) only change the relaxation path, not the static state, beyond
+// friction's path dependence (a few % in a 400-grain box). Hence: sigma_yy
+// within 20%, Z within 0.5 (the count of contacts per grain), porosity within
+// 0.005, entropy within 0.05 nats. A clump counted as up to 9 member
+// contacts, or 9 member springs in parallel, is far outside these.
 // Without the member-contact weights of clump_contacts.h this failed with
 // stress ~9x the disks' (each body pair touching through 9 coincident member
 // contacts).
@@ -411,11 +413,12 @@ TEST(HardCaseClumps, NearlyRoundClumpsBehaveLikeDisks) {
 // --- large overlaps at eps_max -------------------------------------------------
 
 // Table I stiffness, the study's eps_max = 0.15 from a deposited start
-// (SPEC §8: GPa stresses, mean overlaps of several %, single contacts beyond
-// the 10% the default step is sized for). The guard must have re-sized dt
-// for the overlap actually reached: dt <= dt0 (0.10 / max overlap)^(1/4)
-// (the contact frequency grows as xi^(1/4) for Hertz), and the state must
-// stay finite, in range and energy-bounded.
+// (docs/physics.md, Numerically hard cases: GPa stresses, mean overlaps of
+// several %, single contacts beyond the 10% the default step is sized for).
+// The guard must have re-sized dt for the overlap actually reached:
+// dt <= dt0 (0.10 / max overlap)^(1/4) (the contact frequency grows as
+// xi^(1/4) for Hertz), and the state must stay finite, in range and
+// energy-bounded.
 TEST(HardCaseLargeOverlap, TableIStiffnessAtEpsMax) {
   Scene s = small_scene(0.5, 0.3, true);
   s.seed = 1;
@@ -702,14 +705,15 @@ ScaleRun run_at_scale(Scene s, double rav) {
   return out;
 }
 
-// R_av = 1 um and 10 cm (SPEC §8). Every length scales with R, times with R
-// (t_c ~ R sqrt(rho/k_n)), forces with R^2 (k_n sqrt(R) xi^1.5) and the
-// thickness t = 2 R_av with R, so stresses at equal strain are scale free;
-// so are porosity, Z and the entropy. The only scale-dependent term is the
-// study's gamma (F_gamma/F_elastic ~ gamma xidot / (k_n xi) ~ 1/R), a
-// relative 1e-8 at 1 um, negligible. The two runs differ by rounding
-// (1e5 is not a power of two, ~1e-16 relative), which the deposition keeps
-// (1e-12 on positions/R) and slip events in the relaxation amplify: 1% on
+// R_av = 1 um and 10 cm (docs/physics.md, Numerically hard cases). Every
+// length scales with R, times with R (t_c ~ R sqrt(rho/k_n)), forces with R^2
+// (k_n sqrt(R) xi^1.5) and the thickness t = 2 R_av with R, so stresses at
+// equal strain are scale free; so are porosity, Z and the entropy. The only
+// scale-dependent term is the study's gamma
+// (F_gamma/F_elastic ~ gamma xidot / (k_n xi) ~ 1/R), a relative 1e-8 at
+// 1 um, negligible. The two runs differ by rounding (1e5 is not a power of
+// two, ~1e-16 relative), which the deposition keeps (1e-12 on positions/R)
+// and slip events in the relaxation amplify: 1% on
 // stresses, 1e-4 on porosity, 4/N on Z (two contacts), 0.01 nats.
 TEST(HardCaseScale, MicronAndDecimetreGrainsGiveTheSameDimensionlessResults) {
   Scene s = small_scene(0.5, 0.5, true);

@@ -85,7 +85,8 @@ TEST(TouchingContacts, AGapBeyondTheToleranceIsNoContact) {
 }
 
 TEST(TouchingContacts, TheDepositIsAboutFourfoldCoordinated) {
-  // SPEC: a VB grain rests on two others and carries two on average.
+  // docs/physics.md, Packing and pistons: a VB grain rests on two others and
+  // carries two on average.
   Scene s;
   s.width_rmax = 30;
   s.height_rmax = 60;

@@ -1,5 +1,6 @@
-// The study's protocol end to end (SPEC §5, §6): loading/unloading
-// cycles on small deposited packings, the JSON output contract, the two
+// The study's protocol end to end (docs/physics.md, Protocol, Measurements):
+// loading/unloading cycles on small deposited packings, the JSON output
+// contract, the two
 // sigma_xx methods, checkpoint round trips, determinism and continuous
 // loading. Scenes are small (<= ~900 grains) so the whole file runs in well
 // under a minute in Release.
@@ -177,8 +178,8 @@ void check_contract(const Collector& c, const Scene& sc) {
     EXPECT_EQ(b.cycle_index, 1) << "cycle " << b.cycle << " re-reported the shared state";
     EXPECT_NEAR(b.m.eps_yy - a.m.eps_yy, sc.strain_step, 1e-9) << "cycle " << b.cycle << " must start one step on";
   }
-  // SPEC §5: a state is flagged converged iff its criterion met the
-  // tolerance; one that hit the step cap says so.
+  // docs/physics.md, Protocol: a state is flagged converged iff its criterion
+  // met the tolerance; one that hit the step cap says so.
   for (std::size_t k = 0; k < c.states.size(); ++k) {
     const StateRecord& s = c.states[k];
     EXPECT_EQ(s.converged, s.criterion < sc.relax_tol) << "state " << s.index << " criterion " << s.criterion;
@@ -264,8 +265,9 @@ TEST(ProtocolSmallScene, CyclesShowLoadingHysteresisAndTheContract) {
     }
 
   // Converged everywhere except, possibly, at the unloaded end: stepwise
-  // relaxation is slowest near zero stress (SPEC §7), and there a
-  // non-converged state is allowed, flagged (checked in check_contract).
+  // relaxation is slowest near zero stress (docs/benchmarks.md, The protocol:
+  // where the steps go), and there a non-converged state is allowed, flagged
+  // (checked in check_contract).
   for (const auto& s : c.states)
     if (!s.converged) {
       EXPECT_EQ(s.phase, Phase::kUnload) << "state " << s.index;
@@ -341,10 +343,11 @@ TEST(ProtocolJson, FailedFitsAreNullWithAReason) {
 // --- 2. sigma_xx: the study's line vs Love–Weber ---------------------------------
 
 // In a relaxed packing under load both measure the same horizontal stress
-// (SPEC §6). They differ by the fluctuation of the force across one line
-// (piston friction varies along x) and by how the contacts with piston
-// grains are counted (a boundary term of relative size ~ R / h); in a
-// 40 x 60 Rmax box both are a few %, so 5% (the brief's bound) must hold.
+// (docs/physics.md, Measurements). They differ by the fluctuation of the
+// force across one line (piston friction varies along x) and by how the
+// contacts with piston grains are counted (a boundary term of relative size
+// ~ R / h); in a 40 x 60 Rmax box both are a few %, so 5% (the brief's bound)
+// must hold.
 TEST(ProtocolStress, LineMethodAndLoveWeberAgreeUnderLoad) {
   const Scene sc = parse_or_die(
       R"({"width_rmax": 40, "height_rmax": 60, "polydispersity": 0.5, "mu": 0.3, "rotation": true,
@@ -560,10 +563,10 @@ TEST(ProtocolDeterminism, TwoRunsGiveIdenticalRows) {
   for (const json& r : c.rows) EXPECT_TRUE(r.contains("wall_s"));
 }
 
-// The bulk-modulus fit's reference stress sigma0 (SPEC §6, Eq. 7) is the
-// cycle's smallest loading stress. The deposited packing (state 0) has
-// touching contacts and zero stress by construction, so its measured
-// sigma_yy is rounding (~1e-13 Pa); taking that as sigma0 makes
+// The bulk-modulus fit's reference stress sigma0 (docs/physics.md, Fits;
+// Eq. 7) is the cycle's smallest loading stress. The deposited packing
+// (state 0) has touching contacts and zero stress by construction, so its
+// measured sigma_yy is rounding (~1e-13 Pa); taking that as sigma0 makes
 // (sigma/sigma0 - 1) ~ 1e21 and the fitted prefactor a meaningless number
 // of rounding. A physical sigma0 in a packing of GPa-modulus grains is at
 // least ~1 kPa (1 kPa corresponds to overlaps of ~3e-6 R): the first loaded
@@ -580,10 +583,10 @@ TEST(ProtocolAnalysis, BulkFitReferenceStressIsAPhysicalStress) {
 // --- 5. continuous loading --------------------------------------------------------
 
 // Pistons move at the speed of the target inertial number, a state sampled
-// every strain_step (SPEC §5 option; protocol.h): finite values, sigma_yy
-// increasing, the strain advancing by one step per state, and the time per
-// state following I = eps_dot (2 R_av) sqrt(rho / P) with P the previous
-// state's sigma_yy floored at sigma_unload.
+// every strain_step (docs/physics.md, Continuous loading; protocol.h): finite
+// values, sigma_yy increasing, the strain advancing by one step per state, and
+// the time per state following I = eps_dot (2 R_av) sqrt(rho / P) with P the
+// previous state's sigma_yy floored at sigma_unload.
 TEST(ProtocolContinuous, ShortLoadingRunIsFiniteAndLoads) {
   const Scene sc = parse_or_die(
       R"({"width_rmax": 20, "height_rmax": 40, "polydispersity": 0.5, "mu": 0.3, "rotation": true,

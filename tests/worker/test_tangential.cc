@@ -1,6 +1,7 @@
-// Tangential law and torques (SPEC §2) through the production pair loop, with
-// imposed kinematics: a grain pressed onto a fixed grain of a row at constant
-// overlap and pushed sideways; a spinning disk on a fixed one; rolling.
+// Tangential law and torques (docs/physics.md, Contact law) through the
+// production pair loop, with imposed kinematics: a grain pressed onto a fixed
+// grain of a row at constant overlap and pushed sideways; a spinning disk on a
+// fixed one; rolling.
 #include <cmath>
 
 #include "core/forces.h"

@@ -1,7 +1,7 @@
 // A jammed reference configuration for benchmarks and the LAMMPS comparison:
-// deposition (SPEC §4), then homogeneous uniaxial compression steps with
-// Cundall damping until the mean overlap reaches a target fraction of
-// R_i + R_j (about 1-2%; granlab-bench's default is 1.5%).
+// deposition (docs/physics.md, Packing and pistons), then homogeneous uniaxial
+// compression steps with Cundall damping until the mean overlap reaches a
+// target fraction of R_i + R_j (about 1-2%; granlab-bench's default is 1.5%).
 #pragma once
 
 #include <functional>

@@ -1,4 +1,4 @@
-// Bulk modulus of a cycle's loading branch (SPEC §6 "Per cycle").
+// Bulk modulus of a cycle's loading branch (docs/physics.md, Fits).
 //
 // Curve (study's Eq. 6), one value per pair of successive loading states:
 //   K_i = (dsigma_yy + 2 dsigma_xx) / (3 deps_yy),

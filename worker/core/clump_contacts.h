@@ -1,8 +1,8 @@
 // How two clumps touch. Member disks of a clump overlap each other, so two
 // clumps can touch through several member pairs at one place: at beta -> 0
 // the three members nearly coincide and two clumps touch through nine
-// member contacts at one point, nine times a disk's stiffness. SPEC §1
-// leaves this open; granlab's treatment:
+// member contacts at one point, nine times a disk's stiffness. granlab's
+// treatment (summarised in docs/physics.md, Clumps):
 //
 // Member contacts between the same two bodies whose Hertz contact patches
 // overlap are one physical contact. Each member contact k (overlap xi_k,

@@ -1,10 +1,10 @@
-// The study's contact law (SPEC §2, Eqs. 1–3) as stateless inline arithmetic,
-// so the force loop, the tests and any future accelerator path evaluate the
-// same expressions (LAMMPS *_kernel.h style).
+// The study's contact law (docs/physics.md, Contact law; Eqs. 1–3) as stateless
+// inline arithmetic, so the force loop, the tests and any future accelerator
+// path evaluate the same expressions (LAMMPS *_kernel.h style).
 //
-// Sign conventions (SPEC §2): n points from i to j; forces are those on j
-// (i gets the opposite); t = n rotated by +90 degrees; F_s = -f t;
-// torques tau_i = +f R_i, tau_j = +f R_j.
+// Sign conventions (docs/physics.md, Conventions): n points from i to j;
+// forces are those on j (i gets the opposite); t = n rotated by +90 degrees;
+// F_s = -f t; torques tau_i = +f R_i, tau_j = +f R_j.
 #pragma once
 
 #include <algorithm>
@@ -21,8 +21,9 @@ struct ContactParams {
   double mu = 0;
 };
 
-// Normal force magnitude on j along n (SPEC §2): sqrt(xi R_eff)(k_n xi + gamma_n xidot),
-// clamped at zero (never attractive). `sq` = sqrt(xi R_eff).
+// Normal force magnitude on j along n (docs/physics.md, Contact law):
+// sqrt(xi R_eff)(k_n xi + gamma_n xidot), clamped at zero (never attractive).
+// `sq` = sqrt(xi R_eff).
 inline double normal_force_study(double sq, double xi, double xidot, const ContactParams& p) {
   const double f = sq * (p.kn * xi + p.gamma_n * xidot);
   return f > 0.0 ? f : 0.0;
@@ -36,10 +37,11 @@ inline double normal_force_tsuji(double sq, double xi, double xidot, double eta,
   return f > 0.0 ? f : 0.0;
 }
 
-// Tangential update (SPEC §2): advances the spring `xs` by xsdot*dt, evaluates
-// f = spring + damping, and applies the Coulomb limit mu |F_n| with truncation
-// of the spring so that sq k_s |xs| = mu |F_n|. Returns f (signed, along -t on j).
-// `damp` is the tangential damping force (already multiplied out).
+// Tangential update (docs/physics.md, Contact law): advances the spring `xs`
+// by xsdot*dt, evaluates f = spring + damping, and applies the Coulomb limit
+// mu |F_n| with truncation of the spring so that sq k_s |xs| = mu |F_n|.
+// Returns f (signed, along -t on j). `damp` is the tangential damping force
+// (already multiplied out).
 inline double tangential_force(double& xs, double xsdot, double dt, double sq, double damp, double fn, double ks,
                                double mu) {
   xs += xsdot * dt;

@@ -1,4 +1,5 @@
-// Sequential ballistic deposition (SPEC §4; contract in deposition.h).
+// Sequential ballistic deposition (docs/physics.md, Packing and pistons;
+// contract in deposition.h).
 //
 // Algorithm. Disks are placed one at a time and never move afterwards. A new
 // disk of radius r, dropped at x0 from above the pile, is driven by a small
@@ -13,7 +14,7 @@
 //           level with c's centre; from there it falls again.
 //   rest  - C holds the floor, or two disks a, b whose contact normals carry
 //           gravity with compressive forces only: up = α n_a + β n_b with
-//           α, β > 0 (with a round-off margin, see kFlat). That is the SPEC's
+//           α, β > 0 (with a round-off margin, see kFlat). That is the usual
 //           "x strictly between the supports" plus the exclusion of
 //           overhangs, which a roll never stops in anyway.
 // When not at rest the disk takes the move a frictionless disk would: roll on a

@@ -1,5 +1,6 @@
-// Sequential ballistic deposition (SPEC §4; Visscher–Bolsterli): geometric,
-// frictionless, no dynamics. Each disk starts at a random x above the pile,
+// Sequential ballistic deposition (docs/physics.md, Packing and pistons;
+// Visscher–Bolsterli): geometric, frictionless, no dynamics. Each disk starts
+// at a random x above the pile,
 // falls vertically until it touches a disk or the floor (y = 0), then rolls
 // downhill over what it touches until it rests supported by two disks, a disk
 // and the floor, or the floor. x is periodic with period `width`.

@@ -1,5 +1,5 @@
-// Contact-angle histogram and its Shannon entropy (SPEC §6 "Contact angle";
-// study's Eq. 10):  S = -sum_k P_k ln P_k,  P_k = n_k / sum_j n_j,
+// Contact-angle histogram and its Shannon entropy (docs/physics.md,
+// Measurements; study's Eq. 10):  S = -sum_k P_k ln P_k,  P_k = n_k / sum_j n_j,
 // with 0 ln 0 = 0. S is dimensionless (nats); a histogram of N bins has
 // 0 <= S <= ln N.
 //
@@ -41,7 +41,7 @@ Result<double> contact_angle_from_vertical(double nx, double ny);
 
 class AngleHistogram {
  public:
-  // n_bins >= 1 (SPEC default 36).
+  // n_bins >= 1 (scene key angle_bins, default 36).
   static Result<AngleHistogram> make(int n_bins);
   // Restores a stored histogram; counts.size() is the bin count (>= 1).
   static Result<AngleHistogram> from_counts(std::vector<std::uint64_t> counts);

@@ -1,7 +1,7 @@
 // The pair-force loop, written once and instantiated per Features so that
 // effects a scene lacks have no loads, no arithmetic and no branches in it
-// (ARCHITECTURE principle 2). Forces and torques accumulate into s.p.fx/fy/
-// torque, which the caller zeroes.
+// (docs/architecture.md, Pay only for what a scene asks). Forces and torques
+// accumulate into s.p.fx/fy/torque, which the caller zeroes.
 #pragma once
 
 #include <cmath>

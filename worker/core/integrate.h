@@ -1,4 +1,5 @@
-// Velocity Verlet in two half kicks around the force evaluation (SPEC §3):
+// Velocity Verlet in two half kicks around the force evaluation
+// (docs/physics.md, Integrator):
 //   kick_drift: v += dt/2 a(F_n, v_n); x += dt v          (then forces at x_{n+1})
 //   kick:       v += dt/2 a(F_{n+1}, v_{n+1/2})
 // so x, v and F are synchronised after every step and energies are exact

@@ -1,5 +1,5 @@
-// Measurements of one (relaxed) state (SPEC §6). Everything here reads the
-// System and computes; nothing changes it.
+// Measurements of one (relaxed) state (docs/physics.md, Measurements).
+// Everything here reads the System and computes; nothing changes it.
 //
 // Geometry: the bottom piston's inner face is the highest point of its
 // grains, the top piston's the lowest point of its grains; the sample height

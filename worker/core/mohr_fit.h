@@ -1,9 +1,9 @@
-// Mohr–Coulomb envelope of a cycle's loading states (SPEC §6 "Per cycle").
+// Mohr–Coulomb envelope of a cycle's loading states (docs/physics.md, Fits).
 //
 // Each state (sigma_yy, sigma_xx), compression positive, is a Mohr circle
 //   centre C = (sigma_yy + sigma_xx)/2,  radius R = |sigma_yy - sigma_xx|/2
 // (the absolute value because the envelope |tau| = c + mu_M sigma is
-// symmetric; for loading states sigma_yy >= sigma_xx and it is the SPEC's
+// symmetric; for loading states sigma_yy >= sigma_xx and it is the usual
 // (sigma_yy - sigma_xx)/2). The line |tau| = c + mu_M sigma, mu_M = tan phi_M,
 // is tangent to the circle iff the distance from (C, 0) to it equals R:
 //   R = (c + mu_M C) / sqrt(1 + mu_M^2) = c cos phi_M + C sin phi_M.

@@ -1,7 +1,8 @@
-// Verlet pair list built from a cell grid (SPEC §8 wants O(N) at size ratio
-// 5.7). Pairs carry everything the force loop needs that is constant between
-// rebuilds; the tangential history of every pair still in contact is carried
-// across rebuilds and across the spatial re-sorting of particles.
+// Verlet pair list built from a cell grid, O(N) also at the size ratio 5.7 of
+// delta = 0.7 (docs/physics.md, Numerically hard cases). Pairs carry everything
+// the force loop needs that is constant between rebuilds; the tangential
+// history of every pair still in contact is carried across rebuilds and across
+// the spatial re-sorting of particles.
 #pragma once
 
 #include <cstdint>

@@ -192,7 +192,7 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   c.angle_counts = final_load_.angle_counts;
   c.steps = cycle_steps_;
   c.wall_s = cycle_wall_;
-  // Stationarity against the previous cycle (SPEC §5).
+  // Stationarity against the previous cycle (docs/physics.md, Cycles).
   if (c.mohr && prev_mu_ && prev_porosity_ && prev_z_) {
     c.stationary = changed_within(*prev_mu_, c.mohr->mu, sc.stationary_mu_tol) &&
                    changed_within(*prev_porosity_, c.porosity, sc.stationary_porosity_tol) &&

@@ -1,6 +1,7 @@
-// The study's experiment (SPEC §5–6): uniaxial loading–unloading cycles of a
-// deposited packing, every state relaxed (stepwise, the default) or sampled
-// on the fly (continuous), measured, and analysed per cycle and per job.
+// The study's experiment (docs/physics.md, Protocol, Measurements): uniaxial
+// loading–unloading cycles of a deposited packing, every state relaxed
+// (stepwise, the default) or sampled on the fly (continuous), measured, and
+// analysed per cycle and per job.
 //
 // Output contract: the observer gets one StateRecord per state, one
 // CycleRecord per cycle and one JobRecord at the end; their JSON forms

@@ -1,7 +1,8 @@
-// Grain radius distribution (SPEC §1): Gaussian with mean R_av and standard
-// deviation sigma = delta R_av, truncated to [R_av - sigma, R_av + sigma] by
-// rejection, so delta = (Rmax - Rmin)/(Rmax + Rmin). delta = 0 is monodisperse
-// and draws no random numbers.
+// Grain radius distribution (docs/physics.md, Grains): Gaussian with mean
+// R_av and standard deviation sigma = delta R_av, truncated to
+// [R_av - sigma, R_av + sigma] by rejection, so
+// delta = (Rmax - Rmin)/(Rmax + Rmin). delta = 0 is monodisperse and draws no
+// random numbers.
 #pragma once
 
 #include "core/rng.h"

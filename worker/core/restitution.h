@@ -1,4 +1,5 @@
-// Restitution-based contact damping for the Hertz law (SPEC §2, dissipation 1).
+// Restitution-based contact damping for the Hertz law (docs/physics.md,
+// Dissipation).
 //
 // The study's form sqrt(xi R)(gamma xidot) gives a restitution coefficient
 // that depends on impact speed, so "damping from e" uses the Tsuji et al.

@@ -25,7 +25,7 @@ enum class LoadingMode { kStepwise = 0, kContinuous = 1 };
 enum class RelaxCriterion { kKineticRatio = 0, kForceRatio = 1 };
 
 struct Scene {
-  // --- material (SPEC §2, Table I: quartz) ---
+  // --- material (docs/physics.md, Contact law; Table I: quartz) ---
   double rho = 2650.0;        // kg/m^3
   double kn = 191.30e9;       // Pa, normal Hertz constant
   double ks = 183.32e9;       // Pa, tangential Mindlin constant
@@ -34,29 +34,29 @@ struct Scene {
   double gamma_s = 2e-7;      // Pa s, study's tangential viscous constant
   double mu = 0.5;            // Coulomb friction coefficient
 
-  // --- grains (SPEC §1) ---
+  // --- grains (docs/physics.md, Grains) ---
   double r_av = 0.25e-3;      // m, mean disk radius
   double polydispersity = 0.5;  // delta = sigma / R_av, in [0, 0.7]
   double angularity = 0.0;    // beta in [0, 1); 0 = plain disks
   bool rotation = true;       // disks rotate (clumps always rotate)
 
-  // --- box (SPEC §4) ---
+  // --- box (docs/physics.md, Packing and pistons) ---
   double width_rmax = 100.0;   // periodic width W / Rmax
   double height_rmax = 200.0;  // deposition height H / Rmax
   double piston_rmax = 10.0;   // piston thickness / Rmax
   std::int64_t max_grains = 200000;  // refuse scenes larger than this
 
-  // --- dissipation (SPEC §2); exactly one model, the others cost nothing ---
+  // --- dissipation (docs/physics.md, Dissipation); one model, the others cost nothing ---
   Damping damping = Damping::kCundall;
   double restitution = 0.5;         // e of a normal impact (damping = restitution)
   double tangential_damping_ratio = 1.0;  // eta_s / eta_n (damping = restitution)
   double cundall_alpha = 0.7;       // local damping coefficient in [0, 1)
   double viscous_coeff = 0.05;      // drag eta = coeff / t_c, per unit mass
 
-  // --- numerics (SPEC §3) ---
+  // --- numerics (docs/physics.md, Time step and guards) ---
   // Defaults of dt_safety, relax_criterion, relax_tol and strain_step: the
   // cheapest values within tolerance of a converged reference in the
-  // accuracy study (README "Choosing accuracy", `granlab study accuracy`);
+  // accuracy study (docs/accuracy.md, `granlab study accuracy`);
   // relax_tol from the check at full size (10,728 grains), where 1e-3 leaves
   // the pistons up to 5% out of balance and K_final 4% off.
   double dt_safety = 0.1;           // dt = dt_safety * t_c (t_c = 2 pi / omega_max); stable below 1/pi
@@ -66,13 +66,13 @@ struct Scene {
   double skin_rmax = 0.1;           // Verlet skin / Rmax
   double energy_growth_tol = 0.05;  // guard: relative growth of energy with no work
 
-  // --- relaxation (SPEC §5) ---
+  // --- relaxation (docs/physics.md, Relaxation criteria) ---
   RelaxCriterion relax_criterion = RelaxCriterion::kForceRatio;
   double relax_tol = 1e-4;          // mean force ratio (or KE/elastic energy)
   std::int64_t relax_max_steps = 400000;
   std::int64_t relax_check_every = 200;
 
-  // --- protocol (SPEC §5) ---
+  // --- protocol (docs/physics.md, Protocol) ---
   LoadingMode loading = LoadingMode::kStepwise;
   bool affine_strain = true;        // stepwise: strain the sample affinely with the pistons
   double strain_step = 0.00125;     // delta eps per stress state

@@ -1,5 +1,5 @@
-// The study's sliding-plane theory of the macroscopic friction (SPEC §6 "Per
-// job", study's Eq. 9):
+// The study's sliding-plane theory of the macroscopic friction
+// (docs/physics.md, Theory; study's Eq. 9):
 //   <mu_M>(phi_min) = integral_{phi_min}^{phi_max} P(phi)
 //                         tan(2/3 [phi_m - phi + pi/4]) dphi,
 //   tan phi_m = mu,  phi_max = phi_m + pi/4,

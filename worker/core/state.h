@@ -10,7 +10,7 @@
 // own body. For clumps (angularity > 0) three consecutive particles form one
 // body; bodies have their own arrays and ranges in the same order.
 // Arrays for effects a scene does not have are left empty: a non-rotating
-// scene has no omega/torque/inverse inertia at all (SPEC §1).
+// scene has no omega/torque/inverse inertia at all (docs/physics.md, Grains).
 #pragma once
 
 #include <cstdint>
@@ -21,8 +21,9 @@
 namespace granlab {
 
 // The two axes that change the force loop's memory traffic are compile-time
-// (STYLE: rotation and tangential history); restitution damping changes the
-// arithmetic and is the third. Everything else is chosen once at build time.
+// (rotation and tangential history; docs/architecture.md, Pay only for what a
+// scene asks); restitution damping changes the arithmetic and is the third.
+// Everything else is chosen once at build time.
 struct Features {
   bool rotation = false;     // omega/torque exist and enter the kernel
   bool tangential = false;   // mu > 0: per-pair spring history

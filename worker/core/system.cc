@@ -50,7 +50,8 @@ ForceFn force_entry_for(ForceKernel k) {
 }
 
 ForceFn pick_forces(Features f, ForceKernel k) {
-  // Clumps always rotate (SPEC §1): weighted kernels exist only with rotation.
+  // Clumps always rotate (docs/physics.md, Clumps): weighted kernels exist only
+  // with rotation.
   constexpr Features w100{true, false, false, true}, w110{true, true, false, true}, w101{true, false, true, true},
       w111{true, true, true, true};
   if (f == w100) return force_entry_for<w100>(k);
@@ -316,8 +317,8 @@ Result<System> System::from_layout(const Scene& scene, const Layout& layout) {
       B.omega[u] = fixed ? 0.0 : g.omega;
       B.id[u] = static_cast<std::int64_t>(order[u]);
       // Mass and inertia of the three member disks (sphere masses), overlap
-      // between members counted once per member (SPEC §1: "mass and inertia
-      // of the three disks, parallel-axis theorem").
+      // between members counted once per member, parallel-axis theorem
+      // (docs/physics.md, Clumps).
       B.inv_mass[u] = fixed ? 0.0 : 1.0 / (3.0 * md);
       B.inv_inertia[u] = fixed ? 0.0 : 1.0 / (3.0 * (0.4 * md * g.r * g.r + md * dd * dd));
       for (std::size_t m = 0; m < 3; ++m) {

@@ -1,8 +1,8 @@
 // A composed simulation: the scene's physics chosen once into a pipeline of
 // specialised stages (neighbour update, forces, integrate, guards), each timed
-// into a Profile. The caller (protocol, tests, benchmark) moves the pistons
-// and asks for steps; the system guards every step against broken
-// assumptions (SPEC §3) and either retries from its last good state with a
+// into a Profile. The caller (protocol, tests, benchmark) moves the pistons and
+// asks for steps; the system guards every step against broken assumptions
+// (docs/physics.md, Guards) and either retries from its last good state with a
 // smaller dt or returns a specific error. It never returns a wrong number
 // silently.
 #pragma once
@@ -47,7 +47,8 @@ struct Profile {
 
 class System {
  public:
-  // Deposition (SPEC §4) and piston selection for a validated scene.
+  // Deposition (docs/physics.md, Packing and pistons) and piston selection for
+  // a validated scene.
   static Result<System> build(const Scene& scene);
   // A given configuration; the scene supplies material, damping, numerics.
   static Result<System> from_layout(const Scene& scene, const Layout& layout);
@@ -109,8 +110,8 @@ class System {
   std::string save() const;
   Status restore(std::string_view bytes);
 
-  // Sizes dt for contacts up to this overlap ratio (SPEC §3); the overlap
-  // guard then trips beyond it.
+  // Sizes dt for contacts up to this overlap ratio (docs/physics.md, Time
+  // step); the overlap guard then trips beyond it.
   void resize_dt(double overlap_ratio) { size_dt(overlap_ratio); }
   double dt_overlap() const { return dt_overlap_; }
 
