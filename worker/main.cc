@@ -11,6 +11,8 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "core/eta.h"
 #include "core/protocol.h"
@@ -24,6 +26,76 @@ namespace {
 
 using namespace granlab;
 
+// --export-layout: the packing the run starts from (the deposit, or the
+// resumed state) at full precision, in granlab-bench's layout format, so that
+// worker/bench/lammps/ can start another code from exactly these grains. The
+// header adds what a dissipation model needs (t_c, viscous_eta) and which
+// grains move (a deposit is at rest: moving 0).
+bool write_layout(const std::string& path, const System& sys) {
+  std::ofstream o(path);
+  const Scene& sc = sys.scene();
+  const State& s = sys.state();
+  const ParticleArrays& p = s.p;
+  std::size_t moving = 0;
+  for (std::size_t i = 0; i < s.n_sample; ++i)
+    if (p.vx[i] != 0.0 || p.vy[i] != 0.0 || (!p.omega.empty() && p.omega[i] != 0.0)) ++moving;
+  std::size_t loaded = 0;
+  for (double h : s.history) loaded += h != 0.0;
+  o.precision(17);
+  o << "# granlab layout (granlab-worker run --export-layout): x y r group (0 sample, 1 bottom piston, 2 top "
+       "piston), SI units\n";
+  o << "# width " << sys.width() << " dt " << sys.dt() << " kn " << sc.kn << " ks " << sc.ks << " mu " << sc.mu
+    << " rho " << sc.rho << " rotation " << (sc.rotating() ? 1 : 0) << " skin_rmax " << sc.skin_rmax << " t_c "
+    << sys.contact_period() << " viscous_eta "
+    << (sc.damping == Damping::kViscous ? sc.viscous_coeff / sys.contact_period() : 0.0) << " moving " << moving
+    << " springs " << loaded << " steps " << s.steps << "\n";
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const int g = i < s.n_sample ? 0 : i < s.n_bottom ? 1 : 2;
+    o << p.x[i] << " " << p.y[i] << " " << p.r[i] << " " << g << "\n";
+  }
+  return static_cast<bool>(o);
+}
+
+// --export-states: every state as measured, at full precision, one block per
+// state: "# state INDEX cycle C phase P particles N pairs M dt DT t_c TC
+// sim_time T steps S retries R" (S: steps so far, R: guard retries so far),
+// then N lines "p id group x y r vx vy omega fx fy" (particle order of this
+// state) and M lines "c i j shift spring" for every pair within 1e-9
+// (R_i + R_j) of touching or overlapping (i, j: 0-based lines of this block;
+// shift: x image offset added to x_j; spring: the tangential displacement xs,
+// f = sqrt(xi R_eff) k_s xs).
+void write_state_dump(std::ostream& o, const System& sys, const StateRecord& r) {
+  const State& s = sys.state();
+  const ParticleArrays& p = s.p;
+  std::vector<std::size_t> near;
+  for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+    const Pair& pr = s.pairs[k];
+    const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
+    if (pr.sumr - std::sqrt(dx * dx + dy * dy) > -1e-9 * pr.sumr) near.push_back(k);
+  }
+  char b[512];
+  std::snprintf(b, sizeof b,
+                "# state %lld cycle %d phase %s particles %zu pairs %zu dt %.17g t_c %.17g sim_time %.17g steps %lld "
+                "retries %lld\n",
+                static_cast<long long>(r.index), r.cycle, phase_name(r.phase), p.size(), near.size(), sys.dt(),
+                sys.contact_period(), s.time, static_cast<long long>(s.steps),
+                static_cast<long long>(sys.profile().retries));
+  o << b;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const int g = i < s.n_sample ? 0 : i < s.n_bottom ? 1 : 2;
+    std::snprintf(b, sizeof b, "p %lld %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
+                  static_cast<long long>(p.id.empty() ? static_cast<std::int64_t>(i) : p.id[i]), g, p.x[i], p.y[i],
+                  p.r[i], p.vx[i], p.vy[i], p.omega.empty() ? 0.0 : p.omega[i], p.fx[i], p.fy[i]);
+    o << b;
+  }
+  for (std::size_t k : near) {
+    const Pair& pr = s.pairs[k];
+    std::snprintf(b, sizeof b, "c %d %d %.17g %.17g\n", pr.i, pr.j, pr.shift, s.history.empty() ? 0.0 : s.history[k]);
+    o << b;
+  }
+  o.flush();
+}
+
 class RunObserver : public ProtocolObserver {
  public:
   RunObserver(const Scene& sc, bool json, std::int64_t stop_after) : sc_(sc), json_(json), stop_after_(stop_after) {
@@ -32,6 +104,7 @@ class RunObserver : public ProtocolObserver {
     walls_.cycles_planned = sc.until_stationary ? 0 : static_cast<int>(sc.cycles);
   }
   void on_state(const StateRecord& r) override {
+    if (states_out_) write_state_dump(*states_out_, *sys_, r);
     ++states_;
     steps_ += r.steps;
     if (json_) std::cout << to_json(r).dump() << "\n" << std::flush;
@@ -72,6 +145,8 @@ class RunObserver : public ProtocolObserver {
   }
   bool should_stop() override { return stop_after_ > 0 && states_ >= stop_after_; }
   bool snapshots_ = true;
+  const System* sys_ = nullptr;
+  std::ostream* states_out_ = nullptr;  // --export-states
 
  private:
   static std::string fmt(double v) {
@@ -99,7 +174,7 @@ class RunObserver : public ProtocolObserver {
 };
 
 int run_scene(const std::string& path, bool json, const std::string& checkpoint_out, const std::string& resume_in,
-              std::int64_t stop_after, bool snapshots) {
+              std::int64_t stop_after, bool snapshots, const std::string& layout_out, const std::string& states_out) {
   auto scene = Scene::load_file(path);
   if (!scene.ok()) {
     std::cerr << "granlab-worker: " << scene.status().message() << "\n";
@@ -126,8 +201,32 @@ int run_scene(const std::string& path, bool json, const std::string& checkpoint_
   const System& sys = proto->system();
   std::fprintf(stderr, "granlab-worker: %zu grains, dt %.4g s, pipeline %s\n",
                sys.scene().clumps() ? sys.state().b.size() : sys.state().p.size(), sys.dt(), sys.pipeline().c_str());
+  if (!layout_out.empty()) {
+    if (sys.scene().clumps()) {
+      std::cerr << "granlab-worker: --export-layout writes disks only (this scene has clumps)\n";
+      return 2;
+    }
+    if (!write_layout(layout_out, sys)) {
+      std::cerr << "granlab-worker: cannot write layout '" << layout_out << "'\n";
+      return 1;
+    }
+  }
+  std::ofstream states_file;
   RunObserver obs(*scene, json, stop_after);
   obs.snapshots_ = snapshots;
+  if (!states_out.empty()) {
+    if (sys.scene().clumps()) {
+      std::cerr << "granlab-worker: --export-states writes disks only (this scene has clumps)\n";
+      return 2;
+    }
+    states_file.open(states_out);
+    if (!states_file) {
+      std::cerr << "granlab-worker: cannot write states to '" << states_out << "'\n";
+      return 1;
+    }
+    obs.sys_ = &sys;
+    obs.states_out_ = &states_file;
+  }
   const Status st = proto->run(obs);
   std::fprintf(stderr, "\n");
   if (!checkpoint_out.empty()) {
@@ -162,6 +261,13 @@ int main(int argc, char** argv) {
   run->add_option("--checkpoint", ckpt, "write a checkpoint to this file when the run stops or ends");
   run->add_option("--resume", resume, "resume from this checkpoint (same scene file)");
   run->add_option("--stop-after-states", stop_after, "stop after this many states (with --checkpoint: resumable)");
+  std::string layout_out, states_out;
+  run->add_option("--export-layout", layout_out,
+                  "write the packing the run starts from (the deposit) at full precision, in granlab-bench's layout "
+                  "format (disks only; for worker/bench/lammps/)");
+  run->add_option("--export-states", states_out,
+                  "write every state's particles (x, y, r, v, omega, F) and touching pairs with their springs at "
+                  "full precision to this file (disks only; for worker/bench/lammps/protocol.py)");
   auto* fields = app.add_subcommand("fields", "list every scene key with its default, unit and range");
 #ifdef GRANLAB_WITH_SERVE
   auto* serve = app.add_subcommand("serve", "lease jobs from granlab-server and run them (see proto/CONTRACT.md)");
@@ -218,5 +324,5 @@ int main(int argc, char** argv) {
     return granlab::serve::run_serve(so);
   }
 #endif
-  return run_scene(scene_path, json, ckpt, resume, stop_after, !no_snapshots);
+  return run_scene(scene_path, json, ckpt, resume, stop_after, !no_snapshots, layout_out, states_out);
 }
