@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The demo: a granlab server with a local pool of workers on a fresh
-# database, a small sweep (mu in {0.1, 0.3, 0.6}, delta 0.5, a 20 x 40 Rmax
-# box, 3 cycles), watched live, then its Mohr-friction and bulk-modulus
-# tables. Everything runs on loopback; the database is kept in $DEMO_DIR.
+# database, a small sweep (mu in {0.1, 0.3, 0.6}, rotating and not, delta
+# 0.5, a 30 x 60 Rmax box, where mu_M is within a few percent of the full
+# box's; 3 cycles), watched live, then its Mohr-friction and
+# bulk-modulus tables. Everything runs on loopback; the database is kept in $DEMO_DIR.
 set -euo pipefail
 BUILD=${1:-build}
 BIN=$(cd "$BUILD/bin" && pwd)
@@ -19,8 +20,8 @@ for _ in $(seq 1 100); do [ -s "$DEMO_DIR/port" ] && break; sleep 0.1; done
 export GRANLAB_SERVER="127.0.0.1:$(cat "$DEMO_DIR/port")"
 echo "demo: server on $GRANLAB_SERVER with $WORKERS workers"
 
-SWEEP=$("$BIN/granlab" submit -q --name demo --mu 0.1,0.3,0.6 --delta 0.5 --angularity 0 --rotation on \
-  --cycles 3 --seeds 1 --set width_rmax=20 --set height_rmax=40)
+SWEEP=$("$BIN/granlab" submit -q --name demo --mu 0.1,0.3,0.6 --delta 0.5 --angularity 0 --rotation both \
+  --cycles 3 --seeds 1 --set width_rmax=30 --set height_rmax=60)
 echo "demo: submitted sweep $SWEEP"
 "$BIN/granlab" watch "$SWEEP"
 echo
