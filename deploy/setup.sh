@@ -4,6 +4,7 @@
 #   deploy/setup.sh test           install, build, run the test suite
 #   deploy/setup.sh test-sanitize  the same under ASan + UBSan (build-asan/)
 #   deploy/setup.sh test-slurm     also install Slurm + munge, run the real Slurm test (ctest -L slurm)
+#   deploy/setup.sh test-lammps    the whole loading protocol side by side with LAMMPS, CI form (ctest -L lammps)
 #   deploy/setup.sh bench          install, build, run the benchmarks
 #   deploy/setup.sh fuzz           clang + libFuzzer (ASan+UBSan) on the scene parser and the
 #                                  request validation, FUZZ_SECONDS (60) each (build-fuzz/)
@@ -50,7 +51,11 @@ case "$cmd" in
   test)
     install_deps; build "${BUILD_DIR:-build}"
     # The Slurm test (label slurm) starts daemons as root: `setup.sh test-slurm` runs it.
-    ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -j "$JOBS" -LE slurm ;;
+    ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -j "$JOBS" -LE 'slurm|lammps' ;;
+  test-lammps)
+    install_deps; build "${BUILD_DIR:-build}"
+    # lmp comes with the packages above (APT_PACKAGES has lammps).
+    ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -L lammps --no-tests=error ;;
   test-slurm)
     install_deps
     install_deps slurmctld slurmd slurm-client munge
@@ -60,7 +65,7 @@ case "$cmd" in
   test-sanitize)
     install_deps; build build-asan -DGRANLAB_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -LE 'slurm|deploy' ;;
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -LE 'slurm|deploy|lammps|python' ;;
   bench)
     install_deps; build "${BUILD_DIR:-build}"
     "${BUILD_DIR:-build}/bin/granlab-bench" "${@:2}" ;;
