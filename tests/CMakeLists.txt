@@ -74,3 +74,14 @@ if(TARGET granlab-worker AND TARGET granlab-server AND TARGET granlab)
   add_test(NAME slurm_array COMMAND ${PROJECT_SOURCE_DIR}/deploy/slurm/test-slurm.sh $<TARGET_FILE_DIR:granlab-worker>)
   set_tests_properties(slurm_array PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL ON)
 endif()
+
+# The whole loading protocol side by side with LAMMPS:
+# worker/bench/lammps/protocol.py in its CI form, mu = 0.3 non-rotating, the
+# first loading branch (121 states, ~30 s on 2 cores: granlab and lmp run
+# pipelined). Label lammps; skipped (77) without /usr/bin/lmp.
+if(TARGET granlab-worker)
+  add_test(NAME lammps_protocol
+           COMMAND ${PROJECT_SOURCE_DIR}/worker/bench/lammps/protocol.py --first-loading-only --skip-without-lammps
+                   --worker $<TARGET_FILE:granlab-worker>)
+  set_tests_properties(lammps_protocol PROPERTIES LABELS lammps SKIP_RETURN_CODE 77 TIMEOUT 600)
+endif()
