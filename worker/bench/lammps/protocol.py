@@ -25,7 +25,6 @@ import os
 import platform
 import shutil
 import signal
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -716,41 +715,34 @@ def position_diff(a, b, width, r_av):
 
 
 def seed_runs(case, args, tmp, seeds):
-    """granlab only, other seeds (two at a time): the seed-to-seed spread of
-    mu_M and K_final per cycle, from granlab's own state rows (its Love-Weber
-    sigma_xx) with this script's fit."""
-    procs, running = [], []
-    try:
-        for sd in seeds:
-            d = os.path.join(tmp, "mu%g_%s_seed%d" % (case["mu"], "rot" if case["rot"] else "nonrot", sd))
-            os.makedirs(d, exist_ok=True)
-            sp = os.path.join(d, "scene.json")
-            with open(sp, "w") as f:
-                json.dump(scene_for(case, args, sd), f, indent=1)
-            cmd = ["nice", "-n", "5", args.worker, "run", sp, "--json", "--no-snapshots"]
-            if args.max_states:
-                cmd += ["--stop-after-states", str(args.max_states)]
-            while len(running) >= 2:
-                running.pop(0).wait()
-            out = open(os.path.join(d, "rows.jsonl"), "w")
-            p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL)
-            procs.append((sd, p, out, d))
-            running.append(p)
-        for _, p, out, _ in procs:
-            p.wait()
-            out.close()
-    except BaseException:
-        for _, p, _, _ in procs:
-            if p.poll() is None:
-                p.kill()
-        raise
+    """granlab only, other seeds: the seed-to-seed spread of mu_M and K_final
+    per cycle, from granlab's own state rows with this script's fit."""
+    procs = []
+    for sd in seeds:
+        d = os.path.join(tmp, "mu%g_%s_seed%d" % (case["mu"], "rot" if case["rot"] else "nonrot", sd))
+        os.makedirs(d, exist_ok=True)
+        sp = os.path.join(d, "scene.json")
+        with open(sp, "w") as f:
+            json.dump(scene_for(case, args, sd), f, indent=1)
+        cmd = ["nice", "-n", "5", args.worker, "run", sp, "--json", "--no-snapshots"]
+        if args.max_states:
+            cmd += ["--stop-after-states", str(args.max_states)]
+        out = open(os.path.join(d, "rows.jsonl"), "w")
+        procs.append((sd, subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL), out, d))
+        if len([p for p in procs if p[1].poll() is None]) >= 2:
+            procs[-2][1].wait()
     res = {}
     for sd, p, out, d in procs:
+        p.wait()
+        out.close()
         if p.returncode != 0:
             raise RunError("granlab-worker seed %d failed (rc %d)" % (sd, p.returncode))
-        st = [r for r in (json.loads(ln) for ln in open(os.path.join(d, "rows.jsonl"))) if r["type"] == "state"]
-        meas = [{"sigma_yy": r["sigma_yy_mpa"] * 1e6, "lw_xx": r["sigma_xx_lw_mpa"] * 1e6, "eps": r["eps_yy"]}
-                for r in st]
+        rows = [json.loads(ln) for ln in open(os.path.join(d, "rows.jsonl"))]
+        st = [r for r in rows if r["type"] == "state"]
+        h0 = None
+        meas = []
+        for r in st:
+            meas.append({"sigma_yy": r["sigma_yy_mpa"] * 1e6, "lw_xx": r["sigma_xx_lw_mpa"] * 1e6, "eps": r["eps_yy"]})
         res[sd] = cycle_analysis(st, meas)
     return res
 
@@ -871,57 +863,56 @@ def report(res, args, seeds_res):
     cyc_gl = cycle_analysis(rows, gl)
     cyc_lm = cycle_analysis(rows, lm)
     res["cyc_gl"], res["cyc_lm"] = cyc_gl, cyc_lm
-    print("\n  per cycle (Love-Weber sigma_xx both sides; seed std: sample std of granlab's value over seeds %s; "
-          "granlab's own cycle row for reference: mu_m_lw, and k_final_mpa, which uses the line sigma_xx)"
-          % ",".join(str(v) for v in [args.seed] + sorted(seeds_res or {})))
-    print("  %5s %6s | %8s %8s %8s %8s | %10s %10s %8s %9s | %9s %12s"
-          % ("cycle", "states", "mu_gl", "mu_lmp", "rel", "seed_std", "K_gl", "K_lmp", "rel", "seed_std",
+    print("\n  per cycle (Love-Weber sigma_xx both sides; granlab's own cycle row for reference: mu_m_lw; its"
+          " k_final_mpa uses the line sigma_xx)")
+    print("  %5s %6s | %8s %8s %8s %9s | %10s %10s %8s %11s | %9s %12s"
+          % ("cycle", "states", "mu_gl", "mu_lmp", "rel", "mu_spread", "K_gl", "K_lmp", "rel", "K_spread",
              "mu_m_lw", "k_final_mpa"))
     for c in sorted(cyc_gl):
         g, l = cyc_gl[c], cyc_lm[c]
         if c not in res["cycles_gl"] and not args.first_loading_only:
             continue  # an unfinished cycle
-        std = {"mu": None, "k": None}
+        spread_mu = spread_k = None
         if seeds_res:
-            for key in ("mu", "k"):
-                vals = [seeds_res[sd][c][key] for sd in seeds_res
-                        if c in seeds_res[sd] and seeds_res[sd][c][key] is not None]
-                if g[key] is not None:
-                    vals.append(g[key])
-                g["seeds_" + key] = vals
-                if len(vals) >= 2:
-                    std[key] = statistics.stdev(vals)
-        g["std"] = std
+            mus = [seeds_res[s][c]["mu"] for s in seeds_res if c in seeds_res[s] and seeds_res[s][c]["mu"] is not None]
+            ks = [seeds_res[s][c]["k"] for s in seeds_res if c in seeds_res[s] and seeds_res[s][c]["k"] is not None]
+            if g["mu"] is not None:
+                mus.append(g["mu"])
+            if g["k"] is not None:
+                ks.append(g["k"])
+            if len(mus) >= 2:
+                spread_mu = max(mus) - min(mus)
+            if len(ks) >= 2:
+                spread_k = max(ks) - min(ks)
+            g["seed_mu"], g["seed_k"] = mus, ks
+        g["spread_mu"], g["spread_k"] = spread_mu, spread_k
         cr = res["cycles_gl"].get(c, {})
         rmu = rel(g["mu"], l["mu"]) if g["mu"] is not None and l["mu"] is not None else None
         rk = rel(g["k"], l["k"]) if g["k"] is not None and l["k"] is not None else None
-        print("  %5d %6d | %8s %8s %8s %8s | %10s %10s %8s %9s | %9s %12s"
+        print("  %5d %6d | %8s %8s %8s %9s | %10s %10s %8s %11s | %9s %12s"
               % (c, g["states"], fmt(g["mu"], "%.4f"), fmt(l["mu"], "%.4f"), fmt(rmu, "%.1e"),
-                 fmt(std["mu"], "%.4f"), fmt(g["k"] and g["k"] * 1e-6, "%.1f"), fmt(l["k"] and l["k"] * 1e-6, "%.1f"),
-                 fmt(rk, "%.1e"), fmt(std["k"] and std["k"] * 1e-6, "%.1f"), fmt(cr.get("mu_m_lw"), "%.4f"),
+                 fmt(spread_mu, "%.4f"), fmt(g["k"] and g["k"] * 1e-6, "%.1f"), fmt(l["k"] and l["k"] * 1e-6, "%.1f"),
+                 fmt(rk, "%.1e"), fmt(spread_k and spread_k * 1e-6, "%.1f"), fmt(cr.get("mu_m_lw"), "%.4f"),
                  fmt(cr.get("k_final_mpa"), "%.1f")))
-        # Which goal applies: --tol-cycle while both codes follow one trajectory; once it has diverged
-        # the two runs are two realisations of the same chaotic experiment, whose difference has the
-        # std sqrt(2) s at most (s: the seed-to-seed std, a wider distribution): |diff| <= 2 sqrt(2) s.
+        # which goal applies: 3% while the two trajectories are still the same one
         diverged = diverged_at is not None and diverged_at <= g["last"]
-        for key, label, rr in (("mu", "mu_M", rmu), ("k", "K_final", rk)):
+        for key, label, rr, sp in (("mu", "mu_M", rmu, spread_mu), ("k", "K_final", rk, spread_k)):
             if rr is None:
                 checks.append(("cycle %d: %s" % (c, label), False, "no value", True))
                 continue
             diff = abs(g[key] - l[key])
-            unit = 1e-6 if key == "k" else 1.0
-            tag = " (trajectories diverged at state %d)" % diverged_at if diverged else ""
             if rr <= args.tol_cycle:
                 checks.append(("cycle %d: %s within %.0f%%" % (c, label, 100 * args.tol_cycle), True,
-                               "rel %.2e%s" % (rr, tag), True))
-            elif diverged and std[key] is not None:
-                band = 2.0 * math.sqrt(2.0) * std[key]
-                checks.append(("cycle %d: %s within the seed spread, 2 sqrt(2) x seed std%s" % (c, label, tag),
-                               diff <= band, "|diff| %.4g vs 2 sqrt(2) x %.4g = %.4g (%d seeds); rel %.2e"
-                               % (diff * unit, std[key] * unit, band * unit, len(g["seeds_" + key]), rr), True))
+                               "rel %.2e%s" % (rr, " (trajectories diverged at state %d)" % diverged_at
+                                               if diverged else ""), True))
+            elif diverged and sp is not None:
+                checks.append(("cycle %d: %s within the seed spread (trajectories diverged at state %d)"
+                               % (c, label, diverged_at), diff <= sp,
+                               "|diff| %.4g vs spread (max-min over seeds) %.4g; rel %.2e"
+                               % (diff * (1e-6 if key == "k" else 1), sp * (1e-6 if key == "k" else 1), rr), True))
             else:
                 checks.append(("cycle %d: %s within %.0f%%%s" % (c, label, 100 * args.tol_cycle,
-                                                                 tag + ("; no seed spread" if diverged else "")),
+                                                                 "" if not diverged else " (diverged, no seed spread)"),
                                False, "rel %.2e" % rr, True))
     return checks
 
@@ -961,15 +952,15 @@ def main():
     ap.add_argument("--first-loading-only", action="store_true",
                     help="the CI form: one case (mu 0.3, non-rotating unless given), first loading branch only")
     ap.add_argument("--seeds", default=None,
-                    help="granlab-only seeds for the seed-to-seed spread of mu_M and K_final (default 2,3,4,5; "
+                    help="granlab-only seeds for the seed-to-seed spread of mu_M and K_final (default 2,3; "
                          "none with --first-loading-only)")
     ap.add_argument("--ramp-steps", type=int, default=100, help="LAMMPS steps per strain ramp (fix move)")
     ap.add_argument("--ramp-velocity", choices=("restore", "zero"), default="restore",
                     help="sample velocities after the ramp: those before it (granlab's: a strain step moves "
                          "positions only) or zero")
-    ap.add_argument("--viscous-coeff", type=float, default=1.0,
-                    help="background drag -(coeff/t_c) m v (and on spins) in both codes; below ~1 the "
-                         "non-rotating unloading branches are not static (README)")
+    ap.add_argument("--viscous-coeff", type=float, default=0.2,
+                    help="background drag -(coeff/t_c) m v in both codes (README: 0.05, granlab's default, "
+                         "leaves the states moving)")
     ap.add_argument("--relax-max-steps", type=int, default=400000)
     ap.add_argument("--tol-state", type=float, default=0.02)
     ap.add_argument("--tol-cycle", type=float, default=0.03)
@@ -995,7 +986,7 @@ def main():
     if a.first_loading_only:
         a.max_states = a.max_states or int(round(a.eps_max / a.strain_step)) + 1
         a.cycles = 1
-    seeds = [int(v) for v in (a.seeds if a.seeds is not None else ("" if a.first_loading_only else "2,3,4,5")).split(",")
+    seeds = [int(v) for v in (a.seeds if a.seeds is not None else ("" if a.first_loading_only else "2,3")).split(",")
              if v.strip()]
     if not os.path.exists(a.lmp):
         if a.skip_without_lammps:
