@@ -124,7 +124,7 @@ def faces(s):
 
 
 def measure(s, h0, t):
-    """granlab's definitions (README "Measurements"): sigma_yy from the
+    """granlab's definitions (docs/physics.md, "Measurements"): sigma_yy from the
     piston forces / (W t); Love-Weber sigma_xx = -sum over sample grains of
     f (x_c - x_g) / (W h t), contact point at mid-overlap; Z = contacts per
     sample grain (piston contacts included, pistons not grains, xi >
@@ -265,10 +265,19 @@ class StatesReader:
 
 
 def scene_for(case, args, seed):
-    return {"width_rmax": args.width_rmax, "height_rmax": args.height_rmax, "polydispersity": 0.5, "r_av": R_AV,
+    sc = {"width_rmax": args.width_rmax, "height_rmax": args.height_rmax, "polydispersity": 0.5, "r_av": R_AV,
             "seed": seed, "mu": case["mu"], "rotation": case["rot"], "damping": "viscous",
             "viscous_coeff": args.viscous_coeff, "gamma_n": 0, "gamma_s": 0,
             "cycles": args.cycles, "relax_max_steps": args.relax_max_steps}
+    for kv in args.set:
+        k, v = kv.split("=", 1)
+        if k in ("gamma_n", "gamma_s", "damping", "loading", "angularity", "r_av", "strain_step"):
+            die("--set %s: the LAMMPS side assumes the script's value" % k)
+        try:
+            sc[k] = json.loads(v)
+        except ValueError:
+            sc[k] = v
+    return sc
 
 
 # --- LAMMPS -------------------------------------------------------------------
@@ -863,6 +872,11 @@ def report(res, args, seeds_res):
     cyc_gl = cycle_analysis(rows, gl)
     cyc_lm = cycle_analysis(rows, lm)
     res["cyc_gl"], res["cyc_lm"] = cyc_gl, cyc_lm
+    fits = [(c, rel(cyc_gl[c]["mu"], r["mu_m_lw"])) for c, r in sorted(res["cycles_gl"].items())
+            if c in cyc_gl and r.get("mu_m_lw") is not None and cyc_gl[c]["mu"] is not None]
+    if fits:
+        checks.append(("fit: this script's Mohr-Coulomb fit of granlab's states = granlab's mu_m_lw (%.0e)" % SELF_TOL,
+                       all(e <= SELF_TOL for _, e in fits), ", ".join("cycle %d %.1e" % f for f in fits), True))
     print("\n  per cycle (Love-Weber sigma_xx both sides; granlab's own cycle row for reference: mu_m_lw; its"
           " k_final_mpa uses the line sigma_xx)")
     print("  %5s %6s | %8s %8s %8s %9s | %10s %10s %8s %11s | %9s %12s"
@@ -962,6 +976,9 @@ def main():
                     help="background drag -(coeff/t_c) m v in both codes (README: 0.05, granlab's default, "
                          "leaves the states moving)")
     ap.add_argument("--relax-max-steps", type=int, default=400000)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="another scene key for granlab (JSON value), e.g. dt_safety=0.05; LAMMPS follows "
+                         "granlab's dt and steps (not: the damping model, gamma, loading, clumps, r_av, strain_step)")
     ap.add_argument("--tol-state", type=float, default=0.02)
     ap.add_argument("--tol-cycle", type=float, default=0.03)
     ap.add_argument("--diverged-rav", type=float, default=0.01,
