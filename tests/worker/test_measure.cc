@@ -2,7 +2,9 @@
 // angles and S, whatever sign floating point gave their overlap; and the
 // multi-cut line estimate of sigma_xx.
 #include <cmath>
+#include <numbers>
 
+#include "core/clump_contacts.h"
 #include "core/measure.h"
 #include "core/protocol.h"
 #include "test_helpers.h"
@@ -119,12 +121,40 @@ class StopAfter : public ProtocolObserver {
   int n_, seen_ = 0;
 };
 
-TEST(StressTwoWays, LineAndLoveWeberAgreeWithinTheLinesErrorOnceTheBoundaryTermIsCounted) {
+// The piston grains' side of the boundary contacts' pair sum, / (W h t):
+// F_x times the x arm from the contact point to the piston grain's centre
+// (a clump's body centre: the line sides a grain by it).
+double boundary_term(const System& sys, double height, double t) {
+  const State& st = sys.state();
+  const bool clumps = sys.scene().clumps();
+  std::vector<double> w;
+  if (clumps) clump_contact_weights(st, sys.width(), w, nullptr);
+  auto centre_x = [&](std::int32_t q) { return clumps ? st.b.x[q / 3] : st.p.x[q]; };
+  double b = 0;
+  for (std::size_t k = 0; k < st.pairs.size(); ++k) {
+    const Pair& q = st.pairs[k];
+    const bool i_s = static_cast<std::size_t>(q.i) < st.n_sample, j_s = static_cast<std::size_t>(q.j) < st.n_sample;
+    if (i_s == j_s) continue;  // sample-sample (or never: piston-piston)
+    const ContactForce c = contact_force(sys, k);
+    if (c.xi <= 0) continue;
+    const double fx = (c.fn * c.nx + c.f * c.ny) * (clumps ? w[k] : 1.0);  // on j
+    const double xc = st.p.x[q.i] + (st.p.r[q.i] - 0.5 * c.xi) * c.nx;     // i's image
+    b += j_s ? fx * (xc - centre_x(q.i)) : fx * (centre_x(q.j) + q.shift - xc);
+  }
+  return b / (sys.width() * height * t);
+}
+
+Scene stress_scene(double angularity) {
   Scene s;
-  s.width_rmax = 30;
-  s.height_rmax = 60;
+  s.width_rmax = angularity > 0 ? 20 : 30;  // clumps cost 3 members each
+  s.height_rmax = 2 * s.width_rmax;
   s.mu = 0.3;
-  s.rotation = false;
+  s.angularity = angularity;
+  s.rotation = angularity > 0;  // clumps always rotate
+  return s;
+}
+
+void expect_line_equals_love_weber_plus_boundary(const Scene& s, bool boundary_term_needed) {
   auto pr = Protocol::create(s);
   ASSERT_TRUE(pr.ok()) << pr.status().ToString();
   StopAfter obs(41);  // the deposit and 40 loading states: eps = 0.05
@@ -133,29 +163,66 @@ TEST(StressTwoWays, LineAndLoveWeberAgreeWithinTheLinesErrorOnceTheBoundaryTermI
   const StateMeasure& m = obs.last.m;
   ASSERT_GT(m.sigma_yy, 1e8);
   ASSERT_EQ(m.line_cuts, static_cast<std::int64_t>(std::floor(s.width_rmax / 2)));
-  const State& st = sys.state();
-  const double t = 2 * s.r_av;
-  double b = 0;
-  for (std::size_t k = 0; k < st.pairs.size(); ++k) {
-    const Pair& q = st.pairs[k];
-    const bool i_s = static_cast<std::size_t>(q.i) < st.n_sample, j_s = static_cast<std::size_t>(q.j) < st.n_sample;
-    if (i_s == j_s) continue;  // sample-sample (or never: piston-piston)
-    const ContactForce c = contact_force(sys, k);
-    if (c.xi <= 0) continue;
-    const double fx = c.fn * c.nx + c.f * c.ny;  // on j
-    // The pair sum's F_x dx splits at the contact point into the two grains'
-    // arms along n; Love–Weber has the sample grain's, B the piston grain's.
-    const double r_piston = j_s ? st.p.r[q.i] : st.p.r[q.j];
-    b += fx * (r_piston - 0.5 * c.xi) * c.nx;
-  }
-  b /= sys.width() * m.height * t;
+  const double b = boundary_term(sys, m.height, 2 * s.r_av);
   ASSERT_GT(m.sigma_xx_line_err, 0.0);
   EXPECT_GT(b, 0.0) << "boundary contacts in the piston notches push outwards";
   EXPECT_NEAR(m.sigma_xx_line, m.lw_xx + b, 3.0 * m.sigma_xx_line_err)
       << "line " << m.sigma_xx_line << " +- " << m.sigma_xx_line_err << ", LW " << m.lw_xx << ", boundary " << b;
   // And the boundary term is what separates them: without it they differ
   // by more than the error at this box size.
-  EXPECT_GT(std::fabs(m.sigma_xx_line - m.lw_xx), m.sigma_xx_line_err);
+  if (boundary_term_needed) EXPECT_GT(std::fabs(m.sigma_xx_line - m.lw_xx), m.sigma_xx_line_err);
+}
+
+TEST(StressTwoWays, LineAndLoveWeberAgreeWithinTheLinesErrorOnceTheBoundaryTermIsCounted) {
+  expect_line_equals_love_weber_plus_boundary(stress_scene(0.0), true);
+}
+
+// A clump across a cut carries force across it inside its rigid body; the
+// line must side clumps by their body centres for it to count.
+TEST(StressTwoWays, ForClumpsTooWhenAClumpIsSidedByItsBodyCentre) {
+  expect_line_equals_love_weber_plus_boundary(stress_scene(0.62), false);
+}
+
+// The union area of a clump's three unit member disks (the porosity's grain
+// area). Where the three disks share no point (beta >= sqrt(3)/2) inclusion-
+// exclusion is exact with the pairwise lenses alone; below, the union is
+// star-shaped about the centroid, which lies inside every disk, and its area
+// is 1/2 the integral of the squared ray exit distance, a method independent
+// of the chord integral under test. Tolerance 1e-6 of the area: the chord
+// integral's Simpson sum converges only as h^1.5 (square-root ends), and
+// porosities are reported to 1e-3.
+double lens_area(double d) { return 2.0 * std::acos(d / 2.0) - 0.5 * d * std::sqrt(4.0 - d * d); }
+
+double union_area_by_rays(double beta) {
+  const double rho = 2.0 * beta / std::sqrt(3.0);  // centres' distance from the centroid
+  const int n = 200000;
+  double sum = 0;
+  for (int q = 0; q < n; ++q) {
+    const double th = 2.0 * std::numbers::pi * (q + 0.5) / n;
+    double r = 0;
+    for (int m = 0; m < 3; ++m) {
+      const double a = std::numbers::pi / 2 + 2 * std::numbers::pi / 3 * m;
+      const double cu = rho * std::cos(a - th);  // centre . ray direction
+      r = std::max(r, cu + std::sqrt(cu * cu - rho * rho + 1.0));
+    }
+    sum += 0.5 * r * r;
+  }
+  return sum * 2.0 * std::numbers::pi / n;
+}
+
+TEST(ClumpArea, EqualsInclusionExclusionWhereNoPointIsInAllThreeDisks) {
+  for (double beta : {0.87, 0.9, 0.95, 1.0})
+    EXPECT_NEAR(clump_union_area(beta), 3.0 * std::numbers::pi - 3.0 * lens_area(2.0 * beta), 1e-6 * 3.0 * std::numbers::pi) << "beta " << beta;
+}
+
+TEST(ClumpArea, EqualsTheRadialIntegralWhereTheDisksOverlapDeeply) {
+  for (double beta : {0.05, 0.25, 0.62, 0.8}) {
+    const double a = clump_union_area(beta);
+    EXPECT_NEAR(a, union_area_by_rays(beta), 1e-6 * a) << "beta " << beta;
+    EXPECT_GT(a, std::numbers::pi);
+    // Pairwise lenses alone remove the triple region three times, not twice.
+    EXPECT_GT(a, 3.0 * std::numbers::pi - 3.0 * lens_area(2.0 * beta) + 1e-3);
+  }
 }
 
 }  // namespace

@@ -190,8 +190,13 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     const double Fx = c.fn * c.nx + c.f * c.ny, Fy = c.fn * c.ny - c.f * c.nx;
     // Study's line at each cut x_m = (m + 1/2) W / M: x components that grains
     // left of it exert on grains right of it (on j if i is left, else on i).
-    const double xi_w = p.x[pr.i] - std::floor(p.x[pr.i] / W) * W;
-    const double dxp = p.x[pr.j] - p.x[pr.i] + pr.shift;
+    // A grain is on the side of its centre: for a clump, its body's centre,
+    // so a clump across a cut is wholly on one side. (Sided by member disks,
+    // the force a rigid clump carries across the cut inside itself is lost:
+    // 20-35% of sigma_xx at beta 0.25-0.9.) Body and members share one image.
+    const double xa = clumps ? s.b.x[pr.i / 3] : p.x[pr.i], xb = clumps ? s.b.x[pr.j / 3] : p.x[pr.j];
+    const double xi_w = xa - std::floor(xa / W) * W;
+    const double dxp = xb - xa + pr.shift;
     const double lo = dxp > 0 ? xi_w : xi_w + dxp, hi = dxp > 0 ? xi_w + dxp : xi_w;
     const double per = static_cast<double>(cuts) / W;
     const auto k0 = static_cast<std::int64_t>(std::floor(lo * per - 0.5)) + 1;
