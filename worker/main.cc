@@ -248,7 +248,7 @@ int run_scene(const std::string& path, bool json, const std::string& checkpoint_
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"granlab-worker: runs granlab's DEM protocol (SPEC §5) on one scene"};
+  CLI::App app{"granlab-worker: runs granlab's DEM loading protocol (docs/physics.md, section Protocol) on one scene"};
   app.require_subcommand(1);
   auto* run = app.add_subcommand("run", "run one scene file standalone; progress on stderr");
   std::string scene_path, ckpt, resume;
