@@ -727,32 +727,38 @@ def seed_runs(case, args, tmp, seeds):
     """granlab only, other seeds: the seed-to-seed spread of mu_M and K_final
     per cycle, from granlab's own state rows with this script's fit."""
     procs = []
-    for sd in seeds:
-        d = os.path.join(tmp, "mu%g_%s_seed%d" % (case["mu"], "rot" if case["rot"] else "nonrot", sd))
-        os.makedirs(d, exist_ok=True)
-        sp = os.path.join(d, "scene.json")
-        with open(sp, "w") as f:
-            json.dump(scene_for(case, args, sd), f, indent=1)
-        cmd = ["nice", "-n", "5", args.worker, "run", sp, "--json", "--no-snapshots"]
-        if args.max_states:
-            cmd += ["--stop-after-states", str(args.max_states)]
-        out = open(os.path.join(d, "rows.jsonl"), "w")
-        procs.append((sd, subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL), out, d))
-        if len([p for p in procs if p[1].poll() is None]) >= 2:
-            procs[-2][1].wait()
-    res = {}
-    for sd, p, out, d in procs:
-        p.wait()
-        out.close()
-        if p.returncode != 0:
-            raise RunError("granlab-worker seed %d failed (rc %d)" % (sd, p.returncode))
-        rows = [json.loads(ln) for ln in open(os.path.join(d, "rows.jsonl"))]
-        st = [r for r in rows if r["type"] == "state"]
-        h0 = None
-        meas = []
-        for r in st:
-            meas.append({"sigma_yy": r["sigma_yy_mpa"] * 1e6, "lw_xx": r["sigma_xx_lw_mpa"] * 1e6, "eps": r["eps_yy"]})
-        res[sd] = cycle_analysis(st, meas)
+    try:
+        for sd in seeds:
+            d = os.path.join(tmp, "mu%g_%s_seed%d" % (case["mu"], "rot" if case["rot"] else "nonrot", sd))
+            os.makedirs(d, exist_ok=True)
+            sp = os.path.join(d, "scene.json")
+            with open(sp, "w") as f:
+                json.dump(scene_for(case, args, sd), f, indent=1)
+            cmd = ["nice", "-n", "5", args.worker, "run", sp, "--json", "--no-snapshots"]
+            if args.max_states:
+                cmd += ["--stop-after-states", str(args.max_states)]
+            out = open(os.path.join(d, "rows.jsonl"), "w")
+            procs.append((sd, subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL), out, d))
+            if len([p for p in procs if p[1].poll() is None]) >= 2:
+                procs[-2][1].wait()
+        res = {}
+        for sd, p, out, d in procs:
+            p.wait()
+            out.close()
+            if p.returncode != 0:
+                raise RunError("granlab-worker seed %d failed (rc %d)" % (sd, p.returncode))
+            rows = [json.loads(ln) for ln in open(os.path.join(d, "rows.jsonl"))]
+            st = [r for r in rows if r["type"] == "state"]
+            h0 = None
+            meas = []
+            for r in st:
+                meas.append({"sigma_yy": r["sigma_yy_mpa"] * 1e6, "lw_xx": r["sigma_xx_lw_mpa"] * 1e6, "eps": r["eps_yy"]})
+            res[sd] = cycle_analysis(st, meas)
+    except BaseException:  # SIGTERM or a failed launch: no granlab-worker outlives the script
+        for _, p, _, _ in procs:
+            if p.poll() is None:
+                p.kill()
+        raise
     return res
 
 
