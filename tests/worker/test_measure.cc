@@ -170,7 +170,9 @@ void expect_line_equals_love_weber_plus_boundary(const Scene& s, bool boundary_t
       << "line " << m.sigma_xx_line << " +- " << m.sigma_xx_line_err << ", LW " << m.lw_xx << ", boundary " << b;
   // And the boundary term is what separates them: without it they differ
   // by more than the error at this box size.
-  if (boundary_term_needed) EXPECT_GT(std::fabs(m.sigma_xx_line - m.lw_xx), m.sigma_xx_line_err);
+  if (boundary_term_needed) {
+    EXPECT_GT(std::fabs(m.sigma_xx_line - m.lw_xx), m.sigma_xx_line_err);
+  }
 }
 
 TEST(StressTwoWays, LineAndLoveWeberAgreeWithinTheLinesErrorOnceTheBoundaryTermIsCounted) {

@@ -38,7 +38,7 @@ void clump_contact_weights(const State& s, double width, std::vector<double>& w,
     for (std::int32_t q = b; q < e && m < 9; ++q) {
       const std::int32_t k = s.group_entry[q];
       const Pair& pr = s.pairs[k];
-      const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
+      const auto [dx, dy] = separation(p, pr);
       const double d = std::sqrt(dx * dx + dy * dy);
       const double xi = pr.sumr - d;
       if (xi <= 0.0 || d == 0.0) continue;

@@ -1,6 +1,12 @@
 // The study's contact law (docs/physics.md, Contact law; Eqs. 1–3) as stateless
-// inline arithmetic, so the force loop, the tests and any future accelerator
-// path evaluate the same expressions (LAMMPS *_kernel.h style).
+// inline arithmetic: the one place where it is written. The scalar force
+// loop (forces.h), the vector pass (forces_simd.h), the measurements and the
+// guards call these, so every path evaluates the same expressions in the
+// same order and gives the same bits (tests/worker/test_force_kernels.cc).
+//
+// Every function is always inlined: the vector pass is compiled for a wider
+// ISA (AVX-512) than the rest, and an out-of-line copy of an inline function
+// emitted there could be picked by the linker for code that runs anywhere.
 //
 // Sign conventions (docs/physics.md, Conventions): n points from i to j;
 // forces are those on j (i gets the opposite); t = n rotated by +90 degrees;
@@ -11,6 +17,8 @@
 #include <cmath>
 
 namespace granlab {
+
+#define GRANLAB_KERNEL [[gnu::always_inline]] inline
 
 // Per-scene constants of the contact law, fixed when the scene is composed.
 struct ContactParams {
@@ -24,17 +32,32 @@ struct ContactParams {
 // Normal force magnitude on j along n (docs/physics.md, Contact law):
 // sqrt(xi R_eff)(k_n xi + gamma_n xidot), clamped at zero (never attractive).
 // `sq` = sqrt(xi R_eff).
-inline double normal_force_study(double sq, double xi, double xidot, const ContactParams& p) {
-  const double f = sq * (p.kn * xi + p.gamma_n * xidot);
+GRANLAB_KERNEL double normal_force_study(double sq, double xi, double xidot, double kn, double gamma_n) {
+  const double f = sq * (kn * xi + gamma_n * xidot);
   return f > 0.0 ? f : 0.0;
+}
+GRANLAB_KERNEL double normal_force_study(double sq, double xi, double xidot, const ContactParams& p) {
+  return normal_force_study(sq, xi, xidot, p.kn, p.gamma_n);
 }
 
 // Same elastic term with restitution damping of Tsuji form, eta xi^(1/4) xidot,
 // whose coefficient of restitution is independent of impact speed for Hertz
-// contacts (see restitution.h); `eta` = c(e) sqrt(m_eff k_n sqrt(R_eff)).
-inline double normal_force_tsuji(double sq, double xi, double xidot, double eta, double kn) {
-  const double f = sq * kn * xi + eta * std::sqrt(std::sqrt(xi)) * xidot;
+// contacts (see restitution.h); `eta` = c(e) sqrt(m_eff k_n sqrt(R_eff)),
+// `q` = xi^(1/4) (tsuji_q), which the tangential damping shares.
+GRANLAB_KERNEL double tsuji_q(double xi) { return std::sqrt(std::sqrt(xi)); }
+GRANLAB_KERNEL double normal_force_tsuji(double sq, double xi, double q, double xidot, double eta, double kn) {
+  const double f = sq * kn * xi + eta * q * xidot;
   return f > 0.0 ? f : 0.0;
+}
+
+// The elastic (Hertz) part alone, k_n sqrt(R_eff) xi^(3/2) = sq k_n xi.
+GRANLAB_KERNEL double hertz_force(double sq, double xi, double kn) { return sq * kn * xi; }
+
+// Tangential damping force, the study's viscous term or Tsuji's form with
+// eta_s = ratio eta_n.
+GRANLAB_KERNEL double tangential_damping_study(double sq, double gamma_s, double xsdot) { return sq * gamma_s * xsdot; }
+GRANLAB_KERNEL double tangential_damping_tsuji(double ratio, double eta, double q, double xsdot) {
+  return ratio * eta * q * xsdot;
 }
 
 // Tangential update (docs/physics.md, Contact law): advances the spring `xs`
@@ -42,8 +65,8 @@ inline double normal_force_tsuji(double sq, double xi, double xidot, double eta,
 // mu |F_n| with truncation of the spring so that sq k_s |xs| = mu |F_n|.
 // Returns f (signed, along -t on j). `damp` is the tangential damping force
 // (already multiplied out).
-inline double tangential_force(double& xs, double xsdot, double dt, double sq, double damp, double fn, double ks,
-                               double mu) {
+GRANLAB_KERNEL double tangential_force(double& xs, double xsdot, double dt, double sq, double damp, double fn,
+                                      double ks, double mu) {
   xs += xsdot * dt;
   const double ksq = sq * ks;
   double f = ksq * xs + damp;
@@ -53,6 +76,20 @@ inline double tangential_force(double& xs, double xsdot, double dt, double sq, d
     xs = ksq > 0.0 ? f / ksq : 0.0;
   }
   return f;
+}
+
+// The same update with its branch as selects, for the vector pass (a lane
+// per pair, so no lane may branch); the same arithmetic, so the same bits.
+GRANLAB_KERNEL double tangential_force_select(double& xs, double xsdot, double dt, double sq, double damp, double fn,
+                                             double ks, double mu) {
+  const double x = xs + xsdot * dt;
+  const double ksq = sq * ks;
+  const double f = ksq * x + damp;
+  const double lim = mu * fn;
+  const bool slide = std::fabs(f) > lim;
+  const double fl = slide ? std::copysign(lim, f) : f;
+  xs = slide ? (ksq > 0.0 ? fl / ksq : 0.0) : x;
+  return fl;
 }
 
 // The spring after a relative move made outside the integrator (an affine
@@ -71,7 +108,7 @@ inline double tangential_force(double& xs, double xsdot, double dt, double sq, d
 // slides during the move ends at L(end) as in dynamics, and one that stays
 // below it is not truncated. `xs` is the spring before the move (zero if the
 // pair was open). Returns the spring after it.
-inline double spring_after_move(double xs, double d0x, double d0y, double d1x, double d1y, double sumr, double spin,
+GRANLAB_KERNEL double spring_after_move(double xs, double d0x, double d0y, double d1x, double d1y, double sumr, double spin,
                                 double mu_kn_over_ks) {
   const double r1sq = d1x * d1x + d1y * d1y, s2 = sumr * sumr;
   if (r1sq >= s2) return 0.0;
@@ -94,10 +131,12 @@ inline double spring_after_move(double xs, double d0x, double d0y, double d1x, d
 
 // Elastic energies (for guards and relaxation criteria).
 // Hertz: F = k_n sqrt(R_eff) xi^(3/2)  =>  U = (2/5) k_n sqrt(R_eff) xi^(5/2).
-inline double hertz_energy(double sqrt_reff, double xi, double kn) {
+GRANLAB_KERNEL double hertz_energy(double sqrt_reff, double xi, double kn) {
   return 0.4 * kn * sqrt_reff * xi * xi * std::sqrt(xi);
 }
 // Mindlin spring at the current stiffness k_s sqrt(xi R_eff).
-inline double spring_energy(double sq, double xs, double ks) { return 0.5 * sq * ks * xs * xs; }
+GRANLAB_KERNEL double spring_energy(double sq, double xs, double ks) { return 0.5 * sq * ks * xs * xs; }
+
+#undef GRANLAB_KERNEL
 
 }  // namespace granlab

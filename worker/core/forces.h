@@ -83,12 +83,10 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
       double fn;
       [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
       if constexpr (F.tsuji) {
-        q = std::sqrt(std::sqrt(xi));
-        fn = sq * kn * xi + eta[k] * q * xidot;
-        fn = fn > 0.0 ? fn : 0.0;
+        q = tsuji_q(xi);
+        fn = normal_force_tsuji(sq, xi, q, xidot, eta[k], kn);
       } else {
-        fn = sq * (kn * xi + gn * xidot);
-        fn = fn > 0.0 ? fn : 0.0;
+        fn = normal_force_study(sq, xi, xidot, kn, gn);
       }
       [[maybe_unused]] double wk = 1.0;
       if constexpr (F.weighted) wk = pw[k];
@@ -101,7 +99,8 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
         const double tx = -ny, ty = nx;
         double xsdot = dvx * tx + dvy * ty;
         if constexpr (F.rotation) xsdot -= omi * ri + om[j] * r[j];
-        const double damp = F.tsuji ? ts_ratio * eta[k] * q * xsdot : sq * gs * xsdot;
+        const double damp = F.tsuji ? tangential_damping_tsuji(ts_ratio, eta[k], q, xsdot)
+                                    : tangential_damping_study(sq, gs, xsdot);
         double f = tangential_force(hist[k], xsdot, dt, sq, damp, fn, ks, mu);
         if constexpr (F.weighted) f *= wk;
         Fx -= f * tx;

@@ -6,8 +6,8 @@
 //   pass 2 (pair_forces_pass2, forces.h): per-pair forces added to the grains
 //     row by row in exactly the order of the fused loop.
 //
-// Same expressions and the same summation order as compute_pair_forces, and
-// no FMA contraction (-ffp-contract=off), so both kernels give the same bits
+// The contact law comes from contact_kernel.h, as in compute_pair_forces,
+// with the same summation order and no FMA contraction (-ffp-contract=off), so both kernels give the same bits
 // (tests/worker/test_force_kernels.cc). This header is included only by the
 // ISA-specific translation units (forces_avx512.cc, forces_avx2.cc); its template sits in an
 // anonymous namespace so no instantiation compiled for a wider ISA can be
@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "core/contact_kernel.h"
 #include "core/forces_args.h"
 
 namespace granlab {
@@ -69,12 +70,11 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
     double fn;
     [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
     if constexpr (kTsuji) {
-      q = std::sqrt(std::sqrt(xi));
-      fn = sq * kn * xi + eta[k] * q * xidot;
+      q = tsuji_q(xi);
+      fn = normal_force_tsuji(sq, xi, q, xidot, eta[k], kn);
     } else {
-      fn = sq * (kn * xi + gn * xidot);
+      fn = normal_force_study(sq, xi, xidot, kn, gn);
     }
-    fn = fn > 0.0 ? fn : 0.0;
     [[maybe_unused]] double wk = 1.0;
     if constexpr (kWeighted) wk = pw[k];
     double Fx = fn * nx, Fy = fn * ny;  // on j
@@ -86,15 +86,10 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
       const double tx = -ny, ty = nx;
       double xsdot = dvx * tx + dvy * ty;
       if constexpr (kRot) xsdot -= om[i] * r[i] + om[j] * r[j];
-      const double damp = kTsuji ? ts_ratio * eta[k] * q * xsdot : sq * gs * xsdot;
-      // tangential_force() (contact_kernel.h) with its branch as selects.
-      double xs = hist[k] + xsdot * dt;
-      const double ksq = sq * ks;
-      double f = ksq * xs + damp;
-      const double lim = mu * fn;
-      const bool slide = std::fabs(f) > lim;
-      f = slide ? std::copysign(lim, f) : f;
-      xs = slide ? (ksq > 0.0 ? f / ksq : 0.0) : xs;
+      const double damp =
+          kTsuji ? tangential_damping_tsuji(ts_ratio, eta[k], q, xsdot) : tangential_damping_study(sq, gs, xsdot);
+      double xs = hist[k];
+      double f = tangential_force_select(xs, xsdot, dt, sq, damp, fn, ks, mu);
       hist[k] = touch ? xs : 0.0;  // contact open: history is removed
       if constexpr (kWeighted) f *= wk;
       Fx -= f * tx;

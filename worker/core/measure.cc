@@ -28,7 +28,7 @@ ContactForce contact_force(const System& sys, std::size_t k) {
   const Pair& pr = s.pairs[k];
   const ParticleArrays& p = s.p;
   ContactForce c{};
-  const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
+  const auto [dx, dy] = separation(p, pr);
   const double d = std::sqrt(dx * dx + dy * dy);
   c.xi = pr.sumr - d;
   if (d == 0.0) return c;
@@ -43,14 +43,15 @@ ContactForce contact_force(const System& sys, std::size_t k) {
   const double xidot = -(dvx * c.nx + dvy * c.ny);
   const double sq = std::sqrt(c.xi) * pr.sqrt_reff;
   const bool tsuji = sys.features().tsuji;
-  const double q = std::sqrt(std::sqrt(c.xi));
-  const ContactParams cp{sc.kn, sc.ks, sc.gamma_n, sc.gamma_s, sc.mu};
-  c.fn = tsuji ? normal_force_tsuji(sq, c.xi, xidot, s.eta[k], sc.kn) : normal_force_study(sq, c.xi, xidot, cp);
+  const double q = tsuji_q(c.xi);
+  c.fn = tsuji ? normal_force_tsuji(sq, c.xi, q, xidot, s.eta[k], sc.kn)
+               : normal_force_study(sq, c.xi, xidot, sc.kn, sc.gamma_n);
   if (sys.features().tangential) {
     const double tx = -c.ny, ty = c.nx;
     double xsdot = dvx * tx + dvy * ty;
     if (sys.features().rotation) xsdot -= p.omega[pr.i] * p.r[pr.i] + p.omega[pr.j] * p.r[pr.j];
-    const double damp = tsuji ? sc.tangential_damping_ratio * s.eta[k] * q * xsdot : sq * sc.gamma_s * xsdot;
+    const double damp = tsuji ? tangential_damping_tsuji(sc.tangential_damping_ratio, s.eta[k], q, xsdot)
+                              : tangential_damping_study(sq, sc.gamma_s, xsdot);
     double xs = s.history[k];
     c.f = tangential_force(xs, xsdot, 0.0, sq, damp, c.fn, sc.ks, sc.mu);
   }

@@ -2,6 +2,7 @@
 // the measurements.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace granlab {
@@ -15,5 +16,17 @@ struct Pair {
   double sumr;       // R_i + R_j
   double sqrt_reff;  // sqrt(R_i R_j / (R_i + R_j))
 };
+
+// The separation d = r_j - r_i of a listed pair (j's image) and its overlap
+// R_i + R_j - |d|, from any arrays with x, y (particles of the list).
+struct PairSeparation {
+  double dx, dy;
+  double d2() const { return dx * dx + dy * dy; }
+  double overlap(double sumr) const { return sumr - std::sqrt(d2()); }
+};
+template <class Particles>
+PairSeparation separation(const Particles& p, const Pair& pr) {
+  return {p.x[pr.j] - p.x[pr.i] + pr.shift, p.y[pr.j] - p.y[pr.i]};
+}
 
 }  // namespace granlab

@@ -579,7 +579,7 @@ void System::displace(double max_disp, Move&& move) {
     for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
       const Pair& pr = s_.pairs[k];
       const double d0x = move_x0_[pr.j] - move_x0_[pr.i] + pr.shift, d0y = move_y0_[pr.j] - move_y0_[pr.i];
-      const double d1x = p.x[pr.j] - p.x[pr.i] + pr.shift, d1y = p.y[pr.j] - p.y[pr.i];
+      const auto [d1x, d1y] = separation(p, pr);
       double turn = 0.0;
       if (spin) {
         const std::size_t bi = static_cast<std::size_t>(pr.i) / 3, bj = static_cast<std::size_t>(pr.j) / 3;
@@ -639,8 +639,7 @@ System::OverlapStats System::overlap_stats() const {
   OverlapStats o;
   double sum = 0;
   for (const Pair& pr : s_.pairs) {
-    const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
-    const double xi = pr.sumr - std::sqrt(dx * dx + dy * dy);
+    const double xi = separation(p, pr).overlap(pr.sumr);
     if (xi <= 0) continue;
     ++o.contacts;
     sum += xi / pr.sumr;
@@ -682,9 +681,7 @@ double System::elastic_energy() const {
   double e = 0.0;
   for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
     const Pair& pr = s_.pairs[k];
-    const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
-    const double d = std::sqrt(dx * dx + dy * dy);
-    const double xi = pr.sumr - d;
+    const double xi = separation(p, pr).overlap(pr.sumr);
     if (xi <= 0.0) continue;
     // Clumps: the weights of the last force evaluation (the energy of a
     // physical contact is counted once, like its force).
@@ -699,8 +696,7 @@ double System::max_overlap_ratio() const {
   const ParticleArrays& p = s_.p;
   double m = 0.0;
   for (const Pair& pr : s_.pairs) {
-    const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
-    const double xi = pr.sumr - std::sqrt(dx * dx + dy * dy);
+    const double xi = separation(p, pr).overlap(pr.sumr);
     m = std::max(m, xi / pr.sumr);
   }
   return m;
@@ -710,8 +706,7 @@ std::int64_t System::contacts() const {
   const ParticleArrays& p = s_.p;
   std::int64_t c = 0;
   for (const Pair& pr : s_.pairs) {
-    const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
-    c += dx * dx + dy * dy < pr.sumr * pr.sumr;
+    c += separation(p, pr).d2() < pr.sumr * pr.sumr;
   }
   return c;
 }
@@ -730,11 +725,10 @@ System::ForceBalance System::force_balance() const {
   double fc = 0, nc = 0;
   for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
     const Pair& pr = s_.pairs[k];
-    const double dx = p.x[pr.j] - p.x[pr.i] + pr.shift, dy = p.y[pr.j] - p.y[pr.i];
-    const double xi = pr.sumr - std::sqrt(dx * dx + dy * dy);
+    const double xi = separation(p, pr).overlap(pr.sumr);
     if (xi <= 0) continue;
     const double wk = feat_.weighted ? s_.pair_w[k] : 1.0;
-    fc += wk * std::sqrt(xi) * pr.sqrt_reff * scene_.kn * xi;
+    fc += wk * hertz_force(std::sqrt(xi) * pr.sqrt_reff, xi, scene_.kn);
     nc += wk;
   }
   fb.mean_net = nb ? net / static_cast<double>(nb) : 0.0;
