@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/entropy.h"
+#include "core/relax.h"
 #include "core/serial.h"
 #include "core/sliding_theory.h"
 
@@ -64,58 +65,6 @@ double Protocol::strain_centre() const {
   double fb = 0, ft = 0;
   sample_height(sys_, &fb, &ft);
   return 0.5 * (fb + ft);
-}
-
-double Protocol::criterion() const {
-  if (sys_.scene().relax_criterion == RelaxCriterion::kForceRatio) {
-    const auto fb = sys_.force_balance();
-    // No contacts: no force is out of balance, but a sample of free-flying
-    // grains is a gas, not a static state.
-    if (fb.mean_contact <= 0) return fb.mean_net > 0 || sys_.kinetic_energy() > 0 ? INFINITY : 0.0;
-    return fb.mean_net / fb.mean_contact;
-  }
-  const double ke = sys_.kinetic_energy(), el = sys_.elastic_energy();
-  if (ke == 0.0) return 0.0;
-  return el > 0 ? ke / el : INFINITY;
-}
-
-Result<Protocol::Relaxed> Protocol::relax() {
-  const Scene& sc = sys_.scene();
-  // Contacts are softer at small overlap (Hertz stiffness ~ sqrt(xi)), so the
-  // unloaded end of a cycle, where the steps go, runs at a larger fixed dt.
-  if (sc.dt_adapt) sys_.resize_dt(std::min(0.5, std::max(sc.dt_overlap_min, 2.0 * sys_.max_overlap_ratio())));
-  Relaxed r;
-  while (r.steps < sc.relax_max_steps) {
-    const std::int64_t n = std::min(sc.relax_check_every, sc.relax_max_steps - r.steps);
-    if (Status st = sys_.run(n); !st.ok()) return st;
-    r.steps += n;
-    r.criterion = criterion();
-    if (r.criterion < sc.relax_tol) {
-      r.converged = true;
-      break;
-    }
-  }
-  return r;
-}
-
-// Continuous loading: the pistons move at the speed that gives the target
-// inertial number I = eps_dot d sqrt(rho / P), d = 2 R_av, with P the current
-// sigma_yy (floored at sigma_unload so the speed stays finite near zero
-// stress); a state is sampled after each d_eps.
-Result<Protocol::Relaxed> Protocol::advance_continuous(double d_eps) {
-  const Scene& sc = sys_.scene();
-  const double p = std::max(last_sigma_yy_, sc.sigma_unload_mpa * 1e6);
-  const double rate = sc.inertial_number * std::sqrt(p / sc.rho) / (2.0 * sc.r_av);
-  const double v = 0.5 * rate * mp_.h0 * (d_eps > 0 ? 1.0 : -1.0);  // each piston
-  sys_.set_piston_velocity(v, -v);
-  const double travel = 0.5 * std::fabs(d_eps) * mp_.h0;
-  const auto n = static_cast<std::int64_t>(std::ceil(travel / (std::fabs(v) * sys_.dt())));
-  Relaxed r;
-  if (Status st = sys_.run(n); !st.ok()) return st;
-  r.steps = n;
-  r.criterion = criterion();
-  r.converged = r.criterion < sc.relax_tol;
-  return r;
 }
 
 Status Protocol::emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r, double wall) {
@@ -276,7 +225,7 @@ Status Protocol::run(ProtocolObserver& obs) {
     const double sign = phase_ == Phase::kLoad ? 1.0 : -1.0;
     Result<Relaxed> r = Relaxed{};
     if (sc.loading == LoadingMode::kContinuous) {
-      r = advance_continuous(sign * sc.strain_step);
+      r = advance_continuous(sys_, sign * sc.strain_step, mp_.h0, last_sigma_yy_);
     } else {
       if (sc.affine_strain) {
         const double h = sample_height(sys_);
@@ -285,7 +234,7 @@ Status Protocol::run(ProtocolObserver& obs) {
         const double dy = 0.5 * sc.strain_step * mp_.h0 * sign;
         sys_.move_pistons(dy, -dy);
       }
-      r = relax();
+      r = relax(sys_);
     }
     if (!r.ok()) return r.status();
     const double wall = since(t0);

@@ -11,12 +11,9 @@
 // Snapshots (positions, radii, contact forces) follow the deposit, each
 // cycle's final loading state and each cycle's last state.
 //
-// Relaxation criterion (scene relax_criterion, relax_tol, relax_max_steps,
-// relax_check_every): every relax_check_every steps,
-//   kinetic_ratio: kinetic / elastic energy of the sample < tol, or
-//   force_ratio:   mean |net force| over sample grains / mean |F_n| over
-//                  contacts < tol.
-// A state that reaches relax_max_steps is recorded with converged = false.
+// Each state is relaxed to static by relax() (relax.h), or sampled on the
+// fly by advance_continuous(); a state that reaches relax_max_steps is
+// recorded with converged = false.
 //
 // Checkpoints hold the system state, the protocol position and everything
 // the per-cycle analysis has accumulated, so a resumed run produces the same
@@ -32,6 +29,7 @@
 #include "core/bulk_modulus.h"
 #include "core/measure.h"
 #include "core/mohr_fit.h"
+#include "core/relax.h"
 #include "core/snapshot.h"
 #include "core/system.h"
 
@@ -114,14 +112,6 @@ class Protocol {
 
  private:
   explicit Protocol(System sys) : sys_(std::move(sys)) {}
-  struct Relaxed {
-    std::int64_t steps = 0;
-    double criterion = 0;
-    bool converged = false;
-  };
-  Result<Relaxed> relax();
-  Result<Relaxed> advance_continuous(double d_eps);
-  double criterion() const;
   Status emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r, double wall);
   Status finish_cycle(ProtocolObserver& obs, bool complete);
   void finish_job(ProtocolObserver& obs);
