@@ -17,7 +17,7 @@ constexpr std::uint32_t kStateVersion = 2;
 // step sizes (System members, passed in). Vectors, scalars and the four
 // range ends (stored as 64-bit) are told apart by the visitor's overloads.
 template <class V>
-void checkpointed_fields(State& s, double& dt, double& t_c, double& dt_overlap, V&& v) {
+void checkpointed_fields(StateCore& s, double& dt, double& t_c, double& dt_overlap, V&& v) {
   ParticleArrays& p = s.p;
   for (auto* x : {&p.x, &p.y, &p.vx, &p.vy, &p.fx, &p.fy, &p.r, &p.omega, &p.torque, &p.inv_mass, &p.inv_inertia,
                   &p.lx, &p.ly})
@@ -71,7 +71,7 @@ std::string System::save() const {
   w.put(kStateVersion);
   w.put_str(scene_.hash());
   // The visitor takes non-const references; saving modifies nothing.
-  State& s = const_cast<State&>(s_);
+  StateCore& s = const_cast<State&>(s_);
   double dt = dt_, tc = t_c_, dto = dt_overlap_;
   checkpointed_fields(s, dt, tc, dto, SaveField{w});
   return w.take();
@@ -86,7 +86,7 @@ Status System::restore(std::string_view bytes) {
     return Status::InvalidArgument("checkpoint: unsupported state version " + std::to_string(version));
   if (!r.get_str(hash) || hash != scene_.hash())
     return Status::InvalidArgument("checkpoint: it belongs to a different scene (hash " + hash.substr(0, 12) + ")");
-  State s;
+  StateCore s;
   double dt = 0, tc = 0, dto = 0;
   checkpointed_fields(s, dt, tc, dto, LoadField{r});
   if (!r.ok()) return Status::InvalidArgument("checkpoint: truncated state");
@@ -98,10 +98,8 @@ Status System::restore(std::string_view bytes) {
     consistent = consistent && pr.i >= 0 && pr.j >= 0 && static_cast<std::size_t>(pr.i) < n &&
                  static_cast<std::size_t>(pr.j) < n;
   if (!consistent) return Status::InvalidArgument("checkpoint: inconsistent state arrays");
-  s_ = std::move(s);
-  index_rows(s_);
-  if (force_kernel_ != ForceKernel::kScalar) pair_columns(s_);
-  if (feat_.weighted) group_clump_pairs(s_);
+  static_cast<StateCore&>(s_) = std::move(s);
+  refresh_caches();
   size_dt(dto);
   dt_ = dt;
   fctx_.dt = ictx_.dt = dt_;

@@ -47,31 +47,20 @@ struct BodyArrays {  // clumps only
   std::size_t size() const { return x.size(); }
 };
 
-struct State {
+// A State in three parts. StateCore is what a checkpoint saves and the
+// guard snapshots before each chunk of steps; StateCaches can be rebuilt
+// from the core at any time (System::refresh_caches); StateScratch is
+// overwritten by every force evaluation. Members are reached through State
+// as one struct.
+struct StateCore {
   ParticleArrays p;
   BodyArrays b;
   std::size_t n_sample = 0, n_bottom = 0;  // particle range ends (see above)
   std::size_t nb_sample = 0, nb_bottom = 0;  // body range ends (clumps)
 
-  std::vector<Pair> pairs;           // sorted by i, then j
-  std::vector<std::int32_t> row_start;  // pairs of particle i: [row_start[i], row_start[i+1])
+  std::vector<Pair> pairs;      // sorted by i, then j
   std::vector<double> history;  // tangential spring per pair (tangential only)
   std::vector<double> eta;      // Tsuji damping coefficient per pair (tsuji only)
-  // Clumps only (see clump_contacts.h): member pairs grouped by body pair
-  // (entries group_entry[group_start[g] .. group_start[g+1]]) and the weight
-  // of each member contact at the last force evaluation.
-  std::vector<std::int32_t> group_start, group_entry;
-  std::vector<double> pair_w;
-  // Scratch of the force loop (forces.h): per-pair force on j and tangential
-  // force, overwritten every step, never part of a checkpoint.
-  std::vector<double> pair_fx, pair_fy, pair_ft;
-  // Clumps: cos and sin of each body's angle at the last position scatter,
-  // reused by the velocity scatter of the same step (scratch, not state).
-  std::vector<double> body_cos, body_sin;
-  // Two-pass kernel only: `pairs` as columns (contiguous vector loads instead
-  // of strided gathers), refreshed whenever `pairs` changes (pair_columns).
-  std::vector<std::int32_t> pc_i, pc_j;
-  std::vector<double> pc_shift, pc_sumr, pc_sqrt_reff;
 
   double piston_y[2] = {0, 0};   // cumulative displacement of bottom/top piston
   double piston_v[2] = {0, 0};   // piston velocities (continuous loading)
@@ -85,5 +74,29 @@ struct State {
   double piston_ref[2] = {0, 0};
   std::int64_t rebuilds = 0;
 };
+
+struct StateCaches {
+  std::vector<std::int32_t> row_start;  // pairs of particle i: [row_start[i], row_start[i+1])
+  // Clumps only (see clump_contacts.h): member pairs grouped by body pair
+  // (entries group_entry[group_start[g] .. group_start[g+1]]) and the weight
+  // of each member contact, a function of the positions computed with the
+  // forces.
+  std::vector<std::int32_t> group_start, group_entry;
+  std::vector<double> pair_w;
+  // Two-pass kernel only: `pairs` as columns (contiguous vector loads instead
+  // of strided gathers), refreshed whenever `pairs` changes (pair_columns).
+  std::vector<std::int32_t> pc_i, pc_j;
+  std::vector<double> pc_shift, pc_sumr, pc_sqrt_reff;
+};
+
+struct StateScratch {
+  // The force loop's (forces.h) per-pair force on j and tangential force.
+  std::vector<double> pair_fx, pair_fy, pair_ft;
+  // Clumps: cos and sin of each body's angle at the last position scatter,
+  // reused by the velocity scatter of the same step.
+  std::vector<double> body_cos, body_sin;
+};
+
+struct State : StateCore, StateCaches, StateScratch {};
 
 }  // namespace granlab

@@ -188,6 +188,15 @@ void System::rebuild(double skin) {
   }
 }
 
+void System::refresh_caches() {
+  index_rows(s_);
+  if (force_kernel_ != ForceKernel::kScalar) pair_columns(s_);
+  if (feat_.weighted) {
+    group_clump_pairs(s_);
+    clump_contact_weights(s_, width_, s_.pair_w);
+  }
+}
+
 unsigned System::compute_forces() {
   ParticleArrays& p = s_.p;
   std::fill(p.fx.begin(), p.fx.end(), 0.0);
@@ -276,7 +285,7 @@ Status System::run(std::int64_t steps) {
     const auto tg0 = Clock::now();
     const bool work_free = s_.piston_v[0] == 0.0 && s_.piston_v[1] == 0.0;
     const double e0 = work_free ? kinetic_energy() + elastic_energy() : 0.0;
-    State saved = s_;
+    StateCore saved = s_;  // caches and scratch are rebuilt from it
     profile_.guards_s += seconds(tg0, Clock::now());
     std::int64_t done = 0;
     const unsigned flags = steps_unguarded(chunk, done);
@@ -307,7 +316,8 @@ Status System::run(std::int64_t steps) {
       return Status::Numerical(m.str());
     }
     ++profile_.retries;
-    s_ = std::move(saved);
+    static_cast<StateCore&>(s_) = std::move(saved);
+    refresh_caches();
     if (observed > 0.0) {
       if (observed >= 0.5) return Status::Numerical(st.message() + ": beyond the Hertz law's range");
       size_dt(std::min(0.5, 1.25 * observed));

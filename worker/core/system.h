@@ -131,6 +131,7 @@ class System {
   template <class Move>
   void displace(double max_disp, Move&& move);
   unsigned compute_forces();  // zero, pair loop, gather
+  void refresh_caches();      // StateCaches from StateCore (after a restore)
   unsigned steps_unguarded(std::int64_t n, std::int64_t& done);
   Status check_state(double e0, bool work_free) const;
   void size_dt(double overlap_ratio);
