@@ -9,6 +9,11 @@ add_library(granlab_server_lib STATIC
   server.cc
   sqlite.cc
   store.cc
+  store_lease.cc
+  store_reports.cc
+  store_sweeps.cc
+  store_tables.cc
+  store_tokens.cc
   sweep.cc
   tables.cc)
 # Includes are "server/x.h" from the source root, like the core's "core/x.h".

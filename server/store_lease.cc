@@ -1,0 +1,236 @@
+// The queue's leases: lease, heartbeat, expiry, release, and the rewind of a
+// job's rows to its checkpoint when it is queued again. The policy (lease
+// length, attempts) is in queue.h.
+#include <mutex>
+
+#include "server/sqlite.h"
+#include "server/store.h"
+#include "server/store_internal.h"
+
+namespace granlab::server {
+
+namespace {
+
+Status lease_error(std::int64_t job_id, std::int64_t lease_id, const std::string& status) {
+  return Status::FailedPrecondition("lease " + std::to_string(lease_id) + " is not the current lease of job " +
+                                    std::to_string(job_id) + " (the job is " + status +
+                                    "; a lease that expired was given to another worker)");
+}
+
+}  // namespace
+
+Status Store::mark_changed(std::int64_t job_id) {
+  GL_ASSIGN(Stmt st, writer_->prepare("UPDATE jobs SET changed_seq = ? WHERE id = ?"));
+  return st.bind(1, next_seq()).bind(2, job_id).run();
+}
+
+// Deletes a job's rows that the next run will reproduce: states at or past
+// the checkpoint's next_index and anything stored after the checkpoint (a
+// cycle row of a cycle the checkpoint does not include). Without a checkpoint
+// the job restarts from scratch and every row goes. Then refreshes the job's
+// cached progress columns.
+Status Store::rewind_to_checkpoint(std::int64_t job_id) {
+  Db& db = *writer_;
+  std::int64_t next_index = 0, ck_seq = -1;
+  {
+    GL_ASSIGN(Stmt st, db.prepare("SELECT next_index, seq FROM checkpoints WHERE job_id = ?"));
+    GL_ASSIGN(bool row, st.bind(1, job_id).step());
+    if (row) {
+      next_index = st.i64(0);
+      ck_seq = st.i64(1);
+    }
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare("DELETE FROM states WHERE job_id = ?1 AND (idx >= ?2 OR seq > ?3)"));
+    GL_TRY(st.bind(1, job_id).bind(2, next_index).bind(3, ck_seq).run());
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare(
+                           "DELETE FROM histograms WHERE job_id = ?1 AND idx NOT IN "
+                           "(SELECT idx FROM states WHERE job_id = ?1)"));
+    GL_TRY(st.bind(1, job_id).run());
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare(
+                           "DELETE FROM snapshots WHERE job_id = ?1 AND (seq > ?2 OR idx NOT IN "
+                           "(SELECT idx FROM states WHERE job_id = ?1))"));
+    GL_TRY(st.bind(1, job_id).bind(2, ck_seq).run());
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare("DELETE FROM cycles WHERE job_id = ?1 AND seq > ?2"));
+    GL_TRY(st.bind(1, job_id).bind(2, ck_seq).run());
+  }
+  GL_ASSIGN(Stmt st, db.prepare(
+                         "UPDATE jobs SET "
+                         " states_done = (SELECT COUNT(*) FROM states WHERE job_id = ?1),"
+                         " state_wall_s = COALESCE((SELECT SUM(wall_s) FROM states WHERE job_id = ?1), 0),"
+                         " last_idx = COALESCE((SELECT MAX(idx) FROM states WHERE job_id = ?1), -1),"
+                         " last_cycle = COALESCE((SELECT cycle FROM states WHERE job_id = ?1 ORDER BY idx DESC LIMIT 1), 0),"
+                         " last_eps_yy = (SELECT eps_yy FROM states WHERE job_id = ?1 ORDER BY idx DESC LIMIT 1),"
+                         " last_sigma_yy_mpa = (SELECT sigma_yy_mpa FROM states WHERE job_id = ?1 ORDER BY idx DESC LIMIT 1),"
+                         " job_json = NULL, profile_json = NULL, limit_cycle = NULL "
+                         "WHERE id = ?1"));
+  return st.bind(1, job_id).run();
+}
+
+Result<LeaseGrant> Store::lease(const std::string& worker_host, const std::string& worker_id,
+                                const std::string& leased_by, std::int64_t lease_id, int lease_seconds, double now) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  LeaseGrant g;
+  {
+    GL_ASSIGN(Stmt st, db.prepare(
+                           "SELECT id, scene_json, attempts FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1"));
+    GL_ASSIGN(bool row, st.step());
+    if (!row) return g;  // nothing queued; the transaction rolls back (it changed nothing)
+    g.job_id = st.i64(0);
+    g.scene_json = st.text(1);
+    g.attempts = static_cast<int>(st.i64(2));
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare(
+                           "UPDATE jobs SET status = 'running', lease_id = ?, lease_expires = ?, worker_host = ?, "
+                           "worker_id = ?, leased_by = ?, started_at = COALESCE(started_at, ?), changed_seq = ? "
+                           "WHERE id = ?"));
+    GL_TRY(st.bind(1, lease_id)
+               .bind(2, now + lease_seconds)
+               .bind(3, worker_host)
+               .bind(4, worker_id)
+               .bind(5, leased_by)
+               .bind(6, now)
+               .bind(7, next_seq())
+               .bind(8, g.job_id)
+               .run());
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare("SELECT next_index, data FROM checkpoints WHERE job_id = ?"));
+    GL_ASSIGN(bool row, st.bind(1, g.job_id).step());
+    if (row) {
+      g.next_index = st.i64(0);
+      g.checkpoint = st.blob(1);
+    }
+  }
+  GL_TRY(txn->commit());
+  g.has_job = true;
+  g.lease_id = lease_id;
+  return g;
+}
+
+Status Store::check_lease(std::int64_t job_id, std::int64_t lease_id, JobState& status) {
+  GL_ASSIGN(Stmt st, writer_->prepare("SELECT status, lease_id FROM jobs WHERE id = ?"));
+  GL_ASSIGN(bool row, st.bind(1, job_id).step());
+  if (!row) return Status::FailedPrecondition("job " + std::to_string(job_id) + " does not exist");
+  const std::string s = st.text(0);
+  status = parse_job_state(s).value_or(JobState::kQueued);
+  if (st.is_null(1) || st.i64(1) != lease_id) return lease_error(job_id, lease_id, s);
+  return Status::Ok();
+}
+
+Result<bool> Store::heartbeat(std::int64_t job_id, std::int64_t lease_id, int lease_seconds, double now) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  JobState status{};
+  GL_TRY(check_lease(job_id, lease_id, status));
+  if (status == JobState::kCancelled) return true;
+  if (status != JobState::kRunning)
+    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
+                                      "; there is nothing to heartbeat");
+  GL_ASSIGN(Stmt st, writer_->prepare("UPDATE jobs SET lease_expires = ? WHERE id = ?"));
+  GL_TRY(st.bind(1, now + lease_seconds).bind(2, job_id).run());
+  return false;
+}
+
+Result<ExpiryResult> Store::expire_leases(double now, int max_attempts) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  struct Expired {
+    std::int64_t id;
+    int attempts;
+    std::string host;
+  };
+  std::vector<Expired> expired;
+  {
+    GL_ASSIGN(Stmt st, db.prepare(
+                           "SELECT id, attempts, worker_host FROM jobs WHERE status = 'running' AND "
+                           "lease_expires IS NOT NULL AND lease_expires < ? ORDER BY id"));
+    st.bind(1, now);
+    for (;;) {
+      GL_ASSIGN(bool row, st.step());
+      if (!row) break;
+      expired.push_back({st.i64(0), static_cast<int>(st.i64(1)), st.text(2)});
+    }
+  }
+  ExpiryResult res;
+  for (const Expired& e : expired) {
+    const int attempts = e.attempts + 1;
+    const std::string why = "lease expired: worker '" + e.host + "' stopped heartbeating (attempt " +
+                            std::to_string(attempts) + " of " + std::to_string(max_attempts) + ")";
+    if (attempts >= max_attempts) {
+      GL_ASSIGN(Stmt st, db.prepare(
+                             "UPDATE jobs SET status = 'failed', attempts = ?, error = ?, lease_id = NULL, "
+                             "lease_expires = NULL, finished_at = ?, changed_seq = ? WHERE id = ?"));
+      GL_TRY(st.bind(1, attempts).bind(2, why).bind(3, now).bind(4, next_seq()).bind(5, e.id).run());
+      ++res.failed;
+    } else {
+      GL_TRY(rewind_to_checkpoint(e.id));
+      GL_ASSIGN(Stmt st, db.prepare(
+                             "UPDATE jobs SET status = 'queued', attempts = ?, error = ?, lease_id = NULL, "
+                             "lease_expires = NULL, changed_seq = ? WHERE id = ?"));
+      GL_TRY(st.bind(1, attempts).bind(2, why).bind(3, next_seq()).bind(4, e.id).run());
+      ++res.requeued;
+    }
+  }
+  if (expired.empty()) return res;
+  GL_TRY(txn->commit());
+  return res;
+}
+
+Result<int> Store::release_leases(const std::string& leased_by) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  std::vector<std::int64_t> ids;
+  {
+    GL_ASSIGN(Stmt st, db.prepare("SELECT id FROM jobs WHERE status = 'running' AND leased_by = ?"));
+    st.bind(1, leased_by);
+    for (;;) {
+      GL_ASSIGN(bool row, st.step());
+      if (!row) break;
+      ids.push_back(st.i64(0));
+    }
+  }
+  for (std::int64_t id : ids) GL_TRY(requeue_clean(id));
+  GL_TRY(txn->commit());
+  return static_cast<int>(ids.size());
+}
+
+Status Store::requeue_clean(std::int64_t job_id) {
+  GL_TRY(rewind_to_checkpoint(job_id));
+  GL_ASSIGN(Stmt st, writer_->prepare(
+                         "UPDATE jobs SET status = 'queued', lease_id = NULL, lease_expires = NULL, "
+                         "changed_seq = ? WHERE id = ?"));
+  return st.bind(1, next_seq()).bind(2, job_id).run();
+}
+
+Status Store::release(std::int64_t job_id, std::int64_t lease_id) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  JobState status{};
+  GL_TRY(check_lease(job_id, lease_id, status));
+  if (status != JobState::kRunning)
+    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
+                                      "; there is nothing to release");
+  GL_TRY(requeue_clean(job_id));
+  return txn->commit();
+}
+
+Result<int> Store::extend_running_leases(double until) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  GL_ASSIGN(Stmt st, writer_->prepare(
+                         "UPDATE jobs SET lease_expires = MAX(COALESCE(lease_expires, 0), ?) WHERE status = 'running'"));
+  GL_TRY(st.bind(1, until).run());
+  return writer_->changes();
+}
+}  // namespace granlab::server

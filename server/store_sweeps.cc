@@ -1,0 +1,276 @@
+// Sweeps and jobs: submit, read, list, cancel.
+#include <mutex>
+
+#include <nlohmann/json.hpp>
+
+#include "core/eta.h"
+#include "server/sqlite.h"
+#include "server/store.h"
+#include "server/store_internal.h"
+
+namespace granlab::server {
+
+namespace {
+
+// The SELECT list read by read_job(); keep the two in step.
+constexpr const char* kJobCols =
+    "j.id, j.scene_json, j.scene_hash, j.code_version, j.seed, j.mu, j.polydispersity, j.angularity, j.rotation, "
+    "j.status, j.attempts, j.worker_host, j.states_done, j.last_cycle, j.cycles_planned, j.until_stationary, "
+    "j.error, j.last_eps_yy, j.last_sigma_yy_mpa, j.state_wall_s, j.job_json, j.states_per_cycle, j.changed_seq, "
+    "(SELECT MIN(sj.sweep_id) FROM sweep_jobs sj WHERE sj.job_id = j.id)";
+
+JobRow read_job(const Stmt& st) {
+  JobRow r;
+  r.id = st.i64(0);
+  r.scene_json = st.text(1);
+  r.scene_hash = st.text(2);
+  r.code_version = st.text(3);
+  r.seed = st.i64(4);
+  r.mu = st.f64(5);
+  r.polydispersity = st.f64(6);
+  r.angularity = st.f64(7);
+  r.rotation = st.i64(8) != 0;
+  r.status = parse_job_state(st.text(9)).value_or(JobState::kQueued);
+  r.attempts = static_cast<int>(st.i64(10));
+  r.worker_host = st.text(11);
+  r.states_done = st.i64(12);
+  r.cycle = static_cast<int>(st.i64(13));
+  r.cycles_planned = static_cast<int>(st.i64(14));
+  r.until_stationary = st.i64(15) != 0;
+  r.error = st.text(16);
+  r.eps_yy = st.opt_f64(17);
+  r.sigma_yy_mpa = st.opt_f64(18);
+  r.wall_s = st.f64(19);
+  const double states_per_cycle = st.f64(21);
+  r.changed_seq = st.i64(22);
+  r.sweep_id = st.is_null(23) ? 0 : st.i64(23);
+  if (r.status == JobState::kDone && !st.is_null(20)) {
+    // The job row's own wall time includes deposition; prefer it when known.
+    auto j = nlohmann::json::parse(st.text(20), nullptr, false);
+    if (j.is_object() && j.contains("wall_s") && j["wall_s"].is_number()) r.wall_s = j["wall_s"].get<double>();
+  }
+  r.states_per_cycle = states_per_cycle;
+  // ETA: 0 once finished; for a running job refine_eta() reads its states;
+  // unknown (-1) otherwise, and for until_stationary jobs (length unknown).
+  const bool finished = r.status == JobState::kDone || r.status == JobState::kFailed ||
+                        r.status == JobState::kCancelled;
+  r.eta_s = finished ? 0 : -1;
+  return r;
+}
+
+// A running job's ETA from the wall times of its stored states in the
+// current and the previous cycle (core/eta.h).
+Status refine_eta(Db& db, JobRow& r) {
+  if (r.status != JobState::kRunning || r.until_stationary || r.states_done <= 0) return Status::Ok();
+  GL_ASSIGN(Stmt st, db.prepare("SELECT cycle, wall_s FROM states WHERE job_id = ? AND cycle >= ? ORDER BY idx"));
+  st.bind(1, r.id).bind(2, static_cast<std::int64_t>(r.cycle - 1));
+  RunWalls w;
+  w.cycles_planned = r.cycles_planned;
+  w.states_per_cycle = r.states_per_cycle;
+  w.cycle = r.cycle;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    (st.i64(0) == r.cycle ? w.current : w.previous).push_back(st.f64(1));
+  }
+  r.eta_s = remaining_wall_s(w);
+  return Status::Ok();
+}
+
+constexpr const char* kSweepSelect =
+    "SELECT s.id, s.name, u.name, s.owner_id, s.spec_json, s.code_version, s.created_at, COUNT(sj.job_id), "
+    "SUM(j.status = 'queued'), SUM(j.status = 'running'), SUM(j.status = 'done'), SUM(j.status = 'failed'), "
+    "SUM(j.status = 'cancelled') "
+    "FROM sweeps s JOIN users u ON u.id = s.owner_id "
+    "LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id ";
+
+SweepRow read_sweep(const Stmt& st) {
+  SweepRow r;
+  r.id = st.i64(0);
+  r.name = st.text(1);
+  r.owner = st.text(2);
+  r.owner_id = st.i64(3);
+  r.spec_json = st.text(4);
+  r.code_version = st.text(5);
+  r.created_at = st.text(6);
+  r.jobs = static_cast<int>(st.i64(7));
+  r.queued = static_cast<int>(st.i64(8));
+  r.running = static_cast<int>(st.i64(9));
+  r.done = static_cast<int>(st.i64(10));
+  r.failed = static_cast<int>(st.i64(11));
+  r.cancelled = static_cast<int>(st.i64(12));
+  return r;
+}
+
+}  // namespace
+
+Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::string& name, const std::string& spec_json,
+                                         const std::string& code_version, const std::vector<NewJob>& jobs,
+                                         double now) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  SubmitResult res;
+  {
+    GL_ASSIGN(Stmt st, db.prepare(
+                           "INSERT INTO sweeps(name, owner_id, spec_json, code_version, created_at) "
+                           "VALUES (?, ?, ?, ?, ?)"));
+    GL_TRY(st.bind(1, name).bind(2, owner_id).bind(3, spec_json).bind(4, code_version).bind(5, iso_time(now)).run());
+    res.sweep_id = db.last_insert_rowid();
+  }
+  for (const NewJob& j : jobs) {
+    std::int64_t job_id = 0;
+    {
+      GL_ASSIGN(Stmt st, db.prepare(
+                             "INSERT INTO jobs(scene_json, scene_hash, seed, code_version, mu, polydispersity, "
+                             "angularity, rotation, cycles_planned, until_stationary, states_per_cycle, changed_seq) "
+                             "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
+                             "ON CONFLICT(scene_hash, code_version) DO NOTHING"));
+      GL_TRY(st.bind(1, j.scene_json)
+                 .bind(2, j.scene_hash)
+                 .bind(3, j.seed)
+                 .bind(4, code_version)
+                 .bind(5, j.mu)
+                 .bind(6, j.polydispersity)
+                 .bind(7, j.angularity)
+                 .bind(8, j.rotation)
+                 .bind(9, j.cycles_planned)
+                 .bind(10, j.until_stationary)
+                 .bind(11, j.states_per_cycle)
+                 .bind(12, next_seq())
+                 .run());
+    }
+    if (db.changes() == 1) {
+      job_id = db.last_insert_rowid();
+    } else {
+      std::string status;
+      {
+        GL_ASSIGN(Stmt st, db.prepare("SELECT id, status FROM jobs WHERE scene_hash = ? AND code_version = ?"));
+        GL_ASSIGN(bool row, st.bind(1, j.scene_hash).bind(2, code_version).step());
+        if (!row) return Status::Internal("job with scene hash " + j.scene_hash + " vanished");
+        job_id = st.i64(0);
+        status = st.text(1);
+      }
+      if (status == "failed" || status == "cancelled") {
+        // Asking again for a job that did not finish means "run it": requeue
+        // it from its last checkpoint with a fresh attempt budget.
+        GL_TRY(rewind_to_checkpoint(job_id));
+        GL_ASSIGN(Stmt st, db.prepare(
+                               "UPDATE jobs SET status = 'queued', attempts = 0, error = '', lease_id = NULL, "
+                               "lease_expires = NULL, finished_at = NULL, changed_seq = ? WHERE id = ?"));
+        GL_TRY(st.bind(1, next_seq()).bind(2, job_id).run());
+        ++res.revived;
+      } else {
+        ++res.known;
+      }
+    }
+    GL_ASSIGN(Stmt st, db.prepare("INSERT OR IGNORE INTO sweep_jobs(sweep_id, job_id) VALUES (?, ?)"));
+    GL_TRY(st.bind(1, res.sweep_id).bind(2, job_id).run());
+    ++res.jobs;
+  }
+  GL_TRY(txn->commit());
+  return res;
+}
+
+Result<std::optional<SweepRow>> Store::get_sweep(std::int64_t id) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(Stmt st, rd.db().prepare(std::string(kSweepSelect) + "WHERE s.id = ? GROUP BY s.id"));
+  GL_ASSIGN(bool row, st.bind(1, id).step());
+  if (!row) return std::optional<SweepRow>();
+  return std::optional<SweepRow>(read_sweep(st));
+}
+
+Result<std::vector<SweepRow>> Store::list_sweeps(std::optional<std::int64_t> owner_id) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  std::string sql = kSweepSelect;
+  if (owner_id) sql += "WHERE s.owner_id = ? ";
+  sql += "GROUP BY s.id ORDER BY s.id";
+  GL_ASSIGN(Stmt st, rd.db().prepare(sql));
+  if (owner_id) st.bind(1, *owner_id);
+  std::vector<SweepRow> out;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    out.push_back(read_sweep(st));
+  }
+  return out;
+}
+
+Result<std::optional<JobRow>> Store::get_job(std::int64_t id, std::int64_t context_sweep) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(Stmt st, rd.db().prepare(std::string("SELECT ") + kJobCols + " FROM jobs j WHERE j.id = ?"));
+  GL_ASSIGN(bool row, st.bind(1, id).step());
+  if (!row) return std::optional<JobRow>();
+  JobRow r = read_job(st);
+  GL_TRY(refine_eta(rd.db(), r));
+  if (context_sweep > 0) r.sweep_id = context_sweep;
+  return std::optional<JobRow>(std::move(r));
+}
+
+Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  std::string sql = std::string("SELECT ") + kJobCols + " FROM jobs j WHERE 1";
+  if (f.sweep_id > 0) sql += " AND j.id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = :sweep)";
+  if (f.owner_id)
+    sql +=
+        " AND j.id IN (SELECT sj.job_id FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id "
+        "WHERE s.owner_id = :owner)";
+  if (f.status) sql += " AND j.status = :status";
+  if (f.changed_after > 0) sql += " AND j.changed_seq > :changed";
+  sql += " ORDER BY j.id";
+  GL_ASSIGN(Stmt st, rd.db().prepare(sql));
+  int i = 1;
+  if (f.sweep_id > 0) st.bind(i++, f.sweep_id);
+  if (f.owner_id) st.bind(i++, *f.owner_id);
+  if (f.status) st.bind(i++, job_state_name(*f.status));
+  if (f.changed_after > 0) st.bind(i++, f.changed_after);
+  std::vector<JobRow> out;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    out.push_back(read_job(st));
+    if (f.sweep_id > 0) out.back().sweep_id = f.sweep_id;
+  }
+  for (JobRow& r : out) GL_TRY(refine_eta(rd.db(), r));
+  return out;
+}
+
+Result<std::vector<std::pair<std::int64_t, std::int64_t>>> Store::job_sweeps(std::int64_t job_id) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(Stmt st, rd.db().prepare(
+                         "SELECT s.id, s.owner_id FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id "
+                         "WHERE sj.job_id = ? ORDER BY s.id"));
+  st.bind(1, job_id);
+  std::vector<std::pair<std::int64_t, std::int64_t>> out;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    out.emplace_back(st.i64(0), st.i64(1));
+  }
+  return out;
+}
+
+Result<int> Store::cancel_sweep(std::int64_t sweep_id, const std::string& by, double now) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  GL_ASSIGN(Stmt st, writer_->prepare(
+                         "UPDATE jobs SET status = 'cancelled', error = ?, finished_at = ?, lease_expires = NULL, "
+                         "changed_seq = ? WHERE status IN ('queued', 'running') AND "
+                         "id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)"));
+  GL_TRY(st.bind(1, "cancelled by " + by).bind(2, now).bind(3, next_seq()).bind(4, sweep_id).run());
+  return writer_->changes();
+}
+
+Result<int> Store::cancel_job(std::int64_t job_id, const std::string& by, double now) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  GL_ASSIGN(Stmt st, writer_->prepare(
+                         "UPDATE jobs SET status = 'cancelled', error = ?, finished_at = ?, lease_expires = NULL, "
+                         "changed_seq = ? WHERE status IN ('queued', 'running') AND id = ?"));
+  GL_TRY(st.bind(1, "cancelled by " + by).bind(2, now).bind(3, next_seq()).bind(4, job_id).run());
+  return writer_->changes();
+}
+}  // namespace granlab::server

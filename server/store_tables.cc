@@ -1,0 +1,182 @@
+// Queries for tables, GetRows and tests.
+#include <charconv>
+
+#include "server/sqlite.h"
+#include "server/store.h"
+#include "server/store_internal.h"
+
+namespace granlab::server {
+
+namespace {
+
+// Shortest text that reads back as the same double.
+std::string fmt_double(double v) {
+  char buf[32];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::string cell(const Stmt& st, int c) {
+  switch (st.type(c)) {
+    case SQLITE_NULL: return "";
+    case SQLITE_INTEGER: return std::to_string(st.i64(c));
+    case SQLITE_FLOAT: return fmt_double(st.f64(c));
+    default: return st.text(c);
+  }
+}
+
+}  // namespace
+
+Result<std::vector<JobSummary>> Store::job_summaries(std::int64_t sweep_id, std::int64_t job_id) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  std::string sql =
+      "SELECT job_id, status, mu, polydispersity, angularity, rotation, seed, mu_m, cohesion_mpa, k_final_mpa, "
+      "alpha, coordination, porosity, entropy, limit_cycle FROM v_job_summary WHERE ";
+  sql += sweep_id > 0 ? "job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)" : "job_id = ?";
+  sql += " ORDER BY job_id";
+  GL_ASSIGN(Stmt st, rd.db().prepare(sql));
+  st.bind(1, sweep_id > 0 ? sweep_id : job_id);
+  std::vector<JobSummary> out;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    JobSummary s;
+    s.job_id = st.i64(0);
+    s.status = parse_job_state(st.text(1)).value_or(JobState::kQueued);
+    s.mu = st.f64(2);
+    s.polydispersity = st.f64(3);
+    s.angularity = st.f64(4);
+    s.rotation = st.i64(5) != 0;
+    s.seed = st.i64(6);
+    s.mu_m = st.opt_f64(7);
+    s.cohesion_mpa = st.opt_f64(8);
+    s.k_final_mpa = st.opt_f64(9);
+    s.alpha = st.opt_f64(10);
+    s.coordination = st.opt_f64(11);
+    s.porosity = st.opt_f64(12);
+    s.entropy = st.opt_f64(13);
+    s.limit_cycle = st.opt_f64(14);
+    out.push_back(s);
+  }
+  return out;
+}
+
+Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id) {
+  std::string sql;
+  if (kind == "states") {
+    sql =
+        "SELECT job_id, idx, cycle, phase, mu, polydispersity, angularity, "
+        "CASE WHEN rotation THEN 'true' ELSE 'false' END AS rotation, seed, eps_yy, sigma_yy_mpa, "
+        "sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap, "
+        "max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s "
+        "FROM v_states WHERE ";
+    sql += sweep_id > 0 ? "job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)" : "job_id = ?";
+    sql += " ORDER BY job_id, idx";
+  } else if (kind == "cycles") {
+    sql =
+        "SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity, "
+        "j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation, "
+        "j.seed AS seed, c.mu_m AS mu_m, "
+        "c.cohesion_mpa AS cohesion_mpa, c.mu_m_c0 AS mu_m_c0, c.k_final_mpa AS k_final_mpa, c.k0_mpa AS k0_mpa, "
+        "c.a_mpa AS a_mpa, c.alpha AS alpha, c.coordination AS coordination, c.porosity AS porosity, "
+        "c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete, "
+        "CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary "
+        "FROM cycles c JOIN jobs j ON j.id = c.job_id WHERE ";
+    sql += sweep_id > 0 ? "c.job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)" : "c.job_id = ?";
+    sql += " ORDER BY c.job_id, c.cycle";
+  } else {
+    return Status::InvalidArgument("raw table '" + kind + "': must be states or cycles");
+  }
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(Stmt st, rd.db().prepare(sql));
+  st.bind(1, sweep_id > 0 ? sweep_id : job_id);
+  TableData t;
+  for (int c = 0; c < st.columns(); ++c) t.columns.push_back(st.column_name(c));
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    std::vector<std::string> cells;
+    cells.reserve(t.columns.size());
+    for (int c = 0; c < st.columns(); ++c) cells.push_back(cell(st, c));
+    t.rows.push_back(std::move(cells));
+  }
+  return t;
+}
+
+Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const std::string& kind,
+                                                     std::int64_t index) {
+  std::string sql;
+  const bool all = index < 0;
+  if (kind == "state") {
+    sql = "SELECT idx, cycle, '', json FROM states WHERE job_id = ?1";
+    if (!all) sql += " AND idx = ?2";
+    sql += " ORDER BY idx";
+  } else if (kind == "cycle") {
+    sql = "SELECT cycle, cycle, '', json FROM cycles WHERE job_id = ?1";
+    if (!all) sql += " AND cycle = ?2";
+    sql += " ORDER BY cycle";
+  } else if (kind == "snapshot") {
+    // The list leaves the (large) rows out; one row at a time comes whole.
+    sql = std::string("SELECT idx, cycle, label, ") + (all ? "''" : "json") + " FROM snapshots WHERE job_id = ?1";
+    if (!all) sql += " AND idx = ?2";
+    sql += " ORDER BY idx";
+  } else if (kind == "job") {
+    sql = "SELECT 0, 0, '', job_json FROM jobs WHERE id = ?1 AND job_json IS NOT NULL";
+  } else {
+    return Status::InvalidArgument("kind = '" + kind.substr(0, 32) + "': must be state, cycle, snapshot or job");
+  }
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(Stmt st, rd.db().prepare(sql));
+  st.bind(1, job_id);
+  if (!all && kind != "job") st.bind(2, index);
+  std::vector<JsonRow> out;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    out.push_back({st.i64(0), static_cast<int>(st.i64(1)), cell(st, 2), cell(st, 3)});
+  }
+  return out;
+}
+
+Result<TableData> Store::query(const std::string& sql) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  // Not cached: ad-hoc statements would fill the cache.
+  sqlite3_stmt* raw = nullptr;
+  if (sqlite3_prepare_v2(rd.db().raw(), sql.c_str(), -1, &raw, nullptr) != SQLITE_OK)
+    return rd.db().error("prepare '" + sql + "'");
+  TableData t;
+  Status failed;
+  {
+    Stmt st(raw, rd.db().raw());
+    for (int c = 0; c < st.columns(); ++c) t.columns.push_back(st.column_name(c));
+    for (;;) {
+      auto row = st.step();
+      if (!row.ok()) {
+        failed = row.status();
+        break;
+      }
+      if (!*row) break;
+      std::vector<std::string> cells;
+      for (int c = 0; c < st.columns(); ++c) cells.push_back(cell(st, c));
+      t.rows.push_back(std::move(cells));
+    }
+  }  // the Stmt resets the statement here; only then may it be finalized
+  sqlite3_finalize(raw);
+  if (!failed.ok()) return failed;
+  return t;
+}
+
+Result<std::optional<std::pair<std::int64_t, std::string>>> Store::checkpoint_of(std::int64_t job_id) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(Stmt st, rd.db().prepare("SELECT next_index, data FROM checkpoints WHERE job_id = ?"));
+  GL_ASSIGN(bool row, st.bind(1, job_id).step());
+  using R = std::optional<std::pair<std::int64_t, std::string>>;
+  if (!row) return R();
+  return R(std::make_pair(st.i64(0), st.blob(1)));
+}
+}  // namespace granlab::server
