@@ -11,10 +11,12 @@ add_library(granlab_client_lib STATIC
   plot_job.cc
   plot_kinds.cc
   plot_packing.cc
+  plot_fetch.cc
   plot_rows.cc
   plot_sweep.cc
   pareto.cc
   progress.cc
+  rpc_client.cc
   status_map.cc
   study.cc
   study_grid.cc
@@ -22,8 +24,10 @@ add_library(granlab_client_lib STATIC
   study_projection.cc
   study_report.cc
   study_run.cc
+  study_server.cc
   sweep_input.cc
-  table_format.cc)
+  table_format.cc
+  watch.cc)
 target_include_directories(granlab_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(granlab_client_lib
   PUBLIC granlab_proto granlab_core nlohmann_json::nlohmann_json)

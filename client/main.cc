@@ -2,7 +2,12 @@
 // declares the command line (CLI11); the commands are in commands.cc.
 #include <CLI/CLI.hpp>
 
+#include <functional>
 #include <iostream>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "client/args.h"
 #include "client/commands.h"
@@ -80,21 +85,24 @@ Examples:
   granlab study accuracy --local --set width_rmax=8 --set height_rmax=28 --set piston_rmax=4 \
       --axis dt_safety=0.1 --seeds 2 --boxes none --out tiny   # a tiny study)";
 
+constexpr const char* kShowSummary = "show one sweep (with its jobs) or one job";
+
+constexpr const char* kShowFooter =
+    "Usage: granlab show sweep ID | granlab show job ID | granlab show ID (a sweep, else a job)";
+
 void add_format(CLI::App* sub, std::string& target, const char* what) {
   sub->add_option("--format", target, what)->type_name("FMT");
 }
 
-}  // namespace
+// A subcommand and what runs it once parsed. Each add_* below declares one;
+// the options live in a shared_ptr that the run function holds.
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int(const Connection&)> run;
+  bool needs_server = true;  // false: runs without resolving the connection
+};
 
-int main(int argc, char** argv) {
-  CLI::App app{"granlab: submit parameter sweeps of 2D granular packings to a granlab server,\n"
-               "follow them, and fetch Mohr-friction and bulk-modulus tables.",
-               "granlab"};
-  app.get_formatter()->column_width(36);
-  app.require_subcommand(1);
-  app.set_version_flag("--version", client_version());
-
-  ConnectionFlags flags;
+void add_global_flags(CLI::App& app, ConnectionFlags& flags) {
   app.add_option("--server", flags.server, "server address HOST:PORT (default 127.0.0.1:50551)")->type_name("ADDR");
   app.add_option("--token", flags.token, "access token (else GRANLAB_TOKEN, else the config file)")
       ->type_name("TOKEN");
@@ -103,149 +111,202 @@ int main(int argc, char** argv) {
       ->type_name("FILE");
   app.add_option("--timeout", flags.timeout_s, "deadline of each request, in seconds (default 30)")
       ->type_name("SECONDS");
+}
 
-  // submit
-  SubmitOptions submit;
-  std::string mu, delta, beta, rotation, cycles, seeds, first_seed;
-  auto* s_submit = app.add_subcommand("submit", "submit a parameter sweep; prints its id and job counts");
-  s_submit->footer(kSubmitFooter);
-  auto* o_mu = s_submit->add_option("--mu", mu, "grain friction coefficients mu")->type_name("VALUES");
-  auto* o_delta = s_submit->add_option("--delta,--polydispersity", delta, "polydispersity delta")->type_name("VALUES");
-  auto* o_beta = s_submit->add_option("--angularity,--beta", beta, "grain angularity beta (0 = disks)")
-                     ->type_name("VALUES");
-  auto* o_rot = s_submit->add_option("--rotation", rotation, "grain rotation: on, off or both")->type_name("on|off|both");
-  auto* o_cycles = s_submit->add_option("--cycles", cycles, "loading-unloading cycles per job, or until_stationary")
-                       ->type_name("N|until_stationary");
-  auto* o_seeds = s_submit->add_option("--seeds", seeds, "seeds per parameter point, 1..1000 (default 1)")
-                      ->type_name("N");
-  auto* o_first = s_submit->add_option("--first-seed", first_seed, "first seed (default 1)")->type_name("N");
-  s_submit->add_option("--name", submit.name, "a name for the sweep, shown by 'granlab list'")->type_name("TEXT");
-  s_submit->add_option("--scene", submit.scene_file, "base scene: JSON file with any scene keys")->type_name("FILE");
-  s_submit->add_option("--set", submit.sets, "set one base-scene key (repeatable)")->type_name("KEY=VALUE");
-  s_submit->add_option("--sweep", submit.sweep_file, "read the sweep from a JSON file (SweepSpec fields)")
+Command add_submit(CLI::App& app) {
+  // The axes are kept as text and passed on only when given (an axis not
+  // given takes its value from the base scene).
+  struct Flags {
+    SubmitOptions o;
+    std::string mu, delta, beta, rotation, cycles, seeds, first_seed;
+    CLI::Option *mu_opt, *delta_opt, *beta_opt, *rot_opt, *cycles_opt, *seeds_opt, *first_opt;
+  };
+  auto f = std::make_shared<Flags>();
+  auto* s = app.add_subcommand("submit", "submit a parameter sweep; prints its id and job counts");
+  s->footer(kSubmitFooter);
+  f->mu_opt = s->add_option("--mu", f->mu, "grain friction coefficients mu")->type_name("VALUES");
+  f->delta_opt = s->add_option("--delta,--polydispersity", f->delta, "polydispersity delta")->type_name("VALUES");
+  f->beta_opt = s->add_option("--angularity,--beta", f->beta, "grain angularity beta (0 = disks)")
+                    ->type_name("VALUES");
+  f->rot_opt = s->add_option("--rotation", f->rotation, "grain rotation: on, off or both")->type_name("on|off|both");
+  f->cycles_opt = s->add_option("--cycles", f->cycles, "loading-unloading cycles per job, or until_stationary")
+                      ->type_name("N|until_stationary");
+  f->seeds_opt = s->add_option("--seeds", f->seeds, "seeds per parameter point, 1..1000 (default 1)")
+                     ->type_name("N");
+  f->first_opt = s->add_option("--first-seed", f->first_seed, "first seed (default 1)")->type_name("N");
+  s->add_option("--name", f->o.name, "a name for the sweep, shown by 'granlab list'")->type_name("TEXT");
+  s->add_option("--scene", f->o.scene_file, "base scene: JSON file with any scene keys")->type_name("FILE");
+  s->add_option("--set", f->o.sets, "set one base-scene key (repeatable)")->type_name("KEY=VALUE");
+  s->add_option("--sweep", f->o.sweep_file, "read the sweep from a JSON file (SweepSpec fields)")
       ->type_name("FILE");
-  s_submit->add_flag("--dry-run", submit.dry_run, "check and print the sweep; do not submit");
-  s_submit->add_flag("--watch", submit.watch, "follow the sweep after submitting (as 'granlab watch')");
-  s_submit->add_flag("-q,--quiet", submit.quiet, "print only the sweep id");
+  s->add_flag("--dry-run", f->o.dry_run, "check and print the sweep; do not submit");
+  s->add_flag("--watch", f->o.watch, "follow the sweep after submitting (as 'granlab watch')");
+  s->add_flag("-q,--quiet", f->o.quiet, "print only the sweep id");
+  return {s, [f](const Connection& conn) {
+            SubmitOptions o = f->o;
+            if (f->mu_opt->count()) o.mu = f->mu;
+            if (f->delta_opt->count()) o.delta = f->delta;
+            if (f->beta_opt->count()) o.angularity = f->beta;
+            if (f->rot_opt->count()) o.rotation = f->rotation;
+            if (f->cycles_opt->count()) o.cycles = f->cycles;
+            if (f->seeds_opt->count()) o.seeds = f->seeds;
+            if (f->first_opt->count()) o.first_seed = f->first_seed;
+            return run_submit(conn, o);
+          }};
+}
 
-  // list
-  ListOptions list;
-  auto* s_list = app.add_subcommand("list", "list sweeps: id, name, owner, job counts by state, created");
-  s_list->add_flag("--all", list.all_users, "every user's sweeps (admin)");
-  add_format(s_list, list.format, "text (default), csv or json");
+Command add_list(CLI::App& app) {
+  auto o = std::make_shared<ListOptions>();
+  auto* s = app.add_subcommand("list", "list sweeps: id, name, owner, job counts by state, created");
+  s->add_flag("--all", o->all_users, "every user's sweeps (admin)");
+  add_format(s, o->format, "text (default), csv or json");
+  return {s, [o](const Connection& conn) { return run_list(conn, *o); }};
+}
 
-  // show
-  ShowOptions show;
-  std::string show_a, show_b;
-  auto* s_show = app.add_subcommand("show", "show one sweep (with its jobs) or one job");
-  s_show->footer("Usage: granlab show sweep ID | granlab show job ID | granlab show ID (a sweep, else a job)");
-  s_show->add_option("WHAT", show_a, "'sweep', 'job', or an ID")->required()->type_name("sweep|job|ID");
-  s_show->add_option("ID", show_b, "the ID, after 'sweep' or 'job'")->type_name("ID");
-  add_format(s_show, show.format, "text (default) or json");
+Command add_show(CLI::App& app) {
+  struct Flags {
+    ShowOptions o;
+    std::string a, b;  // WHAT [ID]
+  };
+  auto f = std::make_shared<Flags>();
+  auto* s = app.add_subcommand("show", kShowSummary);
+  s->footer(kShowFooter);
+  s->add_option("WHAT", f->a, "'sweep', 'job', or an ID")->required()->type_name("sweep|job|ID");
+  s->add_option("ID", f->b, "the ID, after 'sweep' or 'job'")->type_name("ID");
+  add_format(s, f->o.format, "text (default) or json");
+  return {s, [f](const Connection& conn) {
+            ShowOptions o = f->o;
+            if (f->b.empty()) o.id = f->a;
+            else o.kind = f->a, o.id = f->b;
+            return run_show(conn, o);
+          }};
+}
 
-  // cancel
-  CancelOptions cancel;
-  auto* s_cancel = app.add_subcommand("cancel", "cancel the queued and running jobs of a sweep, or one job");
-  s_cancel->footer("Examples:\n  granlab cancel 3\n  granlab cancel 3 --job 17\n  granlab cancel --job 17");
-  s_cancel->add_option("SWEEP", cancel.sweep, "sweep id")->type_name("ID");
-  s_cancel->add_option("--job", cancel.job, "cancel only this job")->type_name("ID");
+Command add_cancel(CLI::App& app) {
+  auto o = std::make_shared<CancelOptions>();
+  auto* s = app.add_subcommand("cancel", "cancel the queued and running jobs of a sweep, or one job");
+  s->footer("Examples:\n  granlab cancel 3\n  granlab cancel 3 --job 17\n  granlab cancel --job 17");
+  s->add_option("SWEEP", o->sweep, "sweep id")->type_name("ID");
+  s->add_option("--job", o->job, "cancel only this job")->type_name("ID");
+  return {s, [o](const Connection& conn) { return run_cancel(conn, *o); }};
+}
 
-  // watch
-  WatchOptions watch;
-  auto* s_watch = app.add_subcommand("watch", "follow a sweep live until it ends");
-  s_watch->footer(
+Command add_watch(CLI::App& app) {
+  auto o = std::make_shared<WatchOptions>();
+  auto* s = app.add_subcommand("watch", "follow a sweep live until it ends");
+  s->footer(
       "Shows one progress bar per job (state, cycle of planned, states done, ETA) and one for\n"
       "the sweep, redrawn in place on a terminal (plain lines otherwise or with --plain).\n"
       "Reconnects with backoff if the server restarts. Exit code 0 when every job is done,\n"
       "1 when some failed.");
-  s_watch->add_option("SWEEP", watch.sweep, "sweep id")->required()->type_name("ID");
-  s_watch->add_flag("--plain", watch.plain, "plain lines, one per change, even on a terminal");
+  s->add_option("SWEEP", o->sweep, "sweep id")->required()->type_name("ID");
+  s->add_flag("--plain", o->plain, "plain lines, one per change, even on a terminal");
+  return {s, [o](const Connection& conn) { return run_watch(conn, *o); }};
+}
 
-  // table
-  TableOptions table;
-  auto* s_table = app.add_subcommand("table", "print a result table: mohr, bulk, cycles or states");
-  s_table->footer(kTableFooter);
-  s_table->add_option("TABLE", table.table, "which table")->required()->type_name("mohr|bulk|cycles|states");
-  s_table->add_option("--sweep", table.sweep, "sweep id")->type_name("ID");
-  s_table->add_option("--job", table.job, "job id (cycles and states only)")->type_name("ID");
-  add_format(s_table, table.format, "text (default, aligned), csv or json");
-  s_table->add_option("--out", table.out, "write to FILE instead of standard output")->type_name("FILE");
+Command add_table(CLI::App& app) {
+  auto o = std::make_shared<TableOptions>();
+  auto* s = app.add_subcommand("table", "print a result table: mohr, bulk, cycles or states");
+  s->footer(kTableFooter);
+  s->add_option("TABLE", o->table, "which table")->required()->type_name("mohr|bulk|cycles|states");
+  s->add_option("--sweep", o->sweep, "sweep id")->type_name("ID");
+  s->add_option("--job", o->job, "job id (cycles and states only)")->type_name("ID");
+  add_format(s, o->format, "text (default, aligned), csv or json");
+  s->add_option("--out", o->out, "write to FILE instead of standard output")->type_name("FILE");
+  return {s, [o](const Connection& conn) { return run_table(conn, *o); }};
+}
 
-  // export
-  ExportOptions exp;
-  auto* s_export = app.add_subcommand("export", "export every state and cycle row of a sweep");
-  s_export->footer(
+Command add_export(CLI::App& app) {
+  auto o = std::make_shared<ExportOptions>();
+  auto* s = app.add_subcommand("export", "export every state and cycle row of a sweep");
+  s->footer(
       "csv: one table; its first column 'row' is 'state' or 'cycle', the other columns are the\n"
       "union of the states and cycles columns (empty where a row has no such field).\n"
       "json: {\"sweep_id\": ID, \"states\": [...], \"cycles\": [...]}, one object per row.\n\n"
       "Example:\n  granlab export --sweep 3 --format csv --out sweep3.csv");
-  s_export->add_option("--sweep", exp.sweep, "sweep id")->type_name("ID")->required();
-  add_format(s_export, exp.format, "csv (default) or json");
-  s_export->add_option("--out", exp.out, "write to FILE instead of standard output")->type_name("FILE");
+  s->add_option("--sweep", o->sweep, "sweep id")->type_name("ID")->required();
+  add_format(s, o->format, "csv (default) or json");
+  s->add_option("--out", o->out, "write to FILE instead of standard output")->type_name("FILE");
+  return {s, [o](const Connection& conn) { return run_export(conn, *o); }};
+}
 
-  // plot
-  PlotOptions plot;
-  auto* s_plot = app.add_subcommand("plot", "render a picture (PNG and SVG, with its gnuplot script) of a job or a sweep");
-  {
-    std::string kinds;
-    for (const auto& k : granlab::plot::plot_kinds())
-      kinds += "  " + std::string(k.name) + std::string(24 - std::min<size_t>(22, std::string(k.name).size()), ' ') +
-               k.what + (k.sweep ? " [--sweep]" : "") + "\n";
-    s_plot->footer("Kinds:\n" + kinds +
-                   "\nExamples:\n  granlab plot packing --job 4 --colour coordination --forces\n"
-                   "  granlab plot loops --run rows.jsonl --out loops   # rows of `granlab-worker run --json`\n"
-                   "  granlab plot sweep-mu-m --sweep 2 --size 800x600");
-  }
-  s_plot->add_option("KIND", plot.kind, "which picture (below)")->required();
-  s_plot->add_option("--sweep", plot.sweep, "a sweep (sweep-* kinds)")->type_name("ID");
-  s_plot->add_option("--job", plot.job, "a job of the server")->type_name("ID");
-  s_plot->add_option("--run", plot.run_file, "rows of `granlab-worker run --json` (no server needed)")->type_name("FILE");
-  s_plot->add_option("--out", plot.out, "base name of the files (default KIND-jobN, KIND-sweepN or KIND-FILESTEM)")
+std::string plot_footer() {
+  std::string kinds;
+  for (const auto& k : granlab::plot::plot_kinds())
+    kinds += "  " + std::string(k.name) + std::string(24 - std::min<size_t>(22, std::string(k.name).size()), ' ') +
+             k.what + (k.sweep ? " [--sweep]" : "") + "\n";
+  return "Kinds:\n" + kinds +
+         "\nExamples:\n  granlab plot packing --job 4 --colour coordination --forces\n"
+         "  granlab plot loops --run rows.jsonl --out loops   # rows of `granlab-worker run --json`\n"
+         "  granlab plot sweep-mu-m --sweep 2 --size 800x600";
+}
+
+Command add_plot(CLI::App& app) {
+  auto o = std::make_shared<PlotOptions>();
+  auto* s = app.add_subcommand("plot", "render a picture (PNG and SVG, with its gnuplot script) of a job or a sweep");
+  s->footer(plot_footer());
+  s->add_option("KIND", o->kind, "which picture (below)")->required();
+  s->add_option("--sweep", o->sweep, "a sweep (sweep-* kinds)")->type_name("ID");
+  s->add_option("--job", o->job, "a job of the server")->type_name("ID");
+  s->add_option("--run", o->run_file, "rows of `granlab-worker run --json` (no server needed)")->type_name("FILE");
+  s->add_option("--out", o->out, "base name of the files (default KIND-jobN, KIND-sweepN or KIND-FILESTEM)")
       ->type_name("BASE");
-  s_plot->add_option("--size", plot.size, "image size in pixels (default per kind)")->type_name("WxH");
-  s_plot->add_option("--format", plot.format, "png, svg or png,svg (default)");
-  s_plot->add_option("--states", plot.states,
-                     "angles, rose: state indices (default: the deposit and the final loading states of the first "
-                     "and the last cycle)")
+  s->add_option("--size", o->size, "image size in pixels (default per kind)")->type_name("WxH");
+  s->add_option("--format", o->format, "png, svg or png,svg (default)");
+  s->add_option("--states", o->states,
+                "angles, rose: state indices (default: the deposit and the final loading states of the first "
+                "and the last cycle)")
       ->type_name("I,J,...");
-  s_plot->add_option("--state", plot.state, "packing: the state whose snapshot to draw (default: last final loading state)")
+  s->add_option("--state", o->state, "packing: the state whose snapshot to draw (default: last final loading state)")
       ->type_name("I");
-  s_plot->add_option("--colour", plot.colour, "packing: colour grains by size (default) or coordination");
-  s_plot->add_flag("--forces", plot.forces, "packing: draw force chains (width grows with |F_n|)");
+  s->add_option("--colour", o->colour, "packing: colour grains by size (default) or coordination");
+  s->add_flag("--forces", o->forces, "packing: draw force chains (width grows with |F_n|)");
+  return {s, [o](const Connection& conn) { return run_plot(conn, *o); }};
+}
 
-  // study accuracy
-  StudyOptions study;
+// `study accuracy`: the parsed subcommand is the inner one.
+Command add_study(CLI::App& app) {
+  auto o = std::make_shared<StudyOptions>();
   auto* s_study = app.add_subcommand("study", "numerical studies: 'study accuracy' (what accuracy costs in time)");
   s_study->require_subcommand(1);
-  auto* s_acc = s_study->add_subcommand(
+  auto* s = s_study->add_subcommand(
       "accuracy", "vary one numerical setting at a time around a converged reference; cost vs deviation");
-  s_acc->footer(kStudyFooter);
-  s_acc->add_flag("--local", study.local, "run here (granlab-worker processes) instead of as sweeps on the server");
-  s_acc->add_option("--jobs,-j", study.jobs, "--local: runs at once (default: cores)")->type_name("N");
-  s_acc->add_option("--out", study.out_dir, "output directory (default study-accuracy)")->type_name("DIR");
-  s_acc->add_option("--grid", study.grid_file, "grid file instead of the default grid (see --dry-run)")
-      ->type_name("FILE");
-  s_acc->add_option("--set", study.sets, "set one reference-scene key (repeatable)")->type_name("KEY=VALUE");
-  s_acc->add_option("--axis", study.axes, "replace the grid's axes by this one (repeatable)")
-      ->type_name("KEY=V1,V2");
-  s_acc->add_option("--seeds", study.seeds, "seeds at the chosen settings (default 3)")->type_name("N");
-  s_acc->add_option("--boxes", study.boxes, "box sizes at the chosen settings, in Rmax (default 28x56,40x80)")
+  s->footer(kStudyFooter);
+  s->add_flag("--local", o->local, "run here (granlab-worker processes) instead of as sweeps on the server");
+  s->add_option("--jobs,-j", o->jobs, "--local: runs at once (default: cores)")->type_name("N");
+  s->add_option("--out", o->out_dir, "output directory (default study-accuracy)")->type_name("DIR");
+  s->add_option("--grid", o->grid_file, "grid file instead of the default grid (see --dry-run)")->type_name("FILE");
+  s->add_option("--set", o->sets, "set one reference-scene key (repeatable)")->type_name("KEY=VALUE");
+  s->add_option("--axis", o->axes, "replace the grid's axes by this one (repeatable)")->type_name("KEY=V1,V2");
+  s->add_option("--seeds", o->seeds, "seeds at the chosen settings (default 3)")->type_name("N");
+  s->add_option("--boxes", o->boxes, "box sizes at the chosen settings, in Rmax (default 28x56,40x80)")
       ->type_name("WxH,...|none");
-  s_acc->add_option("--tol", study.tol, "tolerances (default mu_m=0.02,k_final=0.02,alpha=0.1,z=0.01,porosity=0.01,entropy=0.01)")
+  s->add_option("--tol", o->tol,
+                "tolerances (default mu_m=0.02,k_final=0.02,alpha=0.1,z=0.01,porosity=0.01,entropy=0.01)")
       ->type_name("Q=FRAC,...");
-  s_acc->add_option("--chosen", study.chosen, "use these settings in phase 2 instead of the automatic choice")
+  s->add_option("--chosen", o->chosen, "use these settings in phase 2 instead of the automatic choice")
       ->type_name("KEY=VALUE");
-  s_acc->add_option("--max-run-s", study.max_run_s, "--local: stop a run after this many seconds, 0 = never (default 1800)")
+  s->add_option("--max-run-s", o->max_run_s, "--local: stop a run after this many seconds, 0 = never (default 1800)")
       ->type_name("SECONDS");
-  s_acc->add_flag("--no-reuse", study.no_reuse, "--local: rerun settings that already ran in DIR");
-  s_acc->add_flag("--dry-run", study.dry_run, "print the grid (a --grid file) and the runs; run nothing");
-  s_acc->add_option("--worker", study.worker, "--local: granlab-worker executable (default: next to granlab)")
+  s->add_flag("--no-reuse", o->no_reuse, "--local: rerun settings that already ran in DIR");
+  s->add_flag("--dry-run", o->dry_run, "print the grid (a --grid file) and the runs; run nothing");
+  s->add_option("--worker", o->worker, "--local: granlab-worker executable (default: next to granlab)")
       ->type_name("PATH");
+  return {s, [o](const Connection& conn) { return run_study_accuracy(conn, *o); }};
+}
 
-  // fields
-  auto* s_fields = app.add_subcommand("fields", "list every scene key (for --set and --scene) with default and range");
+Command add_fields(CLI::App& app) {
+  auto* s = app.add_subcommand("fields", "list every scene key (for --set and --scene) with default and range");
+  return {s,
+          [](const Connection&) {
+            std::cout << "Scene keys (use with --set KEY=VALUE or in a --scene file):\n" << scene_fields_help();
+            return kExitOk;
+          },
+          false};
+}
 
-  // Set after the subcommands exist: CLI11 copies a parent's footer into new subcommands.
+// Set after the subcommands exist: CLI11 copies a parent's footer into new subcommands.
+void add_footers(CLI::App& app) {
   app.footer(kMainFooter);
   for (CLI::App* sub : app.get_subcommands({})) {
     sub->fallthrough();
@@ -254,72 +315,47 @@ int main(int argc, char** argv) {
                 "Global options --server, --token, --tls, --ca-cert, --timeout go before or after the\n"
                 "command (see granlab --help for them, the config file and the exit codes).");
   }
+}
 
-  // CLI11 reports a mistyped command as "A subcommand is required"; name it instead.
-  {
-    std::string first;
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      if (a == "--server" || a == "--token" || a == "--ca-cert" || a == "--timeout") {
-        ++i;
-        continue;
-      }
-      if (!a.empty() && a[0] == '-') continue;
-      first = a;
-      break;
+// CLI11 reports a mistyped command as "A subcommand is required"; name it
+// instead. Returns an exit code when main should stop here.
+std::optional<int> check_command_name(CLI::App& app, int argc, char** argv) {
+  std::string first;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--server" || a == "--token" || a == "--ca-cert" || a == "--timeout") {
+      ++i;
+      continue;
     }
-    if (argc == 1) {
-      std::cout << app.help();
-      return kExitUsage;
-    }
-    bool known = first.empty();
-    std::string names;
-    for (CLI::App* sub : app.get_subcommands({})) {
-      known |= sub->get_name() == first;
-      names += (names.empty() ? "" : ", ") + sub->get_name();
-    }
-    if (!known) {
-      std::cerr << "granlab: unknown command '" << first << "' (commands: " << names
-                << "; see granlab --help)\n";
-      return kExitUsage;
-    }
+    if (!a.empty() && a[0] == '-') continue;
+    first = a;
+    break;
   }
-
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? kExitOk : kExitUsage;
+  if (argc == 1) {
+    std::cout << app.help();
+    return kExitUsage;
   }
+  bool known = first.empty();
+  std::string names;
+  for (CLI::App* sub : app.get_subcommands({})) {
+    known |= sub->get_name() == first;
+    names += (names.empty() ? "" : ", ") + sub->get_name();
+  }
+  if (!known) {
+    std::cerr << "granlab: unknown command '" << first << "' (commands: " << names << "; see granlab --help)\n";
+    return kExitUsage;
+  }
+  return std::nullopt;
+}
 
+// The parsed command, run; its exceptions become exit codes.
+int run_parsed(const std::vector<Command>& commands, const ConnectionFlags& flags) {
   try {
-    if (s_fields->parsed()) {
-      std::cout << "Scene keys (use with --set KEY=VALUE or in a --scene file):\n" << scene_fields_help();
-      return kExitOk;
+    for (const Command& cmd : commands) {
+      if (!cmd.app->parsed()) continue;
+      if (!cmd.needs_server) return cmd.run(Connection{});
+      return cmd.run(resolve_connection(flags, real_env, default_config_path(real_env)));
     }
-    const Connection conn = resolve_connection(flags, real_env, default_config_path(real_env));
-    if (s_submit->parsed()) {
-      if (o_mu->count()) submit.mu = mu;
-      if (o_delta->count()) submit.delta = delta;
-      if (o_beta->count()) submit.angularity = beta;
-      if (o_rot->count()) submit.rotation = rotation;
-      if (o_cycles->count()) submit.cycles = cycles;
-      if (o_seeds->count()) submit.seeds = seeds;
-      if (o_first->count()) submit.first_seed = first_seed;
-      return run_submit(conn, submit);
-    }
-    if (s_list->parsed()) return run_list(conn, list);
-    if (s_show->parsed()) {
-      if (show_b.empty()) show.id = show_a;
-      else show.kind = show_a, show.id = show_b;
-      return run_show(conn, show);
-    }
-    if (s_cancel->parsed()) return run_cancel(conn, cancel);
-    if (s_watch->parsed()) return run_watch(conn, watch);
-    if (s_table->parsed()) return run_table(conn, table);
-    if (s_export->parsed()) return run_export(conn, exp);
-    if (s_plot->parsed()) return run_plot(conn, plot);
-    if (s_acc->parsed()) return run_study_accuracy(conn, study);
   } catch (const UsageError& e) {
     std::cerr << "granlab: " << e.what() << "\n";
     return kExitUsage;
@@ -331,4 +367,30 @@ int main(int argc, char** argv) {
     return kExitServerError;
   }
   return kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"granlab: submit parameter sweeps of 2D granular packings to a granlab server,\n"
+               "follow them, and fetch Mohr-friction and bulk-modulus tables.",
+               "granlab"};
+  app.get_formatter()->column_width(36);
+  app.require_subcommand(1);
+  app.set_version_flag("--version", client_version());
+  ConnectionFlags flags;
+  add_global_flags(app, flags);
+  const std::vector<Command> commands = {add_submit(app), add_list(app),  add_show(app),
+                                         add_cancel(app), add_watch(app), add_table(app),
+                                         add_export(app), add_plot(app),  add_study(app),
+                                         add_fields(app)};
+  add_footers(app);
+  if (const auto rc = check_command_name(app, argc, argv)) return *rc;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitUsage;
+  }
+  return run_parsed(commands, flags);
 }
