@@ -171,7 +171,7 @@ void print_job(const pb::Job& j) {
                   clean(j.sigma_yy_mpa()));
     prog << buf;
   }
-  if (v.state == JobState::kRunning) prog << ", ETA " << format_duration(j.eta_s());
+  if (v.state == JobState::kRunning) prog << ", " << eta_text(j.eta_s());
   std::cout << "  progress     " << prog.str() << "\n";
   std::cout << "  wall time    " << (j.wall_s() > 0 ? format_duration(j.wall_s()) : "-") << "\n";
   std::cout << "  attempts     " << j.attempts() << "\n";

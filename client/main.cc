@@ -85,10 +85,15 @@ Examples:
   granlab study accuracy --local --set width_rmax=8 --set height_rmax=28 --set piston_rmax=4 \
       --axis dt_safety=0.1 --seeds 2 --boxes none --out tiny   # a tiny study)";
 
-constexpr const char* kShowSummary = "show one sweep (with its jobs) or one job";
+constexpr const char* kShowSummary = "show one sweep with its jobs (show sweep ID) or one job (show job ID)";
 
-constexpr const char* kShowFooter =
-    "Usage: granlab show sweep ID | granlab show job ID | granlab show ID (a sweep, else a job)";
+constexpr const char* kShowFooter = R"(Usage:
+  granlab show sweep ID    the sweep: owner, job counts, its axes, one line per job
+  granlab show job ID      one job: parameters, progress, wall time, worker, scene
+  granlab show ID          the sweep ID if there is one, else the job ID
+Sweeps and jobs are numbered apart, so an ID can name both a sweep and a job: give
+'sweep' or 'job' to say which. Without it granlab shows the sweep and says when there
+is also a job of that number.)";
 
 void add_format(CLI::App* sub, std::string& target, const char* what) {
   sub->add_option("--format", target, what)->type_name("FMT");

@@ -98,6 +98,8 @@ std::string format_duration(double s) {
   return buf;
 }
 
+std::string eta_text(double seconds) { return seconds < 0 ? "estimating" : "ETA " + format_duration(seconds); }
+
 double job_fraction(const JobView& j) {
   switch (j.state) {
     case JobState::kDone: return 1.0;
@@ -120,22 +122,26 @@ double sweep_fraction(const SweepView& s, const std::vector<JobView>& jobs) {
 
 double sweep_eta(const SweepView& s, const std::vector<JobView>& jobs) {
   if (s.finished()) return 0.0;
-  double running_eta = 0.0, done_wall = 0.0;
+  double longest = 0.0, running_left = 0.0, done_wall = 0.0;
   int running = 0, done = 0;
   for (const JobView& j : jobs) {
     if (j.state == JobState::kRunning) {
       ++running;
       if (j.eta_s < 0) return -1.0;
-      running_eta = std::max(running_eta, j.eta_s);
+      longest = std::max(longest, j.eta_s);
+      running_left += j.eta_s;
     } else if (j.state == JobState::kDone && j.wall_s > 0) {
       ++done;
       done_wall += j.wall_s;
     }
   }
-  if (s.queued == 0) return running > 0 ? running_eta : -1.0;
+  if (s.queued == 0) return running > 0 ? longest : -1.0;
   if (done == 0) return -1.0;
-  const double slots = std::max(running, 1);
-  return running_eta + s.queued * (done_wall / done) / slots;
+  // The work left (the running jobs' own estimates, and each queued job at
+  // the mean duration of the finished ones) shared by the workers, but never
+  // sooner than the longest running job ends.
+  const double workers = std::max(running, 1);
+  return std::max(longest, (running_left + s.queued * (done_wall / done)) / workers);
 }
 
 std::string render_job_line(const JobView& j, int bar_width, int params_width) {
@@ -160,7 +166,7 @@ std::string render_job_line(const JobView& j, int bar_width, int params_width) {
     line += mid;
   }
   std::string tail;
-  if (j.state == JobState::kRunning) tail = "ETA " + format_duration(j.eta_s);
+  if (j.state == JobState::kRunning) tail = eta_text(j.eta_s);
   else if (j.state == JobState::kDone) tail = "took " + format_duration(j.wall_s);
   if (!tail.empty()) line += "  " + tail;
   if (j.state == JobState::kFailed && !j.error.empty()) {
@@ -184,7 +190,7 @@ std::string render_sweep_line(const SweepView& s, const std::vector<JobView>& jo
   if (s.failed) line += ", " + std::to_string(s.failed) + " failed";
   if (s.cancelled) line += ", " + std::to_string(s.cancelled) + " cancelled";
   if (s.finished()) line += "  finished";
-  else line += "  ETA " + format_duration(sweep_eta(s, jobs));
+  else line += "  " + eta_text(sweep_eta(s, jobs));
   return line;
 }
 

@@ -49,9 +49,14 @@ std::string format_duration(double seconds);
 double job_fraction(const JobView& j);
 // Sweep fraction: finished jobs plus the running jobs' fractions, over all jobs.
 double sweep_fraction(const SweepView& s, const std::vector<JobView>& jobs);
-// Seconds until the sweep ends, or < 0 when it cannot be estimated: the
-// longest running job's ETA plus the queued jobs at the mean duration of the
-// finished ones, spread over as many slots as jobs now run.
+// "ETA 3m05s", or "estimating" while there is no figure (seconds < 0).
+std::string eta_text(double seconds);
+
+// Seconds until the sweep ends, or < 0 when it cannot be estimated yet: the
+// work left (each running job's own ETA, plus each queued job at the mean
+// duration of the finished ones) divided by the workers (the jobs now
+// running), and at least the longest running job's ETA. Unknown while a
+// running job has no ETA, or while jobs are queued and none has finished.
 double sweep_eta(const SweepView& s, const std::vector<JobView>& jobs);
 
 // `params_width` pads the parameters (shown after the state) so columns align.

@@ -414,6 +414,52 @@ TEST(Progress, FractionsAndEta) {
   EXPECT_LT(sweep_eta(fresh, {running, queued, queued}), 0);  // no finished job to time the queue by
 }
 
+// The sweep ETA on a case computed by hand: 2 workers busy with jobs that
+// say 60 s and 20 s are left, 1 job done in 100 s, 3 queued. Work left:
+// 60 + 20 + 3 x 100 = 380 s over 2 workers = 190 s (the old "longest running
+// plus the queue over the slots" said 60 + 3 x 100 / 2 = 210 s).
+TEST(Progress, SweepEtaHandComputed) {
+  auto job = [](JobState state, double eta_s, double wall_s) {
+    JobView v;
+    v.state = state;
+    v.eta_s = eta_s;
+    v.wall_s = wall_s;
+    return v;
+  };
+  const JobView done = job(JobState::kDone, 0, 100), queued = job(JobState::kQueued, -1, 0);
+  SweepView s;
+  s.jobs = 6, s.running = 2, s.done = 1, s.queued = 3;
+  EXPECT_DOUBLE_EQ(sweep_eta(s, {job(JobState::kRunning, 60, 5), job(JobState::kRunning, 20, 5), done, queued,
+                                 queued, queued}),
+                   190);
+  // Never sooner than the longest running job: 500 + 10 + 1 x 100 = 610 s
+  // over 2 workers is 305 s, but the 500 s job still runs.
+  const JobView a = job(JobState::kRunning, 500, 5), b = job(JobState::kRunning, 10, 5);
+  s.jobs = 4, s.queued = 1;
+  EXPECT_DOUBLE_EQ(sweep_eta(s, {a, b, done, queued}), 500);
+  // Nothing queued: the longest running job.
+  s.jobs = 3, s.queued = 0;
+  EXPECT_DOUBLE_EQ(sweep_eta(s, {a, b, done}), 500);
+}
+
+TEST(Progress, EstimatingBeforeAFigure) {
+  SweepView s;
+  s.id = 1;
+  s.jobs = 6;
+  s.queued = 6;
+  const std::string first = render_sweep_line(s, {}, 20);
+  EXPECT_TRUE(contains(first, "estimating")) << first;
+  EXPECT_FALSE(contains(first, "ETA ?")) << first;
+  // A running job on its first state: no ETA yet.
+  JobView j;
+  j.id = 1, j.state = JobState::kRunning, j.cycle = 1, j.cycles_planned = 1, j.states_done = 1;
+  const std::string line = render_job_line(j, 10);
+  EXPECT_TRUE(contains(line, "estimating")) << line;
+  EXPECT_FALSE(contains(line, "ETA ?")) << line;
+  EXPECT_EQ(eta_text(-1), "estimating");
+  EXPECT_EQ(eta_text(185), "ETA 3m05s");
+}
+
 TEST(Progress, LinesAndFrame) {
   EXPECT_EQ(job_params_label(R"({"mu":0.1,"polydispersity":0.5,"angularity":0,"rotation":false,"seed":2})"),
             "mu=0.1 delta=0.5 beta=0 rot=off seed=2");
