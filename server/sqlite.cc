@@ -2,26 +2,17 @@
 
 namespace granlab::server {
 
-namespace {
-bool has_prefix(const Status& s, std::string_view p) {
-  return s.code() == StatusCode::kIoError && s.message().compare(0, p.size(), p) == 0;
-}
-}  // namespace
-
-bool is_store_busy(const Status& s) { return has_prefix(s, kStoreBusy); }
-bool is_store_full(const Status& s) { return has_prefix(s, kStoreFull); }
-
 Status sqlite_error(int rc, const std::string& what) {
   switch (rc & 0xff) {
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
-      return Status::Io(std::string(kStoreBusy) +
-                        "the database is locked by another connection or process beyond the busy timeout; "
-                        "nothing was stored, retry later (" + what + ")");
+      return Status::Unavailable(
+          "store busy: the database is locked by another connection or process beyond the busy timeout; "
+          "nothing was stored, retry later (" + what + ")");
     case SQLITE_FULL:
-      return Status::Io(std::string(kStoreFull) +
-                        "the database or its disk is full; nothing was stored, retry after space is freed (" + what +
-                        ")");
+      return Status::ResourceExhausted(
+          "store full: the database or its disk is full; nothing was stored, retry after space is freed (" + what +
+          ")");
     default:
       return Status::Internal("sqlite: " + what);
   }

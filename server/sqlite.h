@@ -15,34 +15,18 @@
 
 #include "core/status.h"
 
-// Early-return helpers for Status / Result plumbing in the store.
-#define GL_TRY(expr)                                \
-  do {                                              \
-    ::granlab::Status gl_try_st_ = (expr);          \
-    if (!gl_try_st_.ok()) return gl_try_st_;        \
-  } while (0)
-#define GL_CONCAT_INNER(a, b) a##b
-#define GL_CONCAT(a, b) GL_CONCAT_INNER(a, b)
-#define GL_ASSIGN_IMPL(tmp, lhs, expr)     \
-  auto tmp = (expr);                       \
-  if (!tmp.ok()) return tmp.status();      \
-  lhs = std::move(tmp).value()
-#define GL_ASSIGN(lhs, expr) GL_ASSIGN_IMPL(GL_CONCAT(gl_res_, __LINE__), lhs, expr)
-
 namespace granlab::server {
 
 class Db;
 
 // Store faults that are not the request's fault and pass: the database held
-// locked by another process beyond busy_timeout (SQLITE_BUSY/LOCKED), or the
-// disk (or SQLite's page limit) full (SQLITE_FULL). They are Status::Io with
-// one of these message prefixes, which the RPC edge maps to UNAVAILABLE and
-// RESOURCE_EXHAUSTED (both retried by workers with backoff); every other
-// SQLite error stays Internal.
-inline constexpr std::string_view kStoreBusy = "store busy: ";
-inline constexpr std::string_view kStoreFull = "store full: ";
-bool is_store_busy(const Status& s);
-bool is_store_full(const Status& s);
+// locked by another process beyond busy_timeout (SQLITE_BUSY/LOCKED) is
+// StatusCode::kUnavailable ("store busy: ..."), the disk (or SQLite's page
+// limit) full (SQLITE_FULL) kResourceExhausted ("store full: ..."). The RPC
+// edge maps them to UNAVAILABLE and RESOURCE_EXHAUSTED (both retried by
+// workers with backoff); every other SQLite error stays Internal.
+inline bool is_store_busy(const Status& s) { return s.code() == StatusCode::kUnavailable; }
+inline bool is_store_full(const Status& s) { return s.code() == StatusCode::kResourceExhausted; }
 // The Status for a failed SQLite call: `rc` its result code, `what` the context.
 Status sqlite_error(int rc, const std::string& what);
 

@@ -10,6 +10,8 @@ std::string Status::ToString() const {
     case StatusCode::kNumericalFailure: return "numerical failure: " + message_;
     case StatusCode::kInternal: return "internal: " + message_;
     case StatusCode::kIoError: return "I/O error: " + message_;
+    case StatusCode::kUnavailable: return "unavailable: " + message_;
+    case StatusCode::kResourceExhausted: return "resource exhausted: " + message_;
   }
   return message_;
 }

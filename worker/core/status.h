@@ -17,6 +17,8 @@ enum class StatusCode {
   kNumericalFailure = 3,  // a guard fired and could not be recovered
   kInternal = 4,
   kIoError = 5,
+  kUnavailable = 6,        // passing: e.g. the store locked beyond its busy timeout; retry later
+  kResourceExhausted = 7,  // passing: e.g. the store's disk full; retry after space is freed
 };
 
 class [[nodiscard]] Status {
@@ -28,6 +30,8 @@ class [[nodiscard]] Status {
   static Status Numerical(std::string m) { return {StatusCode::kNumericalFailure, std::move(m)}; }
   static Status Internal(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
   static Status Io(std::string m) { return {StatusCode::kIoError, std::move(m)}; }
+  static Status Unavailable(std::string m) { return {StatusCode::kUnavailable, std::move(m)}; }
+  static Status ResourceExhausted(std::string m) { return {StatusCode::kResourceExhausted, std::move(m)}; }
 
   bool ok() const { return code_ == StatusCode::kOk; }
   StatusCode code() const { return code_; }
@@ -64,3 +68,20 @@ class [[nodiscard]] Result {
 };
 
 }  // namespace granlab
+
+// Early return for Status / Result plumbing: GL_TRY(expr) returns expr's
+// Status unless it is OK; GL_ASSIGN(lhs, expr) returns expr's Status unless
+// the Result holds a value, which it moves into lhs (a declaration or an
+// lvalue).
+#define GL_TRY(expr)                         \
+  do {                                       \
+    ::granlab::Status gl_try_st_ = (expr);   \
+    if (!gl_try_st_.ok()) return gl_try_st_; \
+  } while (0)
+#define GL_CONCAT_INNER(a, b) a##b
+#define GL_CONCAT(a, b) GL_CONCAT_INNER(a, b)
+#define GL_ASSIGN_IMPL(tmp, lhs, expr) \
+  auto tmp = (expr);                   \
+  if (!tmp.ok()) return tmp.status();  \
+  lhs = std::move(tmp).value()
+#define GL_ASSIGN(lhs, expr) GL_ASSIGN_IMPL(GL_CONCAT(gl_res_, __LINE__), lhs, expr)
