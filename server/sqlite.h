@@ -51,6 +51,13 @@ class Stmt {
   Stmt& bind(int i, const std::string& text) { return bind(i, std::string_view(text)); }
   Stmt& bind_blob(int i, std::string_view bytes);
   Stmt& bind_null(int i);
+  // Binds the values to parameters 1, 2, ... in order.
+  template <class... V>
+  Stmt& bind_all(const V&... v) {
+    int i = 0;
+    (bind(++i, v), ...);
+    return *this;
+  }
 
   // One step: true when a row is available, false when done.
   Result<bool> step();

@@ -20,6 +20,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -228,13 +229,18 @@ class Store {
   Result<std::unique_ptr<Db>> acquire_reader();
   void release_reader(std::unique_ptr<Db> db);
   std::int64_t next_seq() { return ++seq_; }
-  Status check_lease(std::int64_t job_id, std::int64_t lease_id, JobState& status);
+  // The job's state if `lease_id` is its current lease, else FailedPrecondition.
+  Result<JobState> check_lease(std::int64_t job_id, std::int64_t lease_id);
   // The start of every report, inside the caller's write transaction: the
   // lease must be the job's; a re-sent row (`stored_sql` finds job_id, key)
   // is a duplicate (true: acknowledge, change nothing); a job that stopped
   // running takes no more rows.
   Result<bool> already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
                                 std::int64_t key);
+  // A report in its own write transaction: `already_reported`, then, unless
+  // the row is stored already, `write` on the writer connection.
+  Status report_row(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql, std::int64_t key,
+                    const std::function<Status(Db&)>& write);
   Status rewind_to_checkpoint(std::int64_t job_id);
   // A running job queued again from its checkpoint without counting an
   // attempt (a clean stop), inside the caller's write transaction.

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <ctime>
 #include <memory>
 #include <string>
@@ -32,6 +33,12 @@ class Store::ReaderLease {
   std::unique_ptr<Db> db_;
   Status status_;
 };
+
+// FailedPrecondition "job N is STATE; WHY": the answer of a call that needs
+// a running job (heartbeat, report, checkpoint, complete, fail, release).
+inline Status job_not_running(std::int64_t job_id, JobState status, const std::string& why) {
+  return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) + "; " + why);
+}
 
 inline std::string iso_time(double unix_s) {
   const auto t = static_cast<std::time_t>(unix_s);

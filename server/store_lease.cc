@@ -93,14 +93,7 @@ Result<LeaseGrant> Store::lease(const std::string& worker_host, const std::strin
                            "UPDATE jobs SET status = 'running', lease_id = ?, lease_expires = ?, worker_host = ?, "
                            "worker_id = ?, leased_by = ?, started_at = COALESCE(started_at, ?), changed_seq = ? "
                            "WHERE id = ?"));
-    GL_TRY(st.bind(1, lease_id)
-               .bind(2, now + lease_seconds)
-               .bind(3, worker_host)
-               .bind(4, worker_id)
-               .bind(5, leased_by)
-               .bind(6, now)
-               .bind(7, next_seq())
-               .bind(8, g.job_id)
+    GL_TRY(st.bind_all(lease_id, now + lease_seconds, worker_host, worker_id, leased_by, now, next_seq(), g.job_id)
                .run());
   }
   {
@@ -117,24 +110,20 @@ Result<LeaseGrant> Store::lease(const std::string& worker_host, const std::strin
   return g;
 }
 
-Status Store::check_lease(std::int64_t job_id, std::int64_t lease_id, JobState& status) {
+Result<JobState> Store::check_lease(std::int64_t job_id, std::int64_t lease_id) {
   GL_ASSIGN(Stmt st, writer_->prepare("SELECT status, lease_id FROM jobs WHERE id = ?"));
   GL_ASSIGN(bool row, st.bind(1, job_id).step());
   if (!row) return Status::FailedPrecondition("job " + std::to_string(job_id) + " does not exist");
   const std::string s = st.text(0);
-  status = parse_job_state(s).value_or(JobState::kQueued);
   if (st.is_null(1) || st.i64(1) != lease_id) return lease_error(job_id, lease_id, s);
-  return Status::Ok();
+  return parse_job_state(s).value_or(JobState::kQueued);
 }
 
 Result<bool> Store::heartbeat(std::int64_t job_id, std::int64_t lease_id, int lease_seconds, double now) {
   std::lock_guard<std::mutex> lk(write_mu_);
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
   if (status == JobState::kCancelled) return true;
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; there is nothing to heartbeat");
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "there is nothing to heartbeat");
   GL_ASSIGN(Stmt st, writer_->prepare("UPDATE jobs SET lease_expires = ? WHERE id = ?"));
   GL_TRY(st.bind(1, now + lease_seconds).bind(2, job_id).run());
   return false;
@@ -170,7 +159,7 @@ Result<ExpiryResult> Store::expire_leases(double now, int max_attempts) {
       GL_ASSIGN(Stmt st, db.prepare(
                              "UPDATE jobs SET status = 'failed', attempts = ?, error = ?, lease_id = NULL, "
                              "lease_expires = NULL, finished_at = ?, changed_seq = ? WHERE id = ?"));
-      GL_TRY(st.bind(1, attempts).bind(2, why).bind(3, now).bind(4, next_seq()).bind(5, e.id).run());
+      GL_TRY(st.bind_all(attempts, why, now, next_seq(), e.id).run());
       ++res.failed;
     } else {
       GL_TRY(rewind_to_checkpoint(e.id));
@@ -215,13 +204,9 @@ Status Store::requeue_clean(std::int64_t job_id) {
 
 Status Store::release(std::int64_t job_id, std::int64_t lease_id) {
   std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
-  GL_ASSIGN(auto txn, Txn::begin(db));
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; there is nothing to release");
+  GL_ASSIGN(auto txn, Txn::begin(*writer_));
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "there is nothing to release");
   GL_TRY(requeue_clean(job_id));
   return txn->commit();
 }

@@ -1,5 +1,6 @@
 // What a leased worker sends: state, cycle and snapshot rows, checkpoints,
 // and the job's end (complete or fail). Every call checks the lease first.
+#include <functional>
 #include <mutex>
 
 #include "server/sqlite.h"
@@ -9,152 +10,116 @@
 namespace granlab::server {
 
 namespace {
-// A retried report of a stored row is acknowledged (above each call); a new
-// row for a job that is no longer running is refused.
-Status no_more_reports(std::int64_t job_id, JobState status) {
-  return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                    "; it takes no more reports");
-}
+
+// Finds a re-sent row by (job_id, key).
+constexpr const char* kStateStored = "SELECT 1 FROM states WHERE job_id = ? AND idx = ?";
+constexpr const char* kCycleStored = "SELECT 1 FROM cycles WHERE job_id = ? AND cycle = ?";
+constexpr const char* kSnapshotStored = "SELECT 1 FROM snapshots WHERE job_id = ? AND idx = ?";
+
+constexpr const char* kInsertState =
+    "INSERT INTO states(job_id, idx, cycle, phase, eps_yy, sigma_yy_mpa, sigma_xx_mpa, "
+    "sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, "
+    "mean_overlap, max_overlap, steps, converged, wall_s, json, seq) "
+    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
+constexpr const char* kInsertCycle =
+    "INSERT INTO cycles(job_id, cycle, mu_m, cohesion_mpa, mu_m_c0, k_final_mpa, k0_mpa, "
+    "a_mpa, alpha, coordination, porosity, entropy, complete, stationary, json, seq) "
+    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
+
 }  // namespace
 
 Result<bool> Store::already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
                                      std::int64_t key) {
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
   GL_ASSIGN(Stmt st, writer_->prepare(stored_sql));
   GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, key).step());
   if (dup) return true;
-  if (status != JobState::kRunning) return no_more_reports(job_id, status);
+  // A retried report of a stored row is acknowledged (above); a new row for
+  // a job that is no longer running is refused.
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "it takes no more reports");
   return false;
+}
+
+Status Store::report_row(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql, std::int64_t key,
+                         const std::function<Status(Db&)>& write) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  GL_ASSIGN(auto txn, Txn::begin(*writer_));
+  GL_ASSIGN(bool dup, already_reported(job_id, lease_id, stored_sql, key));
+  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
+  GL_TRY(write(*writer_));
+  return txn->commit();
 }
 
 Status Store::report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c,
                            const std::string& json) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
-  GL_ASSIGN(auto txn, Txn::begin(db));
-  GL_ASSIGN(bool dup,
-            already_reported(job_id, lease_id, "SELECT 1 FROM states WHERE job_id = ? AND idx = ?", c.idx));
-  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
-  const std::int64_t seq = next_seq();
-  {
-    GL_ASSIGN(Stmt st, db.prepare(
-                           "INSERT INTO states(job_id, idx, cycle, phase, eps_yy, sigma_yy_mpa, sigma_xx_mpa, "
-                           "sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, "
-                           "mean_overlap, max_overlap, steps, converged, wall_s, json, seq) "
-                           "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"));
-    GL_TRY(st.bind(1, job_id)
-               .bind(2, c.idx)
-               .bind(3, c.cycle)
-               .bind(4, c.phase)
-               .bind(5, c.eps_yy)
-               .bind(6, c.sigma_yy_mpa)
-               .bind(7, c.sigma_xx_mpa)
-               .bind(8, c.sigma_xx_lw_mpa)
-               .bind(9, c.coordination)
-               .bind(10, c.coordination_no_rattlers)
-               .bind(11, c.porosity)
-               .bind(12, c.entropy)
-               .bind(13, c.mean_overlap)
-               .bind(14, c.max_overlap)
-               .bind(15, c.steps)
-               .bind(16, c.converged)
-               .bind(17, c.wall_s)
-               .bind(18, json)
-               .bind(19, seq)
-               .run());
-  }
-  {
-    GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
-    GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "angle").bind(4, c.angle_counts_json).run());
-  }
-  {
-    GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
-    GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "overlap").bind(4, c.overlap_counts_json).run());
-  }
-  {
-    // SET expressions all see the old row, so every CASE compares with the
-    // previous last_idx.
-    GL_ASSIGN(Stmt st, db.prepare(
-                           "UPDATE jobs SET states_done = states_done + 1, state_wall_s = state_wall_s + ?2,"
-                           " last_cycle = CASE WHEN ?3 > last_idx THEN ?4 ELSE last_cycle END,"
-                           " last_eps_yy = CASE WHEN ?3 > last_idx THEN ?5 ELSE last_eps_yy END,"
-                           " last_sigma_yy_mpa = CASE WHEN ?3 > last_idx THEN ?6 ELSE last_sigma_yy_mpa END,"
-                           " last_idx = MAX(last_idx, ?3), changed_seq = ?7 WHERE id = ?1"));
-    GL_TRY(st.bind(1, job_id)
-               .bind(2, c.wall_s)
-               .bind(3, c.idx)
-               .bind(4, c.cycle)
-               .bind(5, c.eps_yy)
-               .bind(6, c.sigma_yy_mpa)
-               .bind(7, seq)
-               .run());
-  }
-  return txn->commit();
+  return report_row(job_id, lease_id, kStateStored, c.idx, [&](Db& db) -> Status {
+    const std::int64_t seq = next_seq();
+    {
+      GL_ASSIGN(Stmt st, db.prepare(kInsertState));
+      GL_TRY(st.bind_all(job_id, c.idx, c.cycle, c.phase, c.eps_yy, c.sigma_yy_mpa, c.sigma_xx_mpa, c.sigma_xx_lw_mpa,
+                         c.coordination, c.coordination_no_rattlers, c.porosity, c.entropy, c.mean_overlap,
+                         c.max_overlap, c.steps, c.converged, c.wall_s, json, seq).run());
+    }
+    {
+      GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
+      GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "angle").bind(4, c.angle_counts_json).run());
+    }
+    {
+      GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
+      GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "overlap").bind(4, c.overlap_counts_json).run());
+    }
+    {
+      // SET expressions all see the old row, so every CASE compares with the
+      // previous last_idx.
+      GL_ASSIGN(Stmt st, db.prepare(
+                             "UPDATE jobs SET states_done = states_done + 1, state_wall_s = state_wall_s + ?2,"
+                             " last_cycle = CASE WHEN ?3 > last_idx THEN ?4 ELSE last_cycle END,"
+                             " last_eps_yy = CASE WHEN ?3 > last_idx THEN ?5 ELSE last_eps_yy END,"
+                             " last_sigma_yy_mpa = CASE WHEN ?3 > last_idx THEN ?6 ELSE last_sigma_yy_mpa END,"
+                             " last_idx = MAX(last_idx, ?3), changed_seq = ?7 WHERE id = ?1"));
+      GL_TRY(st.bind_all(job_id, c.wall_s, c.idx, c.cycle, c.eps_yy, c.sigma_yy_mpa, seq).run());
+    }
+    return Status::Ok();
+  });
 }
 
 Status Store::report_cycle(std::int64_t job_id, std::int64_t lease_id, const CycleColumns& c,
                            const std::string& json) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
-  GL_ASSIGN(auto txn, Txn::begin(db));
-  GL_ASSIGN(bool dup,
-            already_reported(job_id, lease_id, "SELECT 1 FROM cycles WHERE job_id = ? AND cycle = ?", c.cycle));
-  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
-  const std::int64_t seq = next_seq();
-  {
-    GL_ASSIGN(Stmt st, db.prepare(
-                           "INSERT INTO cycles(job_id, cycle, mu_m, cohesion_mpa, mu_m_c0, k_final_mpa, k0_mpa, "
-                           "a_mpa, alpha, coordination, porosity, entropy, complete, stationary, json, seq) "
-                           "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"));
-    GL_TRY(st.bind(1, job_id)
-               .bind(2, c.cycle)
-               .bind(3, c.mu_m)
-               .bind(4, c.cohesion_mpa)
-               .bind(5, c.mu_m_c0)
-               .bind(6, c.k_final_mpa)
-               .bind(7, c.k0_mpa)
-               .bind(8, c.a_mpa)
-               .bind(9, c.alpha)
-               .bind(10, c.coordination)
-               .bind(11, c.porosity)
-               .bind(12, c.entropy)
-               .bind(13, c.complete)
-               .bind(14, c.stationary)
-               .bind(15, json)
-               .bind(16, seq)
-               .run());
-  }
-  {
-    GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET changed_seq = ? WHERE id = ?"));
-    GL_TRY(st.bind(1, seq).bind(2, job_id).run());
-  }
-  return txn->commit();
+  return report_row(job_id, lease_id, kCycleStored, c.cycle, [&](Db& db) -> Status {
+    const std::int64_t seq = next_seq();
+    {
+      GL_ASSIGN(Stmt st, db.prepare(kInsertCycle));
+      GL_TRY(st.bind_all(job_id, c.cycle, c.mu_m, c.cohesion_mpa, c.mu_m_c0, c.k_final_mpa, c.k0_mpa, c.a_mpa, c.alpha,
+                         c.coordination, c.porosity, c.entropy, c.complete, c.stationary, json, seq).run());
+    }
+    {
+      GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET changed_seq = ? WHERE id = ?"));
+      GL_TRY(st.bind(1, seq).bind(2, job_id).run());
+    }
+    return Status::Ok();
+  });
 }
 
 Status Store::report_snapshot(std::int64_t job_id, std::int64_t lease_id, const SnapshotColumns& c,
                               const std::string& json) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
-  GL_ASSIGN(auto txn, Txn::begin(db));
-  GL_ASSIGN(bool dup,
-            already_reported(job_id, lease_id, "SELECT 1 FROM snapshots WHERE job_id = ? AND idx = ?", c.idx));
-  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
-  {
-    GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
-    GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());
-    if (!have)
-      return Status::FailedPrecondition("snapshot of state " + std::to_string(c.idx) +
-                                        ": that state is not stored; report it first");
-    if (st.i64(0) != c.cycle)
-      return Status::InvalidArgument("json: key 'cycle' = " + std::to_string(c.cycle) + " but state " +
-                                     std::to_string(c.idx) + " is in cycle " + std::to_string(st.i64(0)));
-  }
-  {
-    GL_ASSIGN(Stmt st, db.prepare("INSERT INTO snapshots(job_id, idx, cycle, label, json, seq) VALUES (?, ?, ?, ?, ?, ?)"));
-    GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, c.cycle).bind(4, c.label).bind(5, json).bind(6, next_seq()).run());
-  }
-  return txn->commit();
+  return report_row(job_id, lease_id, kSnapshotStored, c.idx, [&](Db& db) -> Status {
+    {
+      GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
+      GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());
+      if (!have)
+        return Status::FailedPrecondition("snapshot of state " + std::to_string(c.idx) +
+                                          ": that state is not stored; report it first");
+      if (st.i64(0) != c.cycle)
+        return Status::InvalidArgument("json: key 'cycle' = " + std::to_string(c.cycle) + " but state " +
+                                       std::to_string(c.idx) + " is in cycle " + std::to_string(st.i64(0)));
+    }
+    {
+      GL_ASSIGN(Stmt st,
+                db.prepare("INSERT INTO snapshots(job_id, idx, cycle, label, json, seq) VALUES (?, ?, ?, ?, ?, ?)"));
+      GL_TRY(st.bind_all(job_id, c.idx, c.cycle, c.label, json, next_seq()).run());
+    }
+    return Status::Ok();
+  });
 }
 
 Status Store::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index,
@@ -162,11 +127,8 @@ Status Store::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; it takes no checkpoint");
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "it takes no checkpoint");
   {
     // A checkpoint promises that states 0..next_index-1 are stored: a resumed
     // run starts reporting at next_index. Refuse one that would leave a hole.
@@ -192,17 +154,13 @@ Status Store::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::
 Status Store::complete(std::int64_t job_id, std::int64_t lease_id, const JobColumns& c, const std::string& job_json,
                        const std::string& profile_json, double now) {
   std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
-  GL_ASSIGN(auto txn, Txn::begin(db));
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
+  GL_ASSIGN(auto txn, Txn::begin(*writer_));
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
   if (status == JobState::kDone) return Status::Ok();  // a retried Complete
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; it cannot complete");
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "it cannot complete");
   {
     // Nothing is lost: the job row counts its states; all must be stored.
-    GL_ASSIGN(Stmt st, db.prepare("SELECT COUNT(*) FROM states WHERE job_id = ?"));
+    GL_ASSIGN(Stmt st, writer_->prepare("SELECT COUNT(*) FROM states WHERE job_id = ?"));
     GL_ASSIGN(bool row, st.bind(1, job_id).step());
     const std::int64_t have = row ? st.i64(0) : 0;
     if (have != c.states)
@@ -211,7 +169,7 @@ Status Store::complete(std::int64_t job_id, std::int64_t lease_id, const JobColu
                                         " are stored; report every state before Complete");
   }
   {
-    GL_ASSIGN(Stmt st, db.prepare(
+    GL_ASSIGN(Stmt st, writer_->prepare(
                            "UPDATE jobs SET status = 'done', job_json = ?, profile_json = ?, limit_cycle = ?, "
                            "finished_at = ?, error = '', lease_expires = NULL, changed_seq = ? WHERE id = ?"));
     st.bind(1, job_json);
@@ -223,7 +181,7 @@ Status Store::complete(std::int64_t job_id, std::int64_t lease_id, const JobColu
   }
   {
     // A finished job is never resumed; its checkpoint would only take space.
-    GL_ASSIGN(Stmt st, db.prepare("DELETE FROM checkpoints WHERE job_id = ?"));
+    GL_ASSIGN(Stmt st, writer_->prepare("DELETE FROM checkpoints WHERE job_id = ?"));
     GL_TRY(st.bind(1, job_id).run());
   }
   return txn->commit();
@@ -231,15 +189,11 @@ Status Store::complete(std::int64_t job_id, std::int64_t lease_id, const JobColu
 
 Status Store::fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error, double now) {
   std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
-  GL_ASSIGN(auto txn, Txn::begin(db));
-  JobState status{};
-  GL_TRY(check_lease(job_id, lease_id, status));
+  GL_ASSIGN(auto txn, Txn::begin(*writer_));
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
   if (status == JobState::kFailed) return Status::Ok();  // a retried Fail
-  if (status != JobState::kRunning)
-    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) +
-                                      "; it cannot fail");
-  GL_ASSIGN(Stmt st, db.prepare(
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "it cannot fail");
+  GL_ASSIGN(Stmt st, writer_->prepare(
                          "UPDATE jobs SET status = 'failed', error = ?, finished_at = ?, lease_expires = NULL, "
                          "changed_seq = ? WHERE id = ?"));
   GL_TRY(st.bind(1, error).bind(2, now).bind(3, next_seq()).bind(4, job_id).run());

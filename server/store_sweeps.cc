@@ -85,20 +85,16 @@ constexpr const char* kSweepSelect =
     "LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id ";
 
 SweepRow read_sweep(const Stmt& st) {
-  SweepRow r;
-  r.id = st.i64(0);
-  r.name = st.text(1);
-  r.owner = st.text(2);
-  r.owner_id = st.i64(3);
-  r.spec_json = st.text(4);
-  r.code_version = st.text(5);
-  r.created_at = st.text(6);
-  r.jobs = static_cast<int>(st.i64(7));
-  r.queued = static_cast<int>(st.i64(8));
-  r.running = static_cast<int>(st.i64(9));
-  r.done = static_cast<int>(st.i64(10));
-  r.failed = static_cast<int>(st.i64(11));
-  r.cancelled = static_cast<int>(st.i64(12));
+  SweepRow r{.id = st.i64(0),
+             .name = st.text(1),
+             .owner = st.text(2),
+             .owner_id = st.i64(3),
+             .spec_json = st.text(4),
+             .code_version = st.text(5),
+             .created_at = st.text(6)};
+  // Columns 7..12: COUNT and the SUMs by state, in kSweepSelect's order.
+  int* counts[] = {&r.jobs, &r.queued, &r.running, &r.done, &r.failed, &r.cancelled};
+  for (int k = 0; k < 6; ++k) *counts[k] = static_cast<int>(st.i64(7 + k));
   return r;
 }
 
@@ -115,7 +111,7 @@ Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::strin
     GL_ASSIGN(Stmt st, db.prepare(
                            "INSERT INTO sweeps(name, owner_id, spec_json, code_version, created_at) "
                            "VALUES (?, ?, ?, ?, ?)"));
-    GL_TRY(st.bind(1, name).bind(2, owner_id).bind(3, spec_json).bind(4, code_version).bind(5, iso_time(now)).run());
+    GL_TRY(st.bind_all(name, owner_id, spec_json, code_version, iso_time(now)).run());
     res.sweep_id = db.last_insert_rowid();
   }
   for (const NewJob& j : jobs) {
@@ -126,19 +122,8 @@ Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::strin
                              "angularity, rotation, cycles_planned, until_stationary, states_per_cycle, changed_seq) "
                              "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
                              "ON CONFLICT(scene_hash, code_version) DO NOTHING"));
-      GL_TRY(st.bind(1, j.scene_json)
-                 .bind(2, j.scene_hash)
-                 .bind(3, j.seed)
-                 .bind(4, code_version)
-                 .bind(5, j.mu)
-                 .bind(6, j.polydispersity)
-                 .bind(7, j.angularity)
-                 .bind(8, j.rotation)
-                 .bind(9, j.cycles_planned)
-                 .bind(10, j.until_stationary)
-                 .bind(11, j.states_per_cycle)
-                 .bind(12, next_seq())
-                 .run());
+      GL_TRY(st.bind_all(j.scene_json, j.scene_hash, j.seed, code_version, j.mu, j.polydispersity, j.angularity,
+                         j.rotation, j.cycles_planned, j.until_stationary, j.states_per_cycle, next_seq()).run());
     }
     if (db.changes() == 1) {
       job_id = db.last_insert_rowid();

@@ -1,20 +1,12 @@
 // Queries for tables, GetRows and tests.
-#include <charconv>
-
 #include "server/sqlite.h"
 #include "server/store.h"
 #include "server/store_internal.h"
+#include "server/tables.h"
 
 namespace granlab::server {
 
 namespace {
-
-// Shortest text that reads back as the same double.
-std::string fmt_double(double v) {
-  char buf[32];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
 
 std::string cell(const Stmt& st, int c) {
   switch (st.type(c)) {
@@ -41,23 +33,21 @@ Result<std::vector<JobSummary>> Store::job_summaries(std::int64_t sweep_id, std:
   for (;;) {
     GL_ASSIGN(bool row, st.step());
     if (!row) break;
-    JobSummary s;
-    s.job_id = st.i64(0);
-    s.status = parse_job_state(st.text(1)).value_or(JobState::kQueued);
-    s.mu = st.f64(2);
-    s.polydispersity = st.f64(3);
-    s.angularity = st.f64(4);
-    s.rotation = st.i64(5) != 0;
-    s.seed = st.i64(6);
-    s.mu_m = st.opt_f64(7);
-    s.cohesion_mpa = st.opt_f64(8);
-    s.k_final_mpa = st.opt_f64(9);
-    s.alpha = st.opt_f64(10);
-    s.coordination = st.opt_f64(11);
-    s.porosity = st.opt_f64(12);
-    s.entropy = st.opt_f64(13);
-    s.limit_cycle = st.opt_f64(14);
-    out.push_back(s);
+    out.push_back({.job_id = st.i64(0),
+                   .status = parse_job_state(st.text(1)).value_or(JobState::kQueued),
+                   .mu = st.f64(2),
+                   .polydispersity = st.f64(3),
+                   .angularity = st.f64(4),
+                   .rotation = st.i64(5) != 0,
+                   .seed = st.i64(6),
+                   .mu_m = st.opt_f64(7),
+                   .cohesion_mpa = st.opt_f64(8),
+                   .k_final_mpa = st.opt_f64(9),
+                   .alpha = st.opt_f64(10),
+                   .coordination = st.opt_f64(11),
+                   .porosity = st.opt_f64(12),
+                   .entropy = st.opt_f64(13),
+                   .limit_cycle = st.opt_f64(14)});
   }
   return out;
 }

@@ -6,13 +6,14 @@
 #include <tuple>
 
 namespace granlab::server {
-namespace {
 
-std::string fmt(double v) {
+std::string fmt_double(double v) {
   char buf[32];
   auto r = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, r.ptr);
 }
+
+namespace {
 
 struct Stat {
   double sum = 0, sum2 = 0;
@@ -23,11 +24,11 @@ struct Stat {
     sum2 += *v * *v;
     ++n;
   }
-  std::string mean() const { return n ? fmt(sum / n) : ""; }
+  std::string mean() const { return n ? fmt_double(sum / n) : ""; }
   std::string stddev() const {
     if (n < 2) return "";
     const double m = sum / n;
-    return fmt(std::sqrt(std::max(0.0, (sum2 - n * m * m) / (n - 1))));
+    return fmt_double(std::sqrt(std::max(0.0, (sum2 - n * m * m) / (n - 1))));
   }
 };
 
@@ -79,9 +80,9 @@ Result<TableData> summary(Store& store, bool mohr, std::int64_t sweep_id, std::i
     t.columns.push_back(std::string(qs[q].name) + "_std");
   }
   for (const auto& [k, p] : points) {
-    std::vector<std::string> r = {fmt(std::get<0>(k)), fmt(std::get<1>(k)), fmt(std::get<2>(k)),
-                                  std::get<3>(k) ? "true" : "false", std::to_string(p.done),
-                                  std::to_string(p.total)};
+    std::vector<std::string> r = {fmt_double(std::get<0>(k)),           fmt_double(std::get<1>(k)),
+                                  fmt_double(std::get<2>(k)),           std::get<3>(k) ? "true" : "false",
+                                  std::to_string(p.done), std::to_string(p.total)};
     for (int q = 0; q < kNq; ++q) {
       r.push_back(p.stats[q].mean());
       r.push_back(p.stats[q].stddev());

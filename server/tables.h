@@ -22,6 +22,9 @@ namespace granlab::server {
 // Names accepted by build_table, for error messages.
 constexpr const char* kTableNames = "mohr, bulk, cycles, states";
 
+// The shortest text that reads back as the same double (table cells).
+std::string fmt_double(double v);
+
 Result<TableData> build_table(Store& store, const std::string& table, std::int64_t sweep_id, std::int64_t job_id);
 
 }  // namespace granlab::server
