@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/json_guard.h"
 #include "core/snapshot_json.h"
 
 namespace granlab::server {
@@ -21,23 +22,8 @@ Result<json> parse_object(std::string_view text, const char* type) {
   // be stored whole. Also bound the nesting (a row nests 2 levels).
   if (const auto nul = text.find('\0'); nul != std::string_view::npos)
     return Status::InvalidArgument("not valid JSON: a NUL byte at offset " + std::to_string(nul));
-  {
-    int depth = 0;
-    bool in_string = false, escaped = false;
-    for (const char c : text) {
-      if (in_string) {
-        if (escaped) escaped = false;
-        else if (c == '\\') escaped = true;
-        else if (c == '"') in_string = false;
-      } else if (c == '"') {
-        in_string = true;
-      } else if ((c == '[' || c == '{') && ++depth > 16) {
-        return Status::InvalidArgument("JSON nested deeper than 16 levels");
-      } else if (c == ']' || c == '}') {
-        --depth;
-      }
-    }
-  }
+  if (json_too_deep_at(text, 16) != std::string_view::npos)
+    return Status::InvalidArgument("JSON nested deeper than 16 levels");
   json j;
   try {
     j = json::parse(text.begin(), text.end());

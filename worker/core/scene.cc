@@ -9,6 +9,8 @@
 #include <sstream>
 #include <variant>
 
+#include "core/json_guard.h"
+
 namespace granlab {
 namespace {
 
@@ -288,26 +290,9 @@ Status Scene::check_json_text(std::string_view text) {
                                    std::to_string(kMaxBytes));
   if (const auto nul = text.find('\0'); nul != std::string_view::npos)
     return Status::InvalidArgument("scene is not valid JSON: a NUL byte at offset " + std::to_string(nul));
-  {
-    int depth = 0;
-    bool in_string = false, escaped = false;
-    for (std::size_t i = 0; i < text.size(); ++i) {
-      const char c = text[i];
-      if (in_string) {
-        if (escaped) escaped = false;
-        else if (c == '\\') escaped = true;
-        else if (c == '"') in_string = false;
-      } else if (c == '"') {
-        in_string = true;
-      } else if (c == '[' || c == '{') {
-        if (++depth > kMaxDepth)
-          return Status::InvalidArgument("scene JSON is nested deeper than " + std::to_string(kMaxDepth) +
-                                         " levels (at offset " + std::to_string(i) + ")");
-      } else if (c == ']' || c == '}') {
-        --depth;
-      }
-    }
-  }
+  if (const auto at = json_too_deep_at(text, kMaxDepth); at != std::string_view::npos)
+    return Status::InvalidArgument("scene JSON is nested deeper than " + std::to_string(kMaxDepth) +
+                                   " levels (at offset " + std::to_string(at) + ")");
   return Status::Ok();
 }
 
