@@ -9,22 +9,10 @@
 
 #include "client/args.h"
 #include "client/status_map.h"
+#include "core/address.h"
 
 namespace granlab::cli {
-namespace {
-
 namespace pb = granlab::v1;
-
-bool is_loopback(const std::string& addr) {
-  std::string host = addr;
-  if (host.rfind("ipv4:", 0) == 0) host = host.substr(5);
-  if (host.rfind("ipv6:", 0) == 0) host = host.substr(5);
-  if (!host.empty() && host.front() == '[') host = host.substr(1, host.find(']') - 1);
-  else if (auto p = host.rfind(':'); p != std::string::npos && host.find(':') == p) host = host.substr(0, p);
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
-}
-
-}  // namespace
 
 std::string read_text_file(const std::string& option, const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -45,7 +33,7 @@ Client::Client(const Connection& c) : conn_(c) {
     creds = grpc::SslCredentials(opts);
   } else {
     creds = grpc::InsecureChannelCredentials();
-    if (!c.token.empty() && !is_loopback(c.server))
+    if (!c.token.empty() && !is_loopback_address(c.server))
       std::cerr << "granlab: warning: sending the token to " << c.server
                 << " without TLS; use --tls (and --ca-cert FILE) for a remote server\n";
   }

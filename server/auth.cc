@@ -68,33 +68,6 @@ Result<std::string> bearer_token(std::string_view v) {
   return std::string(tok);
 }
 
-bool is_loopback_address(std::string_view listen) {
-  if (listen.starts_with("unix:") || listen.starts_with("unix-abstract:")) return true;
-  // Strip a scheme such as "dns:" or "ipv4:" if given.
-  for (std::string_view scheme : {"dns:///", "dns:", "ipv4:", "ipv6:"})
-    if (listen.starts_with(scheme)) listen.remove_prefix(scheme.size());
-  std::string_view host;
-  if (listen.starts_with("[")) {
-    const auto close = listen.find(']');
-    if (close == std::string_view::npos) return false;
-    host = listen.substr(1, close - 1);
-  } else {
-    const auto colon = listen.rfind(':');
-    host = colon == std::string_view::npos ? listen : listen.substr(0, colon);
-  }
-  if (host == "localhost" || host == "::1" || host == "0:0:0:0:0:0:0:1") return true;
-  // 127.0.0.0/8 in dotted quad form.
-  if (host.starts_with("127.")) {
-    int dots = 0;
-    for (char ch : host) {
-      if (ch == '.') ++dots;
-      else if (!std::isdigit(static_cast<unsigned char>(ch))) return false;
-    }
-    return dots == 3;
-  }
-  return false;
-}
-
 Result<bool> check_listen_policy(std::string_view listen, bool tls, AuthMode mode) {
   if (is_loopback_address(listen)) return mode == AuthMode::kRequired;
   if (!tls)

@@ -15,6 +15,7 @@
 #include <string>
 #include <string_view>
 
+#include "core/address.h"
 #include "core/status.h"
 
 namespace granlab::server {
@@ -45,8 +46,8 @@ Result<std::string> bearer_token(std::string_view header_value);
 
 // Whether a gRPC listen address is loopback-only: 127.0.0.0/8, ::1,
 // localhost, or a unix socket. Anything else (0.0.0.0, a LAN IP, a host
-// name) counts as reaching the network.
-bool is_loopback_address(std::string_view listen);
+// name) counts as reaching the network. The one rule, in core/address.h.
+using granlab::is_loopback_address;
 
 // The start-up policy: on a non-loopback address TLS and tokens are both
 // required. Returns the effective "tokens required" flag, or an error

@@ -25,10 +25,12 @@
 #include <cstring>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "core/address.h"
 #include "core/protocol.h"
 #include "core/records_json.h"
 #include "core/snapshot_json.h"
@@ -514,29 +516,50 @@ JobEnd JobRun::run_job() {
   return JobEnd::kFailed;
 }
 
-bool is_loopback(const std::string& addr) {
-  std::string host = addr;
-  if (const auto p = host.find("://"); p != std::string::npos) host = host.substr(p + 3);  // dns:///x, ipv4:x
-  while (!host.empty() && host.front() == '/') host.erase(0, 1);
-  if (!host.empty() && host.front() == '[') {
-    host = host.substr(1, host.find(']') - 1);
-  } else if (const auto c = host.rfind(':'); c != std::string::npos) {
-    host = host.substr(0, c);
+bool options_ok(const ServeOptions& opt) {
+  if (!std::isfinite(opt.checkpoint_every_s) || opt.checkpoint_every_s <= 0) {
+    logf("--checkpoint-every-s must be a positive number of seconds");
+    return false;
   }
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+  if (!std::isfinite(opt.max_idle_s) || opt.max_idle_s < 0) {
+    logf("--max-idle-s must be >= 0 (0 = never)");
+    return false;
+  }
+  return true;
+}
+
+// One leased job: run it (or release it unstarted when a stop came first).
+// The exit code when the worker should exit now, else nullopt.
+std::optional<int> serve_lease(WorkerClient& client, const ServeOptions& opt, const v1::LeaseResponse& lease,
+                               const std::string& host, const std::string& worker_id) {
+  Control& ctl = Control::get();
+  if (ctl.stopping()) {
+    const auto rel = release_request(lease, "the worker was asked to stop before starting the job");
+    const bool ok = client.release(rel, kCallTimeout).ok();
+    logf("stopping: job %lld not started; %s", static_cast<long long>(lease.job_id()),
+         ok ? "released: the server queues it again now"
+            : "not released: the server queues it again when its lease expires");
+    return 0;
+  }
+  const JobEnd end = JobRun(client, opt, lease, host, worker_id).run();
+  switch (end) {
+    case JobEnd::kAuth: return 3;
+    case JobEnd::kStopped: return 0;
+    case JobEnd::kStopFailed: return 1;
+    default: break;
+  }
+  if (ctl.stopping()) {
+    logf("stopping after job %lld", static_cast<long long>(lease.job_id()));
+    return 0;
+  }
+  if (opt.once) return end == JobEnd::kCompleted || end == JobEnd::kCancelled ? 0 : 1;
+  return std::nullopt;
 }
 
 }  // namespace
 
 int run_serve(const ServeOptions& opt) {
-  if (!std::isfinite(opt.checkpoint_every_s) || opt.checkpoint_every_s <= 0) {
-    logf("--checkpoint-every-s must be a positive number of seconds");
-    return 2;
-  }
-  if (!std::isfinite(opt.max_idle_s) || opt.max_idle_s < 0) {
-    logf("--max-idle-s must be >= 0 (0 = never)");
-    return 2;
-  }
+  if (!options_ok(opt)) return 2;
   Control& ctl = Control::get();
   ctl.install_signals();  // before gRPC starts its threads
 
@@ -550,7 +573,7 @@ int run_serve(const ServeOptions& opt) {
   const std::string host = hostbuf;
   const std::string worker_id = host + ":" + std::to_string(::getpid());
   const bool tls = opt.tls || !opt.ca_cert.empty();
-  if (!opt.token.empty() && !tls && !is_loopback(opt.server))
+  if (!opt.token.empty() && !tls && !is_loopback_address(opt.server))
     logf("warning: the token is sent in clear text to %s; use --tls", opt.server.c_str());
   logf("serving %s as %s (%s, %s)", opt.server.c_str(), worker_id.c_str(), tls ? "TLS" : "plaintext",
        opt.token.empty() ? "no token" : "token");
@@ -581,27 +604,9 @@ int run_serve(const ServeOptions& opt) {
       if (lease.has_job()) {
         idle_logged = false;
         backoff.reset();
-        if (ctl.stopping()) {
-          const auto rel = release_request(lease, "the worker was asked to stop before starting the job");
-          const bool ok = (*client)->release(rel, kCallTimeout).ok();
-          logf("stopping: job %lld not started; %s", static_cast<long long>(lease.job_id()),
-               ok ? "released: the server queues it again now"
-                  : "not released: the server queues it again when its lease expires");
-          return 0;
-        }
-        const JobEnd end = JobRun(**client, opt, lease, host, worker_id).run();
+        const std::optional<int> rc = serve_lease(**client, opt, lease, host, worker_id);
         idle_since = Clock::now();
-        switch (end) {
-          case JobEnd::kAuth: return 3;
-          case JobEnd::kStopped: return 0;
-          case JobEnd::kStopFailed: return 1;
-          default: break;
-        }
-        if (ctl.stopping()) {
-          logf("stopping after job %lld", static_cast<long long>(lease.job_id()));
-          return 0;
-        }
-        if (opt.once) return end == JobEnd::kCompleted || end == JobEnd::kCancelled ? 0 : 1;
+        if (rc) return *rc;
         continue;  // ask for the next job right away
       }
       if (!idle_logged) logf("no job queued; polling with backoff");
