@@ -12,18 +12,6 @@
 
 namespace granlab::cli {
 
-const char* job_state_name(JobState s) {
-  switch (s) {
-    case JobState::kQueued: return "queued";
-    case JobState::kRunning: return "running";
-    case JobState::kDone: return "done";
-    case JobState::kFailed: return "failed";
-    case JobState::kCancelled: return "cancelled";
-    case JobState::kUnknown: break;
-  }
-  return "unknown";
-}
-
 std::vector<std::pair<std::string, std::string>> job_params(const std::string& scene_json) {
   std::vector<std::pair<std::string, std::string>> out;
   const nlohmann::json j = nlohmann::json::parse(scene_json, nullptr, false);

@@ -8,10 +8,13 @@
 #include <utility>
 #include <vector>
 
+#include "core/job_state.h"
+
 namespace granlab::cli {
 
-enum class JobState { kUnknown = 0, kQueued = 1, kRunning = 2, kDone = 3, kFailed = 4, kCancelled = 5 };
-const char* job_state_name(JobState s);  // "queued", "running", ...
+// The job states and their names are the server's (core/job_state.h).
+using granlab::JobState;
+using granlab::job_state_name;
 
 struct JobView {
   std::int64_t id = 0;

@@ -1,4 +1,4 @@
-// The store's open, migrations and reader pool; the job-state names.
+// The store's open, migrations and reader pool.
 // The other parts of class Store: store_tokens.cc (users and tokens),
 // store_sweeps.cc (sweeps and jobs), store_lease.cc (the queue's leases:
 // lease, heartbeat, expire, release), store_reports.cc (reports,
@@ -12,23 +12,6 @@
 #include "server/store_internal.h"
 
 namespace granlab::server {
-
-const char* job_state_name(JobState s) {
-  switch (s) {
-    case JobState::kQueued: return "queued";
-    case JobState::kRunning: return "running";
-    case JobState::kDone: return "done";
-    case JobState::kFailed: return "failed";
-    case JobState::kCancelled: return "cancelled";
-  }
-  return "queued";
-}
-
-std::optional<JobState> parse_job_state(std::string_view n) {
-  for (JobState s : {JobState::kQueued, JobState::kRunning, JobState::kDone, JobState::kFailed, JobState::kCancelled})
-    if (n == job_state_name(s)) return s;
-  return std::nullopt;
-}
 
 Store::~Store() = default;
 

@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "core/job_state.h"
 #include "core/status.h"
 #include "server/auth.h"
 #include "server/records.h"
@@ -36,10 +37,11 @@ namespace granlab::server {
 
 class Db;
 
-// Numbers equal granlab.v1.JobStatus; the store writes the lower-case names.
-enum class JobState { kQueued = 1, kRunning = 2, kDone = 3, kFailed = 4, kCancelled = 5 };
-const char* job_state_name(JobState s);  // "queued", "running", "done", "failed", "cancelled"
-std::optional<JobState> parse_job_state(std::string_view name);
+// Numbers equal granlab.v1.JobStatus; the store writes the lower-case names
+// (core/job_state.h, shared with the CLI).
+using granlab::JobState;
+using granlab::job_state_name;
+using granlab::parse_job_state;
 
 // One job of a sweep as expanded and validated by the service.
 struct NewJob {
