@@ -5,11 +5,12 @@
 #include <cstdio>
 #include <set>
 
+#include "core/math_constants.h"
+
 namespace granlab::plot {
 namespace {
 
 using nlohmann::json;
-constexpr double kPi = 3.14159265358979323846;
 
 int n_cycles(const JobRows& rows) {
   int n = 0;

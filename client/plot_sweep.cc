@@ -7,19 +7,19 @@
 #include <set>
 #include <tuple>
 
+#include "core/math_constants.h"
 #include "core/sliding_theory.h"
 
 namespace granlab::plot {
 namespace {
-
-using nlohmann::json;
-constexpr double kPi = 3.14159265358979323846;
 
 std::string g(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%g", v);
   return b;
 }
+
+using nlohmann::json;
 
 double quantity(const SweepJob& j, SweepQuantity q) {
   switch (q) {
@@ -110,6 +110,60 @@ double fit_phi_min(const std::vector<SweepJob>& all) {
   return std::isfinite(misfit(jobs, phi)) && misfit(jobs, phi) <= best ? phi : best_phi;
 }
 
+namespace {
+
+// A group's jobs by their x value.
+using ByX = std::map<double, std::vector<const SweepJob*>>;
+
+// Mean ± std over the seeds at each x.
+Series mean_series(const ByX& at, SweepQuantity y, std::string name, const std::string& colour) {
+  Series s{std::move(name), "yerrorlines pt 7 ps 0.8 lw 1.5 lc rgb '" + colour + "'", "1:2:3", {}};
+  for (const auto& [x, js] : at) {
+    double sum = 0, sum2 = 0;
+    int n = 0;
+    for (const SweepJob* j : js) {
+      const double v = quantity(*j, y);
+      if (!std::isfinite(v)) continue;
+      sum += v;
+      sum2 += v * v;
+      ++n;
+    }
+    if (n == 0) continue;
+    const double mean = sum / n;
+    const double sd = n > 1 ? std::sqrt(std::max(0.0, (sum2 - n * mean * mean) / (n - 1))) : 0.0;
+    s.rows.push_back({x, mean, sd});
+  }
+  return s;
+}
+
+// Eq. 9 of the sliding-plane theory at the group's fitted phi_min; false
+// when phi_min does not fit.
+bool theory_series(const std::vector<const SweepJob*>& members, const ByX& at, const std::string& colour,
+                   Series& out) {
+  std::vector<SweepJob> copy;
+  for (const SweepJob* j : members) copy.push_back(*j);
+  const double phi = fit_phi_min(copy);
+  if (!std::isfinite(phi)) return false;
+  char t[96];
+  std::snprintf(t, sizeof t, "Eq. 9, {/Symbol f}_{min} = %.1f° (fitted)", phi * 180.0 / kPi);
+  out = Series{t, "lines lw 2 dt 2 lc rgb '" + colour + "'", "1:2", {}};
+  for (const auto& [x, js] : at) {
+    double sum = 0;
+    int n = 0;
+    for (const SweepJob* j : js) {
+      if (j->angle_probs.empty()) continue;
+      if (auto v = sliding_theory(j->mu, j->angle_probs, phi); v.ok()) {
+        sum += *v;
+        ++n;
+      }
+    }
+    if (n) out.rows.push_back({x, sum / n});
+  }
+  return true;
+}
+
+}  // namespace
+
 Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& p) {
   if (jobs.empty()) return Status::FailedPrecondition("the sweep has no finished job with a cycle yet");
   const bool by_mu = p.x == SweepAxis::kMu;
@@ -158,47 +212,12 @@ Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& 
   static const char* kColours[] = {"#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666"};
   for (const auto& [key, members] : groups) {
     const std::string colour = ng == 1 ? "#2166ac" : kColours[k % 8];
-    std::map<double, std::vector<const SweepJob*>> at;
+    ByX at;
     for (const SweepJob* j : members) at[by_mu ? j->mu : j->delta].push_back(j);
-    Series s{name_of(*members.front()), "yerrorlines pt 7 ps 0.8 lw 1.5 lc rgb '" + colour + "'", "1:2:3", {}};
-    for (const auto& [x, js] : at) {
-      double sum = 0, sum2 = 0;
-      int n = 0;
-      for (const SweepJob* j : js) {
-        const double v = quantity(*j, p.y);
-        if (!std::isfinite(v)) continue;
-        sum += v;
-        sum2 += v * v;
-        ++n;
-      }
-      if (n == 0) continue;
-      const double mean = sum / n;
-      const double sd = n > 1 ? std::sqrt(std::max(0.0, (sum2 - n * mean * mean) / (n - 1))) : 0.0;
-      s.rows.push_back({x, mean, sd});
-    }
-    f.series.push_back(std::move(s));
+    f.series.push_back(mean_series(at, p.y, name_of(*members.front()), colour));
     if (p.theory && by_mu && p.y == SweepQuantity::kMuM) {
-      std::vector<SweepJob> copy;
-      for (const SweepJob* j : members) copy.push_back(*j);
-      const double phi = fit_phi_min(copy);
-      if (std::isfinite(phi)) {
-        char t[96];
-        std::snprintf(t, sizeof t, "Eq. 9, {/Symbol f}_{min} = %.1f° (fitted)", phi * 180.0 / kPi);
-        Series th{t, "lines lw 2 dt 2 lc rgb '" + colour + "'", "1:2", {}};
-        for (const auto& [x, js] : at) {
-          double sum = 0;
-          int n = 0;
-          for (const SweepJob* j : js) {
-            if (j->angle_probs.empty()) continue;
-            if (auto v = sliding_theory(j->mu, j->angle_probs, phi); v.ok()) {
-              sum += *v;
-              ++n;
-            }
-          }
-          if (n) th.rows.push_back({x, sum / n});
-        }
-        f.series.push_back(std::move(th));
-      }
+      Series th;
+      if (theory_series(members, at, colour, th)) f.series.push_back(std::move(th));
     }
     ++k;
   }

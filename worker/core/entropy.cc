@@ -1,15 +1,15 @@
 #include "core/entropy.h"
 
 #include <cmath>
-#include <numbers>
 #include <string>
+
+#include "core/math_constants.h"
 
 namespace granlab {
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-constexpr double kHalfPi = std::numbers::pi / 2.0;
+constexpr double kHalfPi = kPi / 2.0;
 
 // How close below a bin edge (in bin widths) an angle is taken to be on it.
 // Far above atan2's rounding (~1e-16 rad) and far below any physical

@@ -2,11 +2,13 @@
 
 #include <cmath>
 
+#include "core/math_constants.h"
+
 namespace granlab {
 namespace {
 
 constexpr double kMPa = 1e-6;
-constexpr double kDeg = 180.0 / 3.14159265358979323846;
+constexpr double kDeg = 180.0 / kPi;
 
 // Non-finite numbers cannot be JSON numbers; they become null.
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }

@@ -10,6 +10,7 @@
 #include <variant>
 
 #include "core/json_guard.h"
+#include "core/math_constants.h"
 
 namespace granlab {
 namespace {
@@ -152,7 +153,7 @@ double Scene::estimated_grains() const {
   // pi <R^2> <= pi R_av^2 (1 + delta^2). Clumps count as one grain each.
   const double area = width_rmax * height_rmax * r_max() * r_max();
   const double mean_r2 = r_av * r_av * (1.0 + polydispersity * polydispersity / 3.0);
-  double per_grain = M_PI * mean_r2;
+  double per_grain = kPi * mean_r2;
   if (clumps()) per_grain *= 1.0 + 2.0 * angularity;  // union area grows with spacing
   return 0.9 * area / per_grain;
 }

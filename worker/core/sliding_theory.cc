@@ -14,15 +14,15 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <numbers>
 #include <vector>
+
+#include "core/math_constants.h"
 
 namespace granlab {
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-constexpr double kHalfPi = std::numbers::pi / 2.0;
+constexpr double kHalfPi = kPi / 2.0;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string num(double v) {
