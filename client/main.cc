@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "client/args.h"
@@ -85,6 +86,18 @@ Examples:
   granlab study accuracy --local --set width_rmax=8 --set height_rmax=28 --set piston_rmax=4 \
       --axis dt_safety=0.1 --seeds 2 --boxes none --out tiny   # a tiny study)";
 
+constexpr const char* kWatchFooter = R"(Shows one progress bar per job (state, cycle of planned, states done, ETA) and one for
+the sweep, redrawn in place on a terminal (plain lines otherwise or with --plain).
+Reconnects with backoff if the server restarts. Exit code 0 when every job is done,
+1 when some failed.)";
+
+constexpr const char* kExportFooter = R"(csv: one table; its first column 'row' is 'state' or 'cycle', the other columns are the
+union of the states and cycles columns (empty where a row has no such field).
+json: {"sweep_id": ID, "states": [...], "cycles": [...]}, one object per row.
+
+Example:
+  granlab export --sweep 3 --format csv --out sweep3.csv)";
+
 constexpr const char* kShowSummary = "show one sweep with its jobs (show sweep ID) or one job (show job ID)";
 
 constexpr const char* kShowFooter = R"(Usage:
@@ -106,6 +119,22 @@ struct Command {
   std::function<int(const Connection&)> run;
   bool needs_server = true;  // false: runs without resolving the connection
 };
+
+// A subcommand with its options in a shared_ptr, for its Command to hold.
+template <class O>
+std::pair<CLI::App*, std::shared_ptr<O>> subcommand(CLI::App& app, const char* name, const char* what) {
+  return {app.add_subcommand(name, what), std::make_shared<O>()};
+}
+
+// The Command that runs `run` on the parsed options.
+template <class O>
+Command runs(CLI::App* sub, std::shared_ptr<O> o, int (*run)(const Connection&, const O&)) {
+  return {sub, [o, run](const Connection& conn) { return run(conn, *o); }};
+}
+
+void add_out(CLI::App* sub, std::string& target) {
+  sub->add_option("--out", target, "write to FILE instead of standard output")->type_name("FILE");
+}
 
 void add_global_flags(CLI::App& app, ConnectionFlags& flags) {
   app.add_option("--server", flags.server, "server address HOST:PORT (default 127.0.0.1:50551)")->type_name("ADDR");
@@ -161,11 +190,10 @@ Command add_submit(CLI::App& app) {
 }
 
 Command add_list(CLI::App& app) {
-  auto o = std::make_shared<ListOptions>();
-  auto* s = app.add_subcommand("list", "list sweeps: id, name, owner, job counts by state, created");
+  auto [s, o] = subcommand<ListOptions>(app, "list", "list sweeps: id, name, owner, job counts by state, created");
   s->add_flag("--all", o->all_users, "every user's sweeps (admin)");
   add_format(s, o->format, "text (default), csv or json");
-  return {s, [o](const Connection& conn) { return run_list(conn, *o); }};
+  return runs(s, o, run_list);
 }
 
 Command add_show(CLI::App& app) {
@@ -188,51 +216,40 @@ Command add_show(CLI::App& app) {
 }
 
 Command add_cancel(CLI::App& app) {
-  auto o = std::make_shared<CancelOptions>();
-  auto* s = app.add_subcommand("cancel", "cancel the queued and running jobs of a sweep, or one job");
+  auto [s, o] =
+      subcommand<CancelOptions>(app, "cancel", "cancel the queued and running jobs of a sweep, or one job");
   s->footer("Examples:\n  granlab cancel 3\n  granlab cancel 3 --job 17\n  granlab cancel --job 17");
   s->add_option("SWEEP", o->sweep, "sweep id")->type_name("ID");
   s->add_option("--job", o->job, "cancel only this job")->type_name("ID");
-  return {s, [o](const Connection& conn) { return run_cancel(conn, *o); }};
+  return runs(s, o, run_cancel);
 }
 
 Command add_watch(CLI::App& app) {
-  auto o = std::make_shared<WatchOptions>();
-  auto* s = app.add_subcommand("watch", "follow a sweep live until it ends");
-  s->footer(
-      "Shows one progress bar per job (state, cycle of planned, states done, ETA) and one for\n"
-      "the sweep, redrawn in place on a terminal (plain lines otherwise or with --plain).\n"
-      "Reconnects with backoff if the server restarts. Exit code 0 when every job is done,\n"
-      "1 when some failed.");
+  auto [s, o] = subcommand<WatchOptions>(app, "watch", "follow a sweep live until it ends");
+  s->footer(kWatchFooter);
   s->add_option("SWEEP", o->sweep, "sweep id")->required()->type_name("ID");
   s->add_flag("--plain", o->plain, "plain lines, one per change, even on a terminal");
-  return {s, [o](const Connection& conn) { return run_watch(conn, *o); }};
+  return runs(s, o, run_watch);
 }
 
 Command add_table(CLI::App& app) {
-  auto o = std::make_shared<TableOptions>();
-  auto* s = app.add_subcommand("table", "print a result table: mohr, bulk, cycles or states");
+  auto [s, o] = subcommand<TableOptions>(app, "table", "print a result table: mohr, bulk, cycles or states");
   s->footer(kTableFooter);
   s->add_option("TABLE", o->table, "which table")->required()->type_name("mohr|bulk|cycles|states");
   s->add_option("--sweep", o->sweep, "sweep id")->type_name("ID");
   s->add_option("--job", o->job, "job id (cycles and states only)")->type_name("ID");
   add_format(s, o->format, "text (default, aligned), csv or json");
-  s->add_option("--out", o->out, "write to FILE instead of standard output")->type_name("FILE");
-  return {s, [o](const Connection& conn) { return run_table(conn, *o); }};
+  add_out(s, o->out);
+  return runs(s, o, run_table);
 }
 
 Command add_export(CLI::App& app) {
-  auto o = std::make_shared<ExportOptions>();
-  auto* s = app.add_subcommand("export", "export every state and cycle row of a sweep");
-  s->footer(
-      "csv: one table; its first column 'row' is 'state' or 'cycle', the other columns are the\n"
-      "union of the states and cycles columns (empty where a row has no such field).\n"
-      "json: {\"sweep_id\": ID, \"states\": [...], \"cycles\": [...]}, one object per row.\n\n"
-      "Example:\n  granlab export --sweep 3 --format csv --out sweep3.csv");
+  auto [s, o] = subcommand<ExportOptions>(app, "export", "export every state and cycle row of a sweep");
+  s->footer(kExportFooter);
   s->add_option("--sweep", o->sweep, "sweep id")->type_name("ID")->required();
   add_format(s, o->format, "csv (default) or json");
-  s->add_option("--out", o->out, "write to FILE instead of standard output")->type_name("FILE");
-  return {s, [o](const Connection& conn) { return run_export(conn, *o); }};
+  add_out(s, o->out);
+  return runs(s, o, run_export);
 }
 
 std::string plot_footer() {
@@ -247,8 +264,8 @@ std::string plot_footer() {
 }
 
 Command add_plot(CLI::App& app) {
-  auto o = std::make_shared<PlotOptions>();
-  auto* s = app.add_subcommand("plot", "render a picture (PNG and SVG, with its gnuplot script) of a job or a sweep");
+  auto [s, o] = subcommand<PlotOptions>(
+      app, "plot", "render a picture (PNG and SVG, with its gnuplot script) of a job or a sweep");
   s->footer(plot_footer());
   s->add_option("KIND", o->kind, "which picture (below)")->required();
   s->add_option("--sweep", o->sweep, "a sweep (sweep-* kinds)")->type_name("ID");
@@ -266,7 +283,7 @@ Command add_plot(CLI::App& app) {
       ->type_name("I");
   s->add_option("--colour", o->colour, "packing: colour grains by size (default) or coordination");
   s->add_flag("--forces", o->forces, "packing: draw force chains (width grows with |F_n|)");
-  return {s, [o](const Connection& conn) { return run_plot(conn, *o); }};
+  return runs(s, o, run_plot);
 }
 
 // `study accuracy`: the parsed subcommand is the inner one.
