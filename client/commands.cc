@@ -1,200 +1,36 @@
-#include "core/version.h"
+// The CLI's commands on the server: submit, list, show, cancel, table,
+// export. The gRPC wrapper is rpc_client.cc; watch, study on the server and
+// plot fetching have their own files (watch.cc, study_server.cc,
+// plot_fetch.cc).
 #include "client/commands.h"
 
-#include <sys/ioctl.h>
-#include <unistd.h>
-
-#include <chrono>
-#include <climits>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
-#include <ctime>
-#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <map>
-#include <memory>
 #include <set>
 #include <sstream>
-#include <thread>
 
 #include <google/protobuf/util/json_util.h>
-#include <grpcpp/grpcpp.h>
 #include <nlohmann/json.hpp>
 
 #include "client/args.h"
-#include "client/plot_kinds.h"
 #include "client/progress.h"
-#include "client/study_run.h"
+#include "client/rpc_client.h"
 #include "client/status_map.h"
 #include "client/sweep_input.h"
 #include "client/table_format.h"
+#include "client/watch.h"
 #include "core/scene.h"
-#include "granlab.grpc.pb.h"
+#include "core/version.h"
 
 namespace granlab::cli {
 namespace {
 
 namespace pb = granlab::v1;
 using nlohmann::json;
-
-// ------------------------------------------------------------------ client
-
-bool is_loopback(const std::string& addr) {
-  std::string host = addr;
-  if (host.rfind("ipv4:", 0) == 0) host = host.substr(5);
-  if (host.rfind("ipv6:", 0) == 0) host = host.substr(5);
-  if (!host.empty() && host.front() == '[') host = host.substr(1, host.find(']') - 1);
-  else if (auto p = host.rfind(':'); p != std::string::npos && host.find(':') == p) host = host.substr(0, p);
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
-}
-
-std::string read_text_file(const std::string& option, const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError(option + ": cannot read '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class Client {
- public:
-  explicit Client(const Connection& c) : conn_(c) {
-    // gRPC's own log lines (handshake errors, ...) would duplicate our
-    // messages; GRPC_VERBOSITY set by the user still wins.
-    setenv("GRPC_VERBOSITY", "NONE", 0);
-    std::shared_ptr<grpc::ChannelCredentials> creds;
-    if (c.tls) {
-      grpc::SslCredentialsOptions opts;
-      if (!c.ca_cert_path.empty()) opts.pem_root_certs = read_text_file("--ca-cert", c.ca_cert_path);
-      creds = grpc::SslCredentials(opts);
-    } else {
-      creds = grpc::InsecureChannelCredentials();
-      if (!c.token.empty() && !is_loopback(c.server))
-        std::cerr << "granlab: warning: sending the token to " << c.server
-                  << " without TLS; use --tls (and --ca-cert FILE) for a remote server\n";
-    }
-    grpc::ChannelArguments args;
-    args.SetMaxReceiveMessageSize(INT_MAX);  // tables and exports can be large
-    channel_ = grpc::CreateCustomChannel(c.server, creds, args);
-    stub_ = pb::Granlab::NewStub(channel_);
-  }
-
-  // A context with the token and, for unary calls, the deadline.
-  std::unique_ptr<grpc::ClientContext> context(double timeout_s) const {
-    auto ctx = std::make_unique<grpc::ClientContext>();
-    if (timeout_s > 0)
-      ctx->set_deadline(std::chrono::system_clock::now() +
-                        std::chrono::milliseconds(static_cast<long long>(timeout_s * 1000)));
-    if (!conn_.token.empty()) ctx->AddMetadata("authorization", "Bearer " + conn_.token);
-    return ctx;
-  }
-  std::unique_ptr<grpc::ClientContext> unary() const { return context(conn_.timeout_s); }
-
-  // Throws CommandError with the documented exit code unless st is OK.
-  void check(const grpc::Status& st) const {
-    if (!st.ok())
-      throw CommandError(exit_code_for_grpc(static_cast<int>(st.error_code())),
-                         describe_failure(st, conn_.server, conn_.tls));
-  }
-
-  pb::Granlab::Stub& stub() { return *stub_; }
-  const Connection& conn() const { return conn_; }
-
-  pb::Sweep get_sweep(std::int64_t id) {
-    pb::GetSweepRequest req;
-    req.set_sweep_id(id);
-    pb::Sweep out;
-    check(stub_->GetSweep(unary().get(), req, &out));
-    return out;
-  }
-  std::vector<pb::Job> list_jobs(std::int64_t sweep_id) {
-    pb::ListJobsRequest req;
-    req.set_sweep_id(sweep_id);
-    pb::ListJobsResponse out;
-    check(stub_->ListJobs(unary().get(), req, &out));
-    return {out.jobs().begin(), out.jobs().end()};
-  }
-  pb::Table get_table(const std::string& table, std::int64_t sweep, std::int64_t job, double timeout_s) {
-    pb::GetTableRequest req;
-    req.set_table(table);
-    req.set_sweep_id(sweep);
-    req.set_job_id(job);
-    pb::Table out;
-    check(stub_->GetTable(context(timeout_s).get(), req, &out));
-    return out;
-  }
-  std::vector<pb::Row> get_rows(std::int64_t job, const std::string& kind, std::int64_t index, double timeout_s) {
-    pb::GetRowsRequest req;
-    req.set_job_id(job);
-    req.set_kind(kind);
-    req.set_index(index);
-    pb::GetRowsResponse out;
-    check(stub_->GetRows(context(timeout_s).get(), req, &out));
-    return {out.rows().begin(), out.rows().end()};
-  }
-
- private:
-  Connection conn_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<pb::Granlab::Stub> stub_;
-};
-
-// ------------------------------------------------------------------ helpers
-
-JobState state_of(pb::JobStatus s) {
-  switch (s) {
-    case pb::QUEUED: return JobState::kQueued;
-    case pb::RUNNING: return JobState::kRunning;
-    case pb::DONE: return JobState::kDone;
-    case pb::FAILED: return JobState::kFailed;
-    case pb::CANCELLED: return JobState::kCancelled;
-    default: return JobState::kUnknown;
-  }
-}
-
-SweepView view_of(const pb::Sweep& s) {
-  SweepView v;
-  v.id = s.id();
-  v.name = s.name();
-  v.jobs = s.jobs();
-  v.queued = s.queued();
-  v.running = s.running();
-  v.done = s.done();
-  v.failed = s.failed();
-  v.cancelled = s.cancelled();
-  return v;
-}
-
-JobView view_of(const pb::Job& j) {
-  JobView v;
-  v.id = j.id();
-  v.state = state_of(j.status());
-  v.cycle = j.cycle();
-  v.cycles_planned = j.cycles_planned();
-  v.states_done = j.states_done();
-  v.eta_s = j.eta_s();
-  v.wall_s = j.wall_s();
-  v.param_list = job_params(j.scene_json());
-  v.params = job_params_label(j.scene_json());
-  v.error = j.error();
-  return v;
-}
-
-TextTable from_pb(const pb::Table& t) {
-  TextTable out;
-  out.columns.assign(t.columns().begin(), t.columns().end());
-  for (const auto& r : t.rows()) out.rows.emplace_back(r.cells().begin(), r.cells().end());
-  return out;
-}
-
-std::string first_line(const std::string& s, std::size_t max_len = 80) {
-  std::string l = s.substr(0, s.find('\n'));
-  if (l.size() > max_len) l = l.substr(0, max_len - 3) + "...";
-  return l;
-}
 
 // Writes `text` to `out` (a file) or stdout.
 void emit(const std::string& text, const std::string& out, const std::string& what) {
@@ -276,226 +112,6 @@ std::string spec_axes(const pb::SweepSpec& s) {
   return o.str();
 }
 
-// -------------------------------------------------------------------- watch
-
-struct Terminal {
-  bool tty = false;
-  int rows = 24, cols = 100;
-  void probe() {
-    winsize ws{};
-    if (tty && ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_row > 0) {
-      rows = ws.ws_row;
-      cols = ws.ws_col;
-    }
-  }
-};
-
-std::string clock_now() {
-  const std::time_t t = std::time(nullptr);
-  char buf[16];
-  std::strftime(buf, sizeof buf, "%H:%M:%S", std::localtime(&t));
-  return buf;
-}
-
-class WatchDisplay {
- public:
-  explicit WatchDisplay(bool tty) { term_.tty = tty; }
-
-  void set_sweep(const pb::Sweep& s) {
-    const SweepView v = view_of(s);
-    const std::string name = v.name.empty() ? sweep_.name : v.name;  // keep a name once known
-    sweep_ = v;
-    sweep_.name = name;
-  }
-  void set_job(const pb::Job& j) {
-    JobView v = view_of(j);
-    auto it = jobs_.find(v.id);
-    if (it != jobs_.end() && v.param_list.empty()) v.param_list = it->second.param_list, v.params = it->second.params;
-    jobs_[v.id] = v;
-  }
-  void set_note(std::string note) { note_ = std::move(note); }
-
-  void draw() {
-    std::vector<JobView> jobs;
-    for (const auto& [id, j] : jobs_) jobs.push_back(j);
-    label_varying_params(jobs);
-    if (term_.tty) draw_tty(jobs);
-    else draw_plain(jobs);
-  }
-
-  // Final lines (after the last frame).
-  void finish() {
-    if (!term_.tty) {
-      std::vector<JobView> jobs;
-      for (const auto& [id, j] : jobs_) jobs.push_back(j);
-      label_varying_params(jobs);
-      draw_plain(jobs);
-    }
-  }
-
-  const SweepView& sweep() const { return sweep_; }
-  const std::map<std::int64_t, JobView>& jobs() const { return jobs_; }
-
- private:
-  void draw_tty(const std::vector<JobView>& jobs) {
-    term_.probe();
-    std::vector<std::string> lines = render_watch_frame(sweep_, jobs, std::max(term_.rows - 3, 3), term_.cols - 1);
-    if (!note_.empty()) lines.push_back(fit_width(note_, term_.cols - 1));
-    std::string out;
-    if (last_lines_ > 0) out += "\r\x1b[" + std::to_string(last_lines_) + "A";
-    for (const auto& l : lines) out += l + "\x1b[K\n";
-    out += "\x1b[J";
-    std::fwrite(out.data(), 1, out.size(), stdout);
-    std::fflush(stdout);
-    last_lines_ = static_cast<int>(lines.size());
-  }
-
-  // One line per change of a job's state or cycle, and per change of the totals.
-  void draw_plain(const std::vector<JobView>& jobs) {
-    int params_width = 0;
-    for (const JobView& j : jobs) params_width = std::max(params_width, static_cast<int>(display_width(j.params)));
-    for (const JobView& j : jobs) {
-      const auto key = std::make_pair(static_cast<int>(j.state), j.cycle);
-      auto it = printed_.find(j.id);
-      if (it != printed_.end() && it->second == key) continue;
-      // A queued job that was never shown is not news (the sweep line counts it).
-      if (it == printed_.end() && j.state == JobState::kQueued) continue;
-      printed_[j.id] = key;
-      std::cout << clock_now() << render_job_line(j, 20, params_width) << "\n";
-    }
-    const std::string totals = render_sweep_line(sweep_, jobs, 20);
-    // Only counts matter for "changed"; the ETA moves constantly.
-    const std::string key = std::to_string(sweep_.queued) + "/" + std::to_string(sweep_.running) + "/" +
-                            std::to_string(sweep_.done) + "/" + std::to_string(sweep_.failed) + "/" +
-                            std::to_string(sweep_.cancelled);
-    if (key != printed_totals_) {
-      printed_totals_ = key;
-      std::cout << clock_now() << " " << totals << "\n";
-    }
-    if (!note_.empty() && note_ != printed_note_) {
-      std::cerr << clock_now() << " " << note_ << "\n";
-      printed_note_ = note_;
-    }
-    if (note_.empty()) printed_note_.clear();
-    std::cout << std::flush;
-  }
-
-  Terminal term_;
-  SweepView sweep_;
-  std::map<std::int64_t, JobView> jobs_;
-  std::string note_;
-  int last_lines_ = 0;
-  std::map<std::int64_t, std::pair<int, int>> printed_;
-  std::string printed_totals_, printed_note_;
-};
-
-bool transient(grpc::StatusCode c) {
-  return c == grpc::StatusCode::UNAVAILABLE || c == grpc::StatusCode::DEADLINE_EXCEEDED ||
-         c == grpc::StatusCode::INTERNAL || c == grpc::StatusCode::UNKNOWN || c == grpc::StatusCode::ABORTED ||
-         c == grpc::StatusCode::CANCELLED || c == grpc::StatusCode::RESOURCE_EXHAUSTED;
-}
-
-int watch_sweep(Client& client, std::int64_t sweep_id, bool plain) {
-  const bool tty = !plain && isatty(STDOUT_FILENO) && [] {
-    const char* t = std::getenv("TERM");
-    return !(t && std::string(t) == "dumb");
-  }();
-  WatchDisplay display(tty);
-  double backoff = 0.5;
-  bool use_polling = false;
-  bool finished = false;
-  bool ever_connected = false;
-  auto wait_and_grow = [&](const std::string& why) {
-    char note[512];
-    std::snprintf(note, sizeof note, "connection lost (%s); reconnecting in %s ...", why.c_str(),
-                  format_duration(backoff).c_str());
-    display.set_note(note);
-    display.draw();
-    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<long long>(backoff * 1000)));
-    backoff = std::min(backoff * 2, 5.0);
-  };
-
-  while (!finished) {
-    // A snapshot first: the stream may carry only changes.
-    pb::Sweep sweep;
-    std::vector<pb::Job> jobs;
-    {
-      pb::GetSweepRequest req;
-      req.set_sweep_id(sweep_id);
-      grpc::Status st = client.stub().GetSweep(client.unary().get(), req, &sweep);
-      if (st.ok()) {
-        pb::ListJobsRequest lreq;
-        lreq.set_sweep_id(sweep_id);
-        pb::ListJobsResponse lresp;
-        st = client.stub().ListJobs(client.unary().get(), lreq, &lresp);
-        jobs.assign(lresp.jobs().begin(), lresp.jobs().end());
-      }
-      if (!st.ok()) {
-        // Before the first contact a dead server is an error; later it is a restart.
-        if (!ever_connected || !transient(st.error_code())) client.check(st);
-        wait_and_grow(first_line(st.error_message(), 60));
-        continue;
-      }
-    }
-    ever_connected = true;
-    display.set_note("");
-    display.set_sweep(sweep);
-    for (const auto& j : jobs) display.set_job(j);
-    display.draw();
-    if (display.sweep().finished()) break;
-
-    if (use_polling) {
-      std::this_thread::sleep_for(std::chrono::seconds(2));
-      continue;
-    }
-    auto ctx = client.context(0);  // a stream: no deadline
-    pb::WatchRequest req;
-    req.set_sweep_id(sweep_id);
-    auto reader = client.stub().Watch(ctx.get(), req);
-    pb::WatchEvent ev;
-    while (reader->Read(&ev)) {
-      backoff = 0.5;
-      if (ev.has_sweep()) display.set_sweep(ev.sweep());
-      for (const auto& j : ev.jobs()) display.set_job(j);
-      display.draw();
-      // Trust the event's flag, not the totals: a large sweep's final state
-      // may arrive in several events, the last one marked finished.
-      if (ev.finished()) {
-        finished = true;
-        ctx->TryCancel();
-        break;
-      }
-    }
-    const grpc::Status st = reader->Finish();
-    if (finished) break;
-    if (st.ok()) continue;  // the server closed the stream: take a new snapshot and resubscribe
-    if (st.error_code() == grpc::StatusCode::UNIMPLEMENTED) {
-      use_polling = true;  // an older server: poll instead
-      continue;
-    }
-    if (!transient(st.error_code())) client.check(st);
-    wait_and_grow(first_line(st.error_message(), 60));
-  }
-  display.set_note("");
-  display.draw();
-  display.finish();
-
-  const SweepView& s = display.sweep();
-  std::cout << "sweep " << s.id << " finished: " << s.done << " done, " << s.failed << " failed, " << s.cancelled
-            << " cancelled (of " << s.jobs << " jobs)\n";
-  if (s.done > 0) std::cout << "results: granlab table mohr --sweep " << s.id << "\n";
-  if (s.failed > 0) {
-    for (const auto& [id, j] : display.jobs())
-      if (j.state == JobState::kFailed) {
-        std::cout << "failed: job " << id << (j.error.empty() ? "" : ": " + first_line(j.error)) << "\n";
-        break;
-      }
-    std::cout << "details: granlab show sweep " << s.id << "\n";
-    return kExitServerError;
-  }
-  return kExitOk;
-}
-
 // ------------------------------------------------------------------- show
 
 std::string non_default_scene(const std::string& scene_json) {
@@ -555,7 +171,7 @@ void print_job(const pb::Job& j) {
                   clean(j.sigma_yy_mpa()));
     prog << buf;
   }
-  if (v.state == JobState::kRunning) prog << ", ETA " << format_duration(j.eta_s());
+  if (v.state == JobState::kRunning) prog << ", " << eta_text(j.eta_s());
   std::cout << "  progress     " << prog.str() << "\n";
   std::cout << "  wall time    " << (j.wall_s() > 0 ? format_duration(j.wall_s()) : "-") << "\n";
   std::cout << "  attempts     " << j.attempts() << "\n";
@@ -643,105 +259,6 @@ int run_submit(const Connection& c, const SubmitOptions& o) {
   }
   if (o.watch) return watch_sweep(client, resp.sweep_id(), false);
   return kExitOk;
-}
-
-// ------------------------------------------------------------------- study
-
-namespace {
-
-double cell_number(const pb::Table& t, const pb::Table::Row& row, const std::string& column) {
-  for (int c = 0; c < t.columns_size() && c < row.cells_size(); ++c)
-    if (t.columns(c) == column) {
-      double v = 0;
-      return parse_double(row.cells(c), v) ? v : std::nan("");
-    }
-  return std::nan("");
-}
-
-// The study's runs as sweeps of one job each (the server deduplicates runs
-// it already has by scene hash), waited for, then read back from the cycles
-// and states tables. A worker is one process on one core, so a job's wall
-// time is its core-seconds.
-std::vector<RunMetrics> run_study_on_server(const Connection& c, const std::vector<StudySetting>& settings) {
-  Client client(c);
-  std::vector<std::int64_t> sweeps;
-  for (const StudySetting& s : settings) {
-    SweepInput in;
-    in.name = "study accuracy: " + s.axis + " " + s.label;
-    in.base_scene = s.scene;
-    in.seeds = 1;
-    in.first_seed = s.scene.value("seed", std::int64_t{1});
-    validate_locally(in);
-    pb::SubmitSweepRequest req;
-    *req.mutable_spec() = to_spec(in);
-    pb::SubmitSweepResponse resp;
-    client.check(client.stub().SubmitSweep(client.unary().get(), req, &resp));
-    sweeps.push_back(resp.sweep_id());
-    std::cerr << "study: submitted sweep " << resp.sweep_id() << " (" << s.axis << " " << s.label << ")"
-              << (resp.known() ? ", already known" : "") << "\n";
-  }
-  std::string last;
-  for (;;) {
-    int done = 0, open = 0;
-    for (std::int64_t id : sweeps) {
-      const pb::Sweep sw = client.get_sweep(id);
-      open += sw.queued() + sw.running();
-      done += sw.done() + sw.failed() + sw.cancelled();
-    }
-    const std::string line = "study: " + std::to_string(done) + "/" + std::to_string(sweeps.size()) + " runs finished";
-    if (line != last) std::cerr << line << "\n", last = line;
-    if (open == 0) break;
-    std::this_thread::sleep_for(std::chrono::seconds(2));
-  }
-  std::vector<RunMetrics> out(settings.size());
-  for (std::size_t i = 0; i < settings.size(); ++i) {
-    RunMetrics& m = out[i];
-    const std::vector<pb::Job> jobs = client.list_jobs(sweeps[i]);
-    if (jobs.empty() || jobs[0].status() != pb::DONE) {
-      m.error = jobs.empty() ? "no job" : "job " + std::to_string(jobs[0].id()) + " did not finish: " + jobs[0].error();
-      continue;
-    }
-    m.wall_s = m.core_s = jobs[0].wall_s();
-    const pb::Table cyc = client.get_table("cycles", sweeps[i], 0, 120);
-    const pb::Table st = client.get_table("states", sweeps[i], 0, 120);
-    for (const auto& row : st.rows()) {
-      ++m.states;
-      const double steps = cell_number(st, row, "steps");
-      if (std::isfinite(steps)) m.steps += static_cast<std::int64_t>(steps);
-      for (int k = 0; k < st.columns_size() && k < row.cells_size(); ++k)
-        if (st.columns(k) == "converged" && row.cells(k) == "false") ++m.unconverged;
-    }
-    if (cyc.rows_size() == 0) {
-      m.error = "no cycle rows";
-      continue;
-    }
-    const auto& lastc = cyc.rows(cyc.rows_size() - 1);
-    m.cycles = static_cast<int>(cell_number(cyc, lastc, "cycle"));
-    m.q = {cell_number(cyc, lastc, "mu_m"),         cell_number(cyc, lastc, "k_final_mpa"),
-           cell_number(cyc, lastc, "alpha"),        cell_number(cyc, lastc, "coordination"),
-           cell_number(cyc, lastc, "porosity"),     cell_number(cyc, lastc, "entropy")};
-    m.ok = std::isfinite(m.q[kMuM]) && std::isfinite(m.q[kKFinal]);
-    if (!m.ok) m.error = "the last cycle has no Mohr or bulk fit";
-  }
-  return out;
-}
-
-}  // namespace
-
-int run_study_accuracy(const Connection& c, const StudyOptions& o) {
-  StudyRunner runner;
-  if (o.local) {
-    LocalRunOptions lo;
-    lo.worker = o.worker.empty() ? default_worker_path() : std::filesystem::path(o.worker);
-    lo.dir = o.out_dir;
-    lo.jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
-    lo.reuse = !o.no_reuse;
-    lo.max_run_s = o.max_run_s;
-    runner = [lo](const std::vector<StudySetting>& s) { return run_local(s, lo, std::cerr); };
-  } else {
-    runner = [&c](const std::vector<StudySetting>& s) { return run_study_on_server(c, s); };
-  }
-  return run_study(o, runner, std::cout, std::cerr);
 }
 
 // -------------------------------------------------------------------- list
@@ -862,14 +379,6 @@ int run_cancel(const Connection& c, const CancelOptions& o) {
   return kExitOk;
 }
 
-// ------------------------------------------------------------------- watch
-
-int run_watch(const Connection& c, const WatchOptions& o) {
-  const std::int64_t id = parse_id("watch SWEEP", o.sweep);
-  Client client(c);
-  return watch_sweep(client, id, o.plain);
-}
-
 // ------------------------------------------------------------------- table
 
 int run_table(const Connection& c, const TableOptions& o) {
@@ -938,154 +447,6 @@ int run_export(const Connection& c, const ExportOptions& o) {
   add(states, "state");
   add(cycles, "cycle");
   emit(format_csv(all), o.out, what);
-  return kExitOk;
-}
-
-// ------------------------------------------------------------------ plot
-
-namespace {
-
-// Every row a job picture can use, from the server. Snapshots are large:
-// only the one the packing shows is fetched.
-plot::JobRows fetch_job_rows(Client& client, std::int64_t job, const plot::PlotRequest& req, double timeout) {
-  plot::JobRows rows;
-  auto add = [&](const std::vector<pb::Row>& got, const std::string& kind) {
-    for (const auto& r : got) {
-      if (r.json().empty()) continue;
-      json j;
-      try {
-        j = json::parse(r.json());
-      } catch (const json::exception& e) {
-        throw CommandError(kExitServerError, "the server sent a " + kind + " row that is not JSON: " + e.what());
-      }
-      const std::string where = "job " + std::to_string(job) + " " + kind + " " + std::to_string(r.index());
-      if (Status st = plot::add_row(rows, j, where); !st.ok()) throw CommandError(kExitServerError, st.message());
-    }
-  };
-  if (req.kind == "packing") {
-    // The list first (indices and labels), then the chosen snapshot whole.
-    std::vector<SnapshotRecord> heads;
-    for (const auto& r : client.get_rows(job, "snapshot", -1, timeout)) {
-      SnapshotRecord h;
-      h.index = r.index();
-      h.cycle = r.cycle();
-      h.label = r.label();
-      heads.push_back(h);
-    }
-    auto pick = plot::pick_snapshot(heads, req.state);
-    if (!pick.ok()) throw CommandError(kExitServerError, "job " + std::to_string(job) + ": " + pick.status().message());
-    add(client.get_rows(job, "snapshot", (*pick)->index, timeout), "snapshot");
-  } else {
-    add(client.get_rows(job, "state", -1, timeout), "state");
-    add(client.get_rows(job, "cycle", -1, timeout), "cycle");
-    add(client.get_rows(job, "job", -1, timeout), "job");
-  }
-  plot::sort_rows(rows);
-  return rows;
-}
-
-std::vector<long long> parse_index_list(const std::string& option, const std::string& text) {
-  std::vector<long long> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    std::size_t used = 0;
-    long long v = -1;
-    try {
-      v = std::stoll(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size() || v < 0) throw UsageError(option + ": '" + item + "' is not a state index (0, 1, 2, ...)");
-    out.push_back(v);
-  }
-  if (out.empty()) throw UsageError(option + ": give at least one state index");
-  return out;
-}
-
-}  // namespace
-
-int run_plot(const Connection& c, const PlotOptions& o) {
-  const plot::KindInfo* kind = plot::find_kind(o.kind);
-  if (!kind) throw UsageError("plot KIND: '" + o.kind + "' is not one of " + plot::kind_list());
-  const int sources = !o.sweep.empty() + !o.job.empty() + !o.run_file.empty();
-  if (sources != 1) throw UsageError("plot: give exactly one of --sweep ID, --job ID, --run FILE");
-  if (kind->sweep && o.sweep.empty()) throw UsageError("plot " + o.kind + ": pictures a sweep; give --sweep ID");
-  if (!kind->sweep && !o.sweep.empty())
-    throw UsageError("plot " + o.kind + ": pictures one job; give --job ID or --run FILE");
-  plot::PlotRequest req;
-  req.kind = o.kind;
-  if (!o.states.empty()) req.states = parse_index_list("--states", o.states);
-  if (!o.state.empty()) req.state = parse_index_list("--state", o.state).at(0);
-  if (o.colour == "size") req.packing.colour = plot::PackingColour::kSize;
-  else if (o.colour == "coordination") req.packing.colour = plot::PackingColour::kCoordination;
-  else throw UsageError("--colour: '" + o.colour + "' must be size or coordination");
-  req.packing.forces = o.forces;
-  if (!o.size.empty()) {
-    int w = 0, h = 0;
-    char tail = 0;
-    if (std::sscanf(o.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 20000 || h > 20000)
-      throw UsageError("--size: '" + o.size + "' must be WIDTHxHEIGHT in pixels, each 16..20000 (e.g. 800x600)");
-    req.size = std::make_pair(w, h);
-  }
-  req.formats.clear();
-  {
-    std::stringstream ss(o.format);
-    std::string f;
-    while (std::getline(ss, f, ',')) {
-      if (f == "png") req.formats.push_back(plot::Format::kPng);
-      else if (f == "svg") req.formats.push_back(plot::Format::kSvg);
-      else throw UsageError("--format: '" + f + "' must be png, svg or png,svg");
-    }
-    if (req.formats.empty()) throw UsageError("--format: give png, svg or png,svg");
-  }
-  std::string base = o.out;
-  Result<std::vector<std::string>> files = std::vector<std::string>{};
-  const double timeout = std::max(c.timeout_s, 300.0);
-  if (!o.run_file.empty()) {
-    auto rows = plot::read_run_file(o.run_file);
-    if (!rows.ok()) throw UsageError("--run: " + rows.status().message());
-    if (base.empty()) base = o.kind + "-" + std::filesystem::path(o.run_file).stem().string();
-    files = plot::render_job_plot(req, *rows, base);
-  } else if (!o.job.empty()) {
-    const std::int64_t job = parse_id("--job", o.job);
-    Client client(c);
-    const plot::JobRows rows = fetch_job_rows(client, job, req, timeout);
-    if (base.empty()) base = o.kind + "-job" + std::to_string(job);
-    files = plot::render_job_plot(req, rows, base);
-  } else {
-    const std::int64_t sweep = parse_id("--sweep", o.sweep);
-    Client client(c);
-    std::vector<plot::SweepJob> jobs;
-    int skipped = 0;
-    for (const pb::Job& jb : client.list_jobs(sweep)) {
-      if (jb.status() != pb::DONE) {
-        ++skipped;
-        continue;
-      }
-      plot::JobRows rows;
-      for (const char* k : {"cycle", "job"})
-        for (const auto& r : client.get_rows(jb.id(), k, -1, timeout))
-          if (Status st = plot::add_row(rows, json::parse(r.json()), "job " + std::to_string(jb.id())); !st.ok())
-            throw CommandError(kExitServerError, st.message());
-      plot::sort_rows(rows);
-      auto sj = plot::sweep_job(json::parse(jb.scene_json()), rows);
-      if (!sj.ok()) {
-        ++skipped;
-        continue;
-      }
-      jobs.push_back(std::move(sj).value());
-    }
-    if (skipped) std::cerr << "granlab: " << skipped << " job(s) not done yet or without a cycle: left out\n";
-    if (base.empty()) base = o.kind + "-sweep" + std::to_string(sweep);
-    files = plot::render_sweep_plot(req, jobs, base);
-  }
-  if (!files.ok()) {
-    const Status& st = files.status();
-    const int code = st.code() == StatusCode::kInvalidArgument ? kExitUsage : kExitServerError;
-    throw CommandError(code, st.message());
-  }
-  for (const auto& f : *files) std::cout << f << "\n";
   return kExitOk;
 }
 

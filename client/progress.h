@@ -8,10 +8,13 @@
 #include <utility>
 #include <vector>
 
+#include "core/job_state.h"
+
 namespace granlab::cli {
 
-enum class JobState { kUnknown = 0, kQueued = 1, kRunning = 2, kDone = 3, kFailed = 4, kCancelled = 5 };
-const char* job_state_name(JobState s);  // "queued", "running", ...
+// The job states and their names are the server's (core/job_state.h).
+using granlab::JobState;
+using granlab::job_state_name;
 
 struct JobView {
   std::int64_t id = 0;
@@ -49,9 +52,14 @@ std::string format_duration(double seconds);
 double job_fraction(const JobView& j);
 // Sweep fraction: finished jobs plus the running jobs' fractions, over all jobs.
 double sweep_fraction(const SweepView& s, const std::vector<JobView>& jobs);
-// Seconds until the sweep ends, or < 0 when it cannot be estimated: the
-// longest running job's ETA plus the queued jobs at the mean duration of the
-// finished ones, spread over as many slots as jobs now run.
+// "ETA 3m05s", or "estimating" while there is no figure (seconds < 0).
+std::string eta_text(double seconds);
+
+// Seconds until the sweep ends, or < 0 when it cannot be estimated yet: the
+// work left (each running job's own ETA, plus each queued job at the mean
+// duration of the finished ones) divided by the workers (the jobs now
+// running), and at least the longest running job's ETA. Unknown while a
+// running job has no ETA, or while jobs are queued and none has finished.
 double sweep_eta(const SweepView& s, const std::vector<JobView>& jobs);
 
 // `params_width` pads the parameters (shown after the state) so columns align.

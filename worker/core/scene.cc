@@ -9,6 +9,9 @@
 #include <sstream>
 #include <variant>
 
+#include "core/json_guard.h"
+#include "core/math_constants.h"
+
 namespace granlab {
 namespace {
 
@@ -150,7 +153,7 @@ double Scene::estimated_grains() const {
   // pi <R^2> <= pi R_av^2 (1 + delta^2). Clumps count as one grain each.
   const double area = width_rmax * height_rmax * r_max() * r_max();
   const double mean_r2 = r_av * r_av * (1.0 + polydispersity * polydispersity / 3.0);
-  double per_grain = M_PI * mean_r2;
+  double per_grain = kPi * mean_r2;
   if (clumps()) per_grain *= 1.0 + 2.0 * angularity;  // union area grows with spacing
   return 0.9 * area / per_grain;
 }
@@ -288,26 +291,9 @@ Status Scene::check_json_text(std::string_view text) {
                                    std::to_string(kMaxBytes));
   if (const auto nul = text.find('\0'); nul != std::string_view::npos)
     return Status::InvalidArgument("scene is not valid JSON: a NUL byte at offset " + std::to_string(nul));
-  {
-    int depth = 0;
-    bool in_string = false, escaped = false;
-    for (std::size_t i = 0; i < text.size(); ++i) {
-      const char c = text[i];
-      if (in_string) {
-        if (escaped) escaped = false;
-        else if (c == '\\') escaped = true;
-        else if (c == '"') in_string = false;
-      } else if (c == '"') {
-        in_string = true;
-      } else if (c == '[' || c == '{') {
-        if (++depth > kMaxDepth)
-          return Status::InvalidArgument("scene JSON is nested deeper than " + std::to_string(kMaxDepth) +
-                                         " levels (at offset " + std::to_string(i) + ")");
-      } else if (c == ']' || c == '}') {
-        --depth;
-      }
-    }
-  }
+  if (const auto at = json_too_deep_at(text, kMaxDepth); at != std::string_view::npos)
+    return Status::InvalidArgument("scene JSON is nested deeper than " + std::to_string(kMaxDepth) +
+                                   " levels (at offset " + std::to_string(at) + ")");
   return Status::Ok();
 }
 
