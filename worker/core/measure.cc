@@ -8,11 +8,11 @@
 #include "core/clump_contacts.h"
 #include "core/contact_kernel.h"
 #include "core/entropy.h"
+#include "core/math_constants.h"
 
 namespace granlab {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Area of a disk (centre yc, radius r) below the line y.
 double disk_area_below(double yc, double r, double y) {

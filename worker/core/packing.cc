@@ -4,10 +4,10 @@
 // checkpoint.cc.
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include "core/deposition.h"
 #include "core/integrate.h"
+#include "core/math_constants.h"
 #include "core/measure.h"
 #include "core/radii.h"
 #include "core/system.h"
@@ -15,7 +15,6 @@
 namespace granlab {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 double sphere_mass(double r, double rho) { return 4.0 / 3.0 * kPi * r * r * r * rho; }
 
 }  // namespace

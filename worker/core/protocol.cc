@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/entropy.h"
+#include "core/math_constants.h"
 #include "core/relax.h"
 #include "core/serial.h"
 #include "core/sliding_theory.h"
@@ -12,7 +13,6 @@
 namespace granlab {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kStrainEps = 1e-9;  // strain comparisons tolerate round-off of accumulated steps
 constexpr std::uint32_t kProtoMagic = 0x474c5052;  // "GLPR"
 constexpr std::uint32_t kProtoVersion = 3;

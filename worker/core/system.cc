@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/clump_contacts.h"
+#include "core/math_constants.h"
 #include "core/measure.h"
 #include "core/restitution.h"
 #include "core/timestep.h"
@@ -16,7 +17,6 @@ namespace {
 
 constexpr std::int64_t kGuardEvery = 1000;  // steps between snapshots/guard checks
 constexpr int kMaxRetries = 8;
-constexpr double kPi = 3.14159265358979323846;
 
 using Clock = std::chrono::steady_clock;
 double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
