@@ -16,9 +16,11 @@ target_include_directories(granlab_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(granlab_server_lib PUBLIC
   granlab_core granlab_proto SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto Threads::Threads)
 
+add_subdirectory(http)
+
 add_executable(granlab-server main.cc)
 # CLI11 is slow to compile: only main.cc sees it.
-target_link_libraries(granlab-server PRIVATE granlab_server_lib CLI11::CLI11)
+target_link_libraries(granlab-server PRIVATE granlab_server_lib granlab_dashboard CLI11::CLI11)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()

@@ -21,6 +21,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "server/http/dashboard.h"
 #include "server/pool.h"
 #include "server/server.h"
 #include "server/store.h"
@@ -57,7 +58,18 @@ struct ServeArgs {
   std::string auth = "auto";
   std::string port_file;
   std::string log_level = "info";
+  std::string http;  // dashboard address; empty: no dashboard
+  int http_threads = 8;
+  std::string http_port_file;
 };
+
+void write_port_file(const std::string& path, int port) {
+  // Renamed into place so a script polling for it never reads half a number.
+  std::ofstream pf(path + ".tmp");
+  pf << port << "\n";
+  pf.close();
+  if (!pf || std::rename((path + ".tmp").c_str(), path.c_str()) != 0) spdlog::error("cannot write {}", path);
+}
 
 int serve(const ServeArgs& a) {
   // Block the stop signals in every thread (threads inherit the mask) and
@@ -72,6 +84,8 @@ int serve(const ServeArgs& a) {
   const bool tls = !a.tls_cert.empty() || !a.tls_key.empty();
   // Policy first, before touching the database: refusing must change nothing.
   if (auto p = check_listen_policy(a.listen, tls, mode); !p.ok()) return fail(2, p.status().message());
+  if (!a.http.empty())
+    if (auto p = check_listen_policy(a.http, tls, mode); !p.ok()) return fail(2, "--http: " + p.status().message());
 
   auto store = Store::open(a.db);
   if (!store.ok()) return fail(exit_code(store.status()), store.status().message());
@@ -112,6 +126,28 @@ int serve(const ServeArgs& a) {
     spdlog::info("no local pool (--workers 0): start workers with `granlab-worker serve --server ADDR`");
   }
 
+  std::unique_ptr<http::Dashboard> dashboard;
+  if (!a.http.empty()) {
+    http::DashboardOptions dopt;
+    dopt.listen = a.http;
+    dopt.db_path = a.db;
+    dopt.tls_cert_file = a.tls_cert;
+    dopt.tls_key_file = a.tls_key;
+    dopt.auth = mode;
+    dopt.threads = a.http_threads;
+    auto d = http::Dashboard::start(**store, dopt);
+    if (!d.ok()) {
+      if (pool) {
+        pool->stop();
+        (void)(*store)->release_leases(kPoolUser);
+      }
+      (*server)->shutdown();
+      return fail(exit_code(d.status()), d.status().message());
+    }
+    dashboard = std::move(*d);
+    if (!a.http_port_file.empty()) write_port_file(a.http_port_file, dashboard->port());
+  }
+
   if (!a.port_file.empty()) {
     // Written after the pool starts so a script that waits for it can submit at once.
     std::ofstream pf(a.port_file + ".tmp");
@@ -121,6 +157,9 @@ int serve(const ServeArgs& a) {
       spdlog::error("cannot write --port-file {}", a.port_file);
   }
   std::printf("granlab-server: listening on %s (port %d)\n", a.listen.c_str(), (*server)->port());
+  if (dashboard)
+    std::printf("granlab-server: dashboard on %s://%s/ (port %d)\n", a.tls_cert.empty() ? "http" : "https",
+                a.http.c_str(), dashboard->port());
   std::fflush(stdout);
 
   int sig = 0;
@@ -128,7 +167,9 @@ int serve(const ServeArgs& a) {
   spdlog::info("{}: shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
 
   // Order matters: the workers checkpoint over gRPC while they stop, so the
-  // server keeps serving until the pool is gone.
+  // server keeps serving until the pool is gone. The dashboard only reads:
+  // it goes first.
+  if (dashboard) dashboard->stop();
   if (pool) {
     pool->stop();
     auto released = (*store)->release_leases(kPoolUser);
@@ -217,6 +258,12 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "required"}));
   serve_cmd->add_option("--port-file", sa.port_file, "write the bound port to this file once serving");
+  serve_cmd->add_option("--http", sa.http,
+                        "serve the dashboard (pages and /api/v1) on HOST:PORT; non-loopback needs --tls-cert/--tls-key");
+  serve_cmd->add_option("--http-threads", sa.http_threads, "concurrent dashboard requests")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
+  serve_cmd->add_option("--http-port-file", sa.http_port_file, "write the dashboard's bound port to this file");
   serve_cmd->add_option("--log-level", sa.log_level, "trace, debug, info, warn, error")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));

@@ -1,0 +1,40 @@
+#include "server/http/csv.h"
+
+namespace granlab::server::http {
+namespace {
+
+std::string field(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string cell_text(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();  // numbers, booleans, objects
+}
+
+}  // namespace
+
+std::string csv_line(const std::vector<std::string>& cells) {
+  std::string out;
+  for (size_t i = 0; i < cells.size(); ++i) {
+    if (i) out += ',';
+    out += field(cells[i]);
+  }
+  return out + "\n";
+}
+
+std::string csv_row(const std::vector<std::string>& columns, const Json& row) {
+  std::vector<std::string> cells;
+  cells.reserve(columns.size());
+  for (const auto& c : columns) cells.push_back(row.contains(c) ? cell_text(row[c]) : "");
+  return csv_line(cells);
+}
+
+}  // namespace granlab::server::http

@@ -1,0 +1,168 @@
+#include "server/http/pages.h"
+
+#include <charconv>
+#include <vector>
+
+#include "server/http/assets.h"
+#include "server/http/params.h"
+
+namespace granlab::server::http {
+namespace {
+
+std::int64_t page_id(const httplib::Request& req, const char* what) {
+  const std::string& s = req.matches[1];
+  std::int64_t v = 0;
+  auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (r.ec != std::errc() || v <= 0) throw HttpError(404, std::string(what) + " " + s + " does not exist");
+  return v;
+}
+
+// The shell every page shares; `data` becomes data-* attributes of <body>,
+// read by the page's script (common.js pageData()).
+std::string shell(const std::string& title, const std::string& script,
+                  const std::vector<std::pair<std::string, std::string>>& data, const std::string& user) {
+  std::string attrs;
+  for (const auto& [k, v] : data) attrs += " data-" + k + "=\"" + html_escape(v) + "\"";
+  return "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+         "<title>" + html_escape(title) + " · granlab</title>"
+         "<link rel=\"stylesheet\" href=\"/static/dashboard.css\"></head>\n<body" + attrs + ">"
+         "<header><a class=\"brand\" href=\"/\">granlab</a><nav><a href=\"/\">sweeps</a></nav>"
+         "<span class=\"who\">" + html_escape(user) +
+         "</span><form method=\"post\" action=\"/logout\"><button>log out</button></form></header>\n"
+         "<main id=\"main\"><h1>" + html_escape(title) + "</h1><p class=\"loading\">loading…</p></main>\n"
+         "<script src=\"/static/chart.min.js\"></script><script src=\"/static/common.js\"></script>"
+         "<script src=\"/static/" + script + "\"></script>\n</body></html>\n";
+}
+
+std::string login_page(const std::string& next, const std::string& message) {
+  return "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>log in · granlab</title>"
+         "<link rel=\"stylesheet\" href=\"/static/dashboard.css\"></head><body><main class=\"login\">"
+         "<h1>granlab dashboard</h1>" +
+         (message.empty() ? "" : "<p class=\"error\">" + html_escape(message) + "</p>") +
+         "<form method=\"post\" action=\"/login\"><label>token <input type=\"password\" name=\"token\" "
+         "autocomplete=\"current-password\" size=\"70\" autofocus></label>"
+         "<input type=\"hidden\" name=\"next\" value=\"" + html_escape(next) + "\">"
+         "<button>log in</button></form><p class=\"hint\">A user token from <code>granlab-server token add "
+         "NAME</code>. It is kept in an HttpOnly cookie for this site only.</p></main></body></html>\n";
+}
+
+// Only a local path may follow a login: no "//host" or scheme, which would
+// make the form an open redirect.
+std::string safe_next(const std::string& next) {
+  if (next.empty() || next[0] != '/' || next.starts_with("//") || next.find('\\') != std::string::npos) return "/";
+  return next;
+}
+
+}  // namespace
+
+std::string html_escape(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+std::string error_page(int status, const std::string& message) {
+  return "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + std::to_string(status) +
+         " · granlab</title><link rel=\"stylesheet\" href=\"/static/dashboard.css\"></head><body>"
+         "<header><a class=\"brand\" href=\"/\">granlab</a></header><main><h1>" + std::to_string(status) +
+         "</h1><p class=\"error\">" + html_escape(message) + "</p><p><a href=\"/\">all sweeps</a></p></main>"
+         "</body></html>\n";
+}
+
+void add_page_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
+  auto html = [](httplib::Response& res, const std::string& body) {
+    res.set_content(body, "text/html; charset=utf-8");
+  };
+  srv.Get("/", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+    const Identity who = ctx.identify(req);
+    html(res, shell("sweeps", "sweeps.js", {{"page", "sweeps"}}, who.name));
+  }));
+  srv.Get(R"(/sweeps/(\d+))", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+    const Identity who = ctx.identify(req);
+    const std::int64_t id = page_id(req, "sweep");
+    ctx.visible_sweep(who, id);
+    html(res, shell("sweep " + std::to_string(id), "sweep.js", {{"page", "sweep"}, {"id", std::to_string(id)}},
+                    who.name));
+  }));
+  srv.Get(R"(/jobs/(\d+))", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+    const Identity who = ctx.identify(req);
+    const std::int64_t id = page_id(req, "job");
+    ctx.visible_job(who, id);
+    html(res, shell("job " + std::to_string(id), "job.js", {{"page", "job"}, {"id", std::to_string(id)}}, who.name));
+  }));
+  srv.Get("/compare", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+    const Identity who = ctx.identify(req);
+    Params p(req, {"jobs"});
+    const std::string list = p.text("jobs").value_or("");
+    std::vector<std::int64_t> ids;
+    std::string_view rest = list;
+    while (!rest.empty()) {
+      const auto comma = rest.find(',');
+      const std::string_view part = rest.substr(0, comma);
+      std::int64_t v = 0;
+      auto r = std::from_chars(part.data(), part.data() + part.size(), v);
+      if (r.ec != std::errc() || r.ptr != part.data() + part.size() || v <= 0)
+        throw HttpError(400, "jobs = '" + list.substr(0, 64) + "': a comma-separated list of job ids", "jobs");
+      ids.push_back(v);
+      if (comma == std::string_view::npos) break;
+      rest.remove_prefix(comma + 1);
+    }
+    if (ids.size() < 2 || ids.size() > 8)
+      throw HttpError(400, "jobs: give 2 to 8 job ids, e.g. /compare?jobs=3,7", "jobs");
+    std::string joined;
+    for (auto id : ids) {
+      ctx.visible_job(who, id);
+      if (!joined.empty()) joined += ',';
+      joined += std::to_string(id);
+    }
+    html(res, shell("compare jobs " + joined, "compare.js", {{"page", "compare"}, {"jobs", joined}}, who.name));
+  }));
+  srv.Get("/login", wrap([html](const httplib::Request& req, httplib::Response& res) {
+    html(res, login_page(safe_next(req.get_param_value("next")), ""));
+  }));
+  srv.Post("/login", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+    const std::string token = req.get_param_value("token");
+    const std::string next = safe_next(req.get_param_value("next"));
+    auto id = token.empty() ? std::optional<Identity>() : take(ctx.store.identify(token));
+    if (!id || id->role == Role::kWorker) {
+      res.status = 401;
+      html(res, login_page(next, id ? "a worker token cannot read the dashboard" : "unknown or revoked token"));
+      return;
+    }
+    // HttpOnly: no page script can read it; SameSite=Strict: no other site
+    // can make the browser send it; Secure under TLS.
+    res.set_header("Set-Cookie", std::string(kTokenCookie) + "=" + token +
+                                     "; Path=/; HttpOnly; SameSite=Strict; Max-Age=2592000" +
+                                     (ctx.tls ? "; Secure" : ""));
+    res.set_redirect(next, 303);
+  }));
+  srv.Post("/logout", wrap([&ctx](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Set-Cookie", std::string(kTokenCookie) + "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0" +
+                                     (ctx.tls ? "; Secure" : ""));
+    res.set_redirect("/login", 303);
+  }));
+  // Static files need no token: they are the same for everyone and hold no data.
+  srv.Get(R"(/static/([A-Za-z0-9._-]+))", [](const httplib::Request& req, httplib::Response& res) {
+    const Asset* a = find_asset(req.matches[1].str());
+    if (!a) {
+      res.status = 404;
+      return;
+    }
+    res.set_header("X-Content-Type-Options", "nosniff");
+    res.set_header("Cache-Control", "max-age=3600");
+    res.set_content(a->data.data(), a->data.size(), std::string(a->mime).c_str());
+  });
+}
+
+}  // namespace granlab::server::http
