@@ -22,7 +22,8 @@ APT_PACKAGES=(build-essential cmake ninja-build git pkg-config
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libsqlite3-dev libspdlog-dev
   gnuplot-nox lammps python3 systemd
   python3-grpcio python3-protobuf python3-pandas python3-pytest python3-matplotlib python3-tqdm
-  python3-venv python3-pip)
+  python3-venv python3-pip
+  libcpp-httplib-dev libjs-chart.js chromium)
 
 install_deps() {  # install_deps [PACKAGE...] (default: APT_PACKAGES)
   local missing=() want=("$@")
@@ -65,7 +66,7 @@ case "$cmd" in
   test-sanitize)
     install_deps; build build-asan -DGRANLAB_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -LE 'slurm|deploy|lammps|python' ;;
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -LE 'slurm|deploy|lammps|python|browser' ;;
   bench)
     install_deps; build "${BUILD_DIR:-build}"
     "${BUILD_DIR:-build}/bin/granlab-bench" "${@:2}" ;;

@@ -40,6 +40,24 @@ if(TARGET granlab_server_lib)
   endforeach()
 endif()
 
+# Dashboard (granlab-server serve --http): the JSON API and pages of a real
+# server process over a store with real rows; the headless-Chromium test
+# has label `browser` and is skipped (77) without chromium.
+if(TARGET granlab_dashboard)
+  add_executable(dashboard_tests ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_api.cc
+                 ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_tls.cc)
+  target_link_libraries(dashboard_tests PRIVATE granlab_dashboard GTest::gtest_main)
+  target_compile_definitions(dashboard_tests PRIVATE GRANLAB_SERVER_BIN="$<TARGET_FILE:granlab-server>")
+  add_dependencies(dashboard_tests granlab-server)
+  gtest_discover_tests(dashboard_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+  add_executable(dashboard_browser_tests ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_browser.cc)
+  target_link_libraries(dashboard_browser_tests PRIVATE granlab_dashboard GTest::gtest_main)
+  target_compile_definitions(dashboard_browser_tests PRIVATE GRANLAB_SERVER_BIN="$<TARGET_FILE:granlab-server>")
+  add_dependencies(dashboard_browser_tests granlab-server)
+  gtest_discover_tests(dashboard_browser_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS browser TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+endif()
+
 # Fuzzing (tests/fuzz): the scene parser and the server's request validation.
 # Default build: each target's LLVMFuzzerTestOneInput replays the regression
 # corpus tests/fuzz/corpus/<target> (ctest fuzz.replay.*). With GRANLAB_FUZZ

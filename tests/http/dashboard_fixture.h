@@ -1,0 +1,164 @@
+// A store holding real rows (written through the Store and Queue the
+// workers' RPCs use, with the core's own record JSON), and a real
+// granlab-server process serving it with --http on 127.0.0.1:0.
+//
+// Store: users alice and bob (user tokens), root (admin), w (worker).
+//   sweep 1 (alice): 4 jobs, mu {0.1, 0.3} x seeds {1, 2}, delta 0.5,
+//                    rotation on, each done with 12 states in 2 cycles.
+//   sweep 2 (bob):   1 job, mu 0.5, rotation off, queued.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <httplib.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../server/server_test_util.h"
+#include "server/queue.h"
+#include "server/store.h"
+
+namespace granlab::server::testing {
+
+inline constexpr int kStatesPerJob = 12;
+
+inline std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct DashboardStore {
+  std::map<std::string, std::string> tokens;  // name -> token
+  std::vector<std::int64_t> alice_jobs;
+};
+
+inline NewJob make_job(double mu, std::int64_t seed, bool rotation, const std::string& tag) {
+  NewJob j;
+  // The scene carries the job's own parameters, as Scene::canonical() does,
+  // so the compare page has differences to show.
+  std::string scene = tiny_scene();
+  scene.pop_back();
+  j.scene_json = scene + ",\"mu\":" + std::to_string(mu) + ",\"seed\":" + std::to_string(seed) +
+                 ",\"rotation\":" + (rotation ? "true" : "false") + "}";
+  j.scene_hash = "dash-" + tag;
+  j.seed = seed;
+  j.mu = mu;
+  j.polydispersity = 0.5;
+  j.angularity = 0;
+  j.rotation = rotation;
+  j.cycles_planned = 2;
+  j.states_per_cycle = 6;
+  return j;
+}
+
+// Fills `path` as described at the top; every row goes through the queue's
+// checks, as a worker's report would.
+inline DashboardStore fill_store(const std::string& path) {
+  DashboardStore out;
+  auto store = open_store(path);
+  for (const char* u : {"alice", "bob"}) out.tokens[u] = *store->create_token(u, Role::kUser);
+  out.tokens["root"] = *store->create_token("root", Role::kAdmin);
+  out.tokens["w"] = *store->create_token("w", Role::kWorker);
+  auto alice = *store->identify(out.tokens["alice"]);
+  auto bob = *store->identify(out.tokens["bob"]);
+  std::vector<NewJob> jobs;
+  for (double mu : {0.1, 0.3})
+    for (std::int64_t seed : {1, 2}) jobs.push_back(make_job(mu, seed, true, std::to_string(mu) + "-" + std::to_string(seed)));
+  auto s1 = store->submit_sweep(alice->user_id, "friction",
+                                R"({"name":"friction","mu":[0.1,0.3],"polydispersity":[0.5],"seeds":2,"cycles":2})",
+                                "test-version", jobs, 1.0e9);
+  EXPECT_TRUE(s1.ok()) << s1.status().ToString();
+  auto s2 = store->submit_sweep(bob->user_id, "bobs", R"({"name":"bobs","mu":[0.5]})", "test-version",
+                                {make_job(0.5, 1, false, "bob")}, 1.0e9);
+  EXPECT_TRUE(s2.ok()) << s2.status().ToString();
+
+  QueueOptions qo;
+  Queue queue(*store, qo);
+  for (int k = 0; k < 4; ++k) {
+    auto g = queue.lease("test-host", "w1", "w");
+    EXPECT_TRUE(g.ok() && g->has_job);
+    out.alice_jobs.push_back(g->job_id);
+    for (int i = 0; i < kStatesPerJob; ++i) {
+      const int cycle = 1 + i / (kStatesPerJob / 2);
+      Status st = queue.report(g->job_id, g->lease_id, ReportKind::kState, i, state_json(i, cycle));
+      EXPECT_TRUE(st.ok()) << st.ToString();
+    }
+    for (int c = 1; c <= 2; ++c) {
+      Status st = queue.report(g->job_id, g->lease_id, ReportKind::kCycle, c, cycle_json(c, 0.2 + 0.01 * k + 0.001 * c));
+      EXPECT_TRUE(st.ok()) << st.ToString();
+    }
+    Status st = queue.complete(g->job_id, g->lease_id, job_json(kStatesPerJob, 2), "{}");
+    EXPECT_TRUE(st.ok()) << st.ToString();
+  }
+  return out;
+}
+
+// granlab-server serve --workers 0 --http ADDR with the given extra flags.
+class DashboardProcess {
+ public:
+  DashboardProcess(const TempDir& dir, const std::string& db, const std::string& http,
+                   std::vector<std::string> extra = {})
+      : port_file_(dir.file("http-port")), log_(dir.file("server.log")) {
+    std::filesystem::remove(port_file_);
+    std::vector<std::string> args = {GRANLAB_SERVER_BIN, "serve",  "--listen", "127.0.0.1:0", "--db",
+                                     db,                 "--workers", "0",     "--http",      http,
+                                     "--http-port-file", port_file_};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(fd, 1);
+      dup2(fd, 2);
+      execv(GRANLAB_SERVER_BIN, argv.data());
+      _exit(127);
+    }
+    ::close(fd);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (std::chrono::steady_clock::now() < deadline && !std::filesystem::exists(port_file_)) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        pid_ = 0;
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    port_ = std::atoi(read_text(port_file_).c_str());
+  }
+  ~DashboardProcess() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  DashboardProcess(const DashboardProcess&) = delete;
+  DashboardProcess& operator=(const DashboardProcess&) = delete;
+
+  int port() const { return port_; }
+  // The exit code if the server stopped during start-up, else -1.
+  int exit_code() const { return exit_code_; }
+  std::string log() const { return read_text(log_); }
+
+ private:
+  std::string port_file_, log_;
+  pid_t pid_ = 0;
+  int port_ = 0;
+  int exit_code_ = -1;
+};
+
+}  // namespace granlab::server::testing
