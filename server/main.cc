@@ -59,7 +59,7 @@ struct ServeArgs {
   std::string port_file;
   std::string log_level = "info";
   std::string http;  // dashboard address; empty: no dashboard
-  int http_threads = 8;
+  int http_threads = 32;
   std::string http_port_file;
 };
 

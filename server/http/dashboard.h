@@ -28,8 +28,8 @@ struct DashboardOptions {
   std::string db_path;                    // the store's file, opened again read-only
   std::string tls_cert_file, tls_key_file;
   AuthMode auth = AuthMode::kAuto;
-  int threads = 8;        // concurrent requests
-  int timeout_s = 10;     // read/write timeout per socket operation
+  int threads = 32;       // concurrent requests (each stalled client connection holds one)
+  int timeout_s = 5;      // read/write timeout per socket operation
   int keep_alive_s = 2;   // an idle keep-alive connection is closed after this
 };
 

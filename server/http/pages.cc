@@ -1,6 +1,7 @@
 #include "server/http/pages.h"
 
 #include <charconv>
+#include <cstdio>
 #include <vector>
 
 #include "server/http/assets.h"
@@ -159,8 +160,20 @@ void add_page_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
       res.status = 404;
       return;
     }
+    // Revalidated on every load (no-cache) against a hash of the content:
+    // after an upgrade of the server no browser runs yesterday's script,
+    // and an unchanged file costs a 304, not its bytes.
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+    for (unsigned char c : a->data) h = (h ^ c) * 1099511628211ull;
+    char etag[24];
+    std::snprintf(etag, sizeof etag, "\"%016llx\"", static_cast<unsigned long long>(h));
     res.set_header("X-Content-Type-Options", "nosniff");
-    res.set_header("Cache-Control", "max-age=3600");
+    res.set_header("Cache-Control", "no-cache");
+    res.set_header("ETag", etag);
+    if (req.get_header_value("If-None-Match") == etag) {
+      res.status = 304;
+      return;
+    }
     res.set_content(a->data.data(), a->data.size(), std::string(a->mime).c_str());
   });
 }

@@ -110,9 +110,13 @@ const GL = (() => {
     afterDatasetsDraw(chart) {
       const y = chart.scales.y;
       const ctx = chart.ctx;
+      const area = chart.chartArea;
       chart.data.datasets.forEach((ds, i) => {
         if (!chart.isDatasetVisible(i)) return;
         ctx.save();
+        ctx.beginPath();
+        ctx.rect(area.left, area.top, area.right - area.left, area.bottom - area.top);
+        ctx.clip();
         ctx.strokeStyle = ds.borderColor;
         ctx.lineWidth = 1.2;
         chart.getDatasetMeta(i).data.forEach((pt, k) => {
@@ -142,7 +146,8 @@ const GL = (() => {
       data: { datasets: [] },
       plugins: [errorBars],
       options: {
-        animation: false, responsive: true, maintainAspectRatio: false, parsing: false, normalized: true,
+        // Not normalized: a loop's eps_yy goes up and back down, not sorted.
+        animation: false, responsive: true, maintainAspectRatio: false, parsing: false,
         plugins: { title: { display: true, text: title }, legend: { display: true, position: 'bottom', labels: { boxWidth: 12 } } },
         scales: { x: { type: (opts && opts.xType) || 'linear', title: { display: true, text: xTitle } }, y: { title: { display: true, text: yTitle } } },
         elements: { point: { radius: (opts && opts.radius) || 3 }, line: { borderWidth: 1.5 } },
@@ -151,6 +156,11 @@ const GL = (() => {
     return {
       setData(datasets) {
         c.data.datasets = datasets.map((d, i) => Object.assign({ borderColor: color(i), backgroundColor: color(i), showLine: !!d.line }, d));
+        // The y range covers the error bars too, not only the means.
+        let lo = Infinity, hi = -Infinity;
+        for (const d of datasets) for (const p of d.data) if (p.err > 0) { lo = Math.min(lo, p.y - p.err); hi = Math.max(hi, p.y + p.err); }
+        c.options.scales.y.suggestedMin = Number.isFinite(lo) ? lo : undefined;
+        c.options.scales.y.suggestedMax = Number.isFinite(hi) ? hi : undefined;
         c.update('none');
         canvas.dataset.points = String(datasets.reduce((n, d) => n + d.data.length, 0));
       },

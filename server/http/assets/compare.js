@@ -19,12 +19,14 @@
     const keys = [...new Set(scenes.flatMap((s) => Object.keys(s)))].sort();
     const show = (v) => (v === undefined ? '–' : typeof v === 'object' ? JSON.stringify(v) : typeof v === 'boolean' ? GL.onOff(v) : GL.num(v, 6));
     const head = el('tr', {}, el('th', { class: 'text' }, 'parameter'), ...jobs.map((j) => el('th', {}, el('a', { href: '/jobs/' + j.id }, 'job ' + j.id))));
+    // What differs first: with ~50 scene keys the differences would
+    // otherwise be below the fold.
     const rows = keys.map((k) => {
       const vals = scenes.map((s) => show(s[k]));
       const differs = new Set(vals).size > 1;
-      return el('tr', { class: differs ? 'diff' : '', 'data-key': k }, el('td', { class: 'text' }, k), ...vals.map((v) => el('td', {}, v)));
-    });
-    params.replaceChildren(el('p', { class: 'muted' }, 'rows that differ between the jobs are highlighted'),
+      return { differs, row: el('tr', { class: differs ? 'diff' : '', 'data-key': k }, el('td', { class: 'text' }, k), ...vals.map((v) => el('td', {}, v))) };
+    }).sort((a, b) => b.differs - a.differs).map((r) => r.row);
+    params.replaceChildren(el('p', { class: 'muted' }, 'parameters that differ between the jobs come first, highlighted'),
       el('div', { class: 'scroll' }, el('table', { id: 'params-table' }, el('thead', {}, head), el('tbody', {}, ...rows))));
   }
 

@@ -65,6 +65,7 @@
     let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
     for (let i = 0; i < xs.length; i++) { x0 = Math.min(x0, xs[i] - rs[i]); x1 = Math.max(x1, xs[i] + rs[i]); y0 = Math.min(y0, ys[i] - rs[i]); y1 = Math.max(y1, ys[i] + rs[i]); }
     const scale = Math.min(canvas.width / (x1 - x0), canvas.height / (y1 - y0));
+    canvas.width = Math.ceil((x1 - x0) * scale);
     canvas.height = Math.ceil((y1 - y0) * scale);
     const ctx = canvas.getContext('2d');
     const X = (x) => (x - x0) * scale, Y = (y) => canvas.height - (y - y0) * scale;
@@ -79,9 +80,12 @@
       let fmax = 1e-300;
       for (const f of fn) fmax = Math.max(fmax, Math.abs(f));
       ctx.strokeStyle = '#9b1c1c';
+      // The box is periodic in x: a contact across the side walls would be
+      // drawn as a line across the whole packing, so it is left out.
+      const half = (snap.width || Infinity) / 2;
       for (let k = 0; k < ci.length; k++) {
         const w = 3 * Math.abs(fn[k] || 0) / fmax;
-        if (w < 0.15) continue;
+        if (w < 0.15 || Math.abs(xs[ci[k]] - xs[cj[k]]) > half) continue;
         ctx.lineWidth = w;
         ctx.beginPath();
         ctx.moveTo(X(xs[ci[k]]), Y(ys[ci[k]]));

@@ -39,7 +39,8 @@
     const have = [...s.options].map((o) => o.value);
     if (want.join('|') === have.join('|')) return;
     const keep = s.value;
-    s.replaceChildren(...want.map((v) => el('option', { value: v }, v === '' ? 'all' : v)));
+    const shown = (v) => (v === '' ? 'all' : v === 'true' ? 'on' : v === 'false' ? 'off' : v);
+    s.replaceChildren(...want.map((v) => el('option', { value: v }, shown(v))));
     s.value = want.includes(keep) ? keep : '';
   };
   const uniq = (rows, k) => [...new Set(rows.map((r) => r[k]))].sort((a, b) => (a > b) - (a < b));
