@@ -1,5 +1,7 @@
 #include "server/http/csv.h"
 
+#include <charconv>
+
 namespace granlab::server::http {
 namespace {
 
@@ -16,7 +18,14 @@ std::string field(const std::string& s) {
 std::string cell_text(const Json& v) {
   if (v.is_null()) return "";
   if (v.is_string()) return v.get<std::string>();
-  return v.dump();  // numbers, booleans, objects
+  if (v.is_number_float()) {
+    // Shortest round-trip form, as the store's GetTable cells (and so
+    // `granlab table --format csv`): 0 rather than JSON's 0.0.
+    char buf[32];
+    auto r = std::to_chars(buf, buf + sizeof buf, v.get<double>());
+    return std::string(buf, r.ptr);
+  }
+  return v.dump();  // integers, booleans, objects
 }
 
 }  // namespace

@@ -158,6 +158,8 @@ TEST_F(DashboardApi, CsvHasTheColumnsAsHeaderAndEveryRow) {
   ASSERT_TRUE(m);
   EXPECT_EQ(m->body.rfind("mu,polydispersity,angularity,rotation,jobs_done,jobs_total,k_final_mpa_mean", 0), 0u);
   EXPECT_NE(m->body.find("\n0.1,0.5,0,true,2,2,"), std::string::npos) << m->body;
+  // Numbers as the CLI's CSV writes them: 0, not 0.0 (angularity).
+  EXPECT_NE(r->body.find(",0.5,0,true,"), std::string::npos);
   auto j = get("/api/v1/jobs?format=csv");
   ASSERT_TRUE(j);
   EXPECT_EQ(std::count(j->body.begin(), j->body.end(), '\n') - 1, 5);  // scene JSON is quoted, one line per job

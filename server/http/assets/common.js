@@ -146,10 +146,13 @@ const GL = (() => {
       data: { datasets: [] },
       plugins: [errorBars],
       options: {
-        // Not normalized: a loop's eps_yy goes up and back down, not sorted.
-        animation: false, responsive: true, maintainAspectRatio: false, parsing: false,
+        // Parsing stays on: with parsing off Chart.js takes the data as
+        // sorted by x and reads the x range from the first and last points,
+        // but a loop's eps_yy goes up and back down.
+        animation: false, responsive: true, maintainAspectRatio: false,
         plugins: { title: { display: true, text: title }, legend: { display: true, position: 'bottom', labels: { boxWidth: 12 } } },
-        scales: { x: { type: (opts && opts.xType) || 'linear', title: { display: true, text: xTitle } }, y: { title: { display: true, text: yTitle } } },
+        // grace: points (and their error bars) at the ends of the range stay clear of the frame.
+        scales: { x: { type: (opts && opts.xType) || 'linear', grace: '3%', title: { display: true, text: xTitle } }, y: { grace: '3%', title: { display: true, text: yTitle } } },
         elements: { point: { radius: (opts && opts.radius) || 3 }, line: { borderWidth: 1.5 } },
       },
     });

@@ -72,7 +72,7 @@
     const jobs = data.jobs.filter((j) => keep(j) && (state.status === '' || GL.statusName(j.status) === state.status));
     document.getElementById('job-count').textContent = `(${jobs.length} of ${data.jobs.length})`;
     jobsBox.replaceChildren(GL.table([
-      { key: 'pick', title: '', fmt: (_, j) => el('input', { type: 'checkbox', value: j.id, class: 'pick', checked: picked.has(String(j.id)) ? '' : null }) },
+      { key: 'pick', title: 'compare', fmt: (_, j) => el('input', { type: 'checkbox', value: j.id, class: 'pick', checked: picked.has(String(j.id)) ? '' : null }) },
       { key: 'id', fmt: (v) => el('a', { href: '/jobs/' + v }, String(v)) },
       { key: 'status', text: true, fmt: (v) => el('span', { class: 'status-' + GL.statusName(v) }, GL.statusName(v)) },
       { key: 'mu', title: 'μ' }, { key: 'polydispersity', title: 'δ' }, { key: 'angularity', title: 'β' },
