@@ -105,6 +105,25 @@ inline DashboardStore fill_store(const std::string& path) {
   return out;
 }
 
+// Runs bob's queued job (sweep 2) as a worker would, from this process,
+// while the server reads the same file: `states` states, then complete
+// when `finish`. Returns the job id.
+inline std::int64_t run_bobs_job(const std::string& path, int states, bool finish) {
+  auto store = open_store(path);
+  Queue queue(*store, QueueOptions{});
+  auto g = queue.lease("live-host", "w2", "w");
+  EXPECT_TRUE(g.ok() && g->has_job);
+  for (int i = 0; i < states; ++i) {
+    Status st = queue.report(g->job_id, g->lease_id, ReportKind::kState, i, state_json(i, 1));
+    EXPECT_TRUE(st.ok()) << st.ToString();
+  }
+  if (finish) {
+    Status st = queue.complete(g->job_id, g->lease_id, job_json(states, 1), "{}");
+    EXPECT_TRUE(st.ok()) << st.ToString();
+  }
+  return g->job_id;
+}
+
 // granlab-server serve --workers 0 --http ADDR with the given extra flags.
 class DashboardProcess {
  public:

@@ -223,6 +223,31 @@ TEST_F(DashboardApi, PagesAreServedWithTheirScripts) {
   EXPECT_EQ(get("/compare?jobs=1,2")->status, 200);
 }
 
+TEST(DashboardLive, RowsStoredWhileServingAreSeenAtOnce) {
+  // The dashboard's pooled read connections must not keep an old snapshot:
+  // a worker's commit (here from another process's Store) shows up in the
+  // next request.
+  TempDir dir;
+  const std::string db = dir.file("live.db");
+  fill_store(db);
+  DashboardProcess p(dir, db, "127.0.0.1:0");
+  ASSERT_GT(p.port(), 0) << p.log();
+  httplib::Client c("127.0.0.1", p.port());
+  auto sweep = [&] { return json::parse(c.Get("/api/v1/sweeps/2")->body); };
+  EXPECT_EQ(sweep()["queued"], 1);
+  const std::int64_t id = run_bobs_job(db, 3, false);
+  json s = sweep();
+  EXPECT_EQ(s["running"], 1);
+  EXPECT_EQ(s["done"], 0);
+  json j = json::parse(c.Get(("/api/v1/jobs/" + std::to_string(id)).c_str())->body);
+  EXPECT_EQ(j["status"], "RUNNING");
+  EXPECT_EQ(j["states_done"], 3);
+  EXPECT_EQ(j["worker_host"], "live-host");
+  json page = json::parse(c.Get(("/api/v1/jobs/" + std::to_string(id) + "/states?page_token=1").c_str())->body);
+  ASSERT_EQ(page["items"].size(), 1u);  // a live page's "rows since index 1"
+  EXPECT_EQ(page["items"][0]["idx"], 2);
+}
+
 // A client that opens a connection, sends half its headers and stops.
 int stalled_connection(int port) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);

@@ -79,6 +79,13 @@ TEST(DashboardBrowser, PagesShowWhatTheStoreHolds) {
   EXPECT_EQ(points_of(job, "μ_M per cycle"), "2");
   EXPECT_EQ(text_of(job, "job-status"), "done");
 
+  // Progress moves: bob's queued job runs and finishes while the server
+  // serves (a worker's commits, written here from this process).
+  EXPECT_NE(dump_dom(dir, base + "/sweeps/2").find("0 of 1 done, 0 running, 1 queued"), std::string::npos);
+  run_bobs_job(db, 4, true);
+  const std::string after = dump_dom(dir, base + "/sweeps/2");
+  EXPECT_NE(after.find("1 of 1 done, 0 running, 0 queued"), std::string::npos) << after.substr(0, 3000);
+
   const std::string cmp = dump_dom(dir, base + "/compare?jobs=1,3");
   // Jobs 1 and 3 differ in mu only (same seed, rotation, delta).
   EXPECT_NE(cmp.find("class=\"diff\" data-key=\"mu\""), std::string::npos) << cmp.substr(0, 4000);
