@@ -266,19 +266,26 @@ void add_api_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
     auto lease = ctx.db();
     send_json(res, page_json(take(list_snapshots(lease.db(), id))));
   }));
-  srv.Get(R"(/api/v1/jobs/(\d+)/snapshots/(\d+))", wrap([&](const httplib::Request& req, httplib::Response& res) {
-    const Identity who = ctx.identify(req);
-    Params p(req, {});
-    const std::int64_t id = path_id(req, 1, "job");
-    ctx.visible_job(who, id);
-    std::int64_t idx = -1;
-    const std::string& s = req.matches[2];
-    if (std::from_chars(s.data(), s.data() + s.size(), idx).ec != std::errc()) idx = -1;
-    auto lease = ctx.db();
-    auto row = take(snapshot_json(lease.db(), id, idx));
-    if (!row) throw HttpError(404, "job " + std::to_string(id) + " has no snapshot of state " + s);
-    res.set_content(*row, "application/json");
-  }));
+  // One reported row, whole (the worker's JSON: a state's angle counts, a
+  // cycle's K curve, a snapshot's grains and contacts).
+  srv.Get(R"(/api/v1/jobs/(\d+)/(states|cycles|snapshots)/(\d+))",
+          wrap([&](const httplib::Request& req, httplib::Response& res) {
+            const Identity who = ctx.identify(req);
+            Params p(req, {});
+            const std::int64_t id = path_id(req, 1, "job");
+            const std::string kind = req.matches[2];
+            ctx.visible_job(who, id);
+            std::int64_t key = -1;
+            const std::string& s = req.matches[3];
+            if (std::from_chars(s.data(), s.data() + s.size(), key).ec != std::errc()) key = -1;
+            auto lease = ctx.db();
+            auto row = take(row_json(lease.db(), kind, id, key));
+            if (!row)
+              throw HttpError(404, "job " + std::to_string(id) + " has no " +
+                                       (kind == "cycles" ? "cycle " : kind == "states" ? "state " : "snapshot of state ") +
+                                       s);
+            res.set_content(*row, "application/json");
+          }));
 }
 
 }  // namespace granlab::server::http

@@ -124,7 +124,8 @@ constexpr const char* kJobSelect =
     "SELECT j.id, COALESCE(NULLIF(?10, 0), (SELECT MIN(sj.sweep_id) FROM sweep_jobs sj WHERE sj.job_id = j.id), 0), "
     "j.scene_json, j.scene_hash, j.seed, j.status, j.attempts, j.worker_host, j.states_done, j.last_cycle, "
     "j.cycles_planned, j.error, j.last_eps_yy, j.last_sigma_yy_mpa, j.code_version, j.state_wall_s, j.job_json, "
-    "j.mu, j.polydispersity, j.angularity, j.rotation, j.until_stationary, j.states_per_cycle FROM jobs j ";
+    "j.mu, j.polydispersity, j.angularity, j.rotation, j.until_stationary, j.states_per_cycle, j.limit_cycle "
+    "FROM jobs j ";
 
 std::string upper(std::string s) {
   for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
@@ -184,6 +185,7 @@ Result<Json> job_object(Db& db, const Stmt& st, bool with_eta) {
   o["polydispersity"] = st.f64(18);
   o["angularity"] = st.f64(19);
   o["rotation"] = st.i64(20) != 0;
+  o["limit_cycle"] = st.is_null(23) ? Json(nullptr) : Json(st.i64(23));  // the summary cycle when known
   return o;
 }
 
@@ -270,7 +272,7 @@ Result<Page> list_jobs(Db& db, const JobQuery& q) {
   Page p;
   p.columns = {"id", "sweep_id", "scene_json", "scene_hash", "seed", "status", "attempts", "worker_host",
                "states_done", "cycle", "cycles_planned", "error", "eps_yy", "sigma_yy_mpa", "eta_s",
-               "code_version", "wall_s", "mu", "polydispersity", "angularity", "rotation"};
+               "code_version", "wall_s", "mu", "polydispersity", "angularity", "rotation", "limit_cycle"};
   for (;;) {
     GL_ASSIGN(bool row, st.step());
     if (!row) break;
@@ -374,9 +376,12 @@ Result<Page> list_snapshots(Db& db, std::int64_t job_id) {
   return run_page(st, 1 << 20, [](const Stmt& s) { return Cursor{s.i64(0)}; });
 }
 
-Result<std::optional<std::string>> snapshot_json(Db& db, std::int64_t job_id, std::int64_t idx) {
-  GL_ASSIGN(Stmt st, db.prepare("SELECT json FROM snapshots WHERE job_id = ? AND idx = ?"));
-  GL_ASSIGN(bool row, st.bind(1, job_id).bind(2, idx).step());
+Result<std::optional<std::string>> row_json(Db& db, const std::string& kind, std::int64_t job_id, std::int64_t key) {
+  const char* sql = kind == "states"   ? "SELECT json FROM states WHERE job_id = ? AND idx = ?"
+                    : kind == "cycles" ? "SELECT json FROM cycles WHERE job_id = ? AND cycle = ?"
+                                       : "SELECT json FROM snapshots WHERE job_id = ? AND idx = ?";
+  GL_ASSIGN(Stmt st, db.prepare(sql));
+  GL_ASSIGN(bool row, st.bind(1, job_id).bind(2, key).step());
   if (!row) return std::optional<std::string>();
   return std::optional<std::string>(st.text(0));
 }

@@ -72,7 +72,8 @@ Result<std::vector<std::pair<std::int64_t, std::int64_t>>> job_sweeps(Db& db, st
 Result<Page> list_rows(Db& db, const RowQuery& q);
 // A job's snapshots without their (large) rows: index, cycle, label.
 Result<Page> list_snapshots(Db& db, std::int64_t job_id);
-// One snapshot row as the worker reported it (JSON text), if stored.
-Result<std::optional<std::string>> snapshot_json(Db& db, std::int64_t job_id, std::int64_t idx);
+// One row as the worker reported it (JSON text), if stored: kind "states"
+// (key: index), "cycles" (key: cycle) or "snapshots" (key: the state index).
+Result<std::optional<std::string>> row_json(Db& db, const std::string& kind, std::int64_t job_id, std::int64_t key);
 
 }  // namespace granlab::server::http

@@ -151,9 +151,12 @@ const GL = (() => {
         // but a loop's eps_yy goes up and back down.
         animation: false, responsive: true, maintainAspectRatio: false,
         plugins: { title: { display: true, text: title }, legend: { display: true, position: 'bottom', labels: { boxWidth: 12 } } },
-        // grace: points (and their error bars) at the ends of the range stay clear of the frame.
-        scales: { x: { type: (opts && opts.xType) || 'linear', grace: '3%', title: { display: true, text: xTitle } }, y: { grace: '3%', title: { display: true, text: yTitle } } },
-        elements: { point: { radius: (opts && opts.radius) || 3 }, line: { borderWidth: 1.5 } },
+        // grace (opts.grace): points and error bars at the ends of the range stay clear of the frame.
+        scales: {
+          x: { type: 'linear', grace: (opts && opts.grace) || 0, title: { display: true, text: xTitle } },
+          y: { grace: (opts && opts.grace) || 0, title: { display: true, text: yTitle } },
+        },
+        elements: { point: { radius: opts && opts.radius !== undefined ? opts.radius : 3 }, line: { borderWidth: 1.5 } },
       },
     });
     return {

@@ -16,6 +16,11 @@
   const loops = GL.chart(charts, 'σ_yy – ε_yy loops', 'ε_yy', 'σ_yy / MPa', { radius: 1.5 });
   const muChart = GL.chart(charts, 'μ_M per cycle', 'cycle', 'μ_M');
   const entropy = GL.chart(charts, 'contact-angle entropy over states', 'state', 'entropy', { radius: 1.5 });
+  const bulk = GL.chart(charts, 'K(σ_yy) along loading, with the fitted power law', 'σ_yy / MPa', 'K / MPa', { radius: 1.5 });
+  const mohr = GL.chart(charts, 'Mohr circles of loading states, Mohr–Coulomb envelopes', 'σ / MPa', 'τ / MPa', { radius: 0 });
+  const roseBox = el('div', { class: 'chart', id: 'rose' });
+  charts.append(roseBox);
+  const cycleRows = new Map();  // cycle -> the worker's cycle row (immutable once stored)
 
   const states = [];
   let statesToken = '';
@@ -45,6 +50,110 @@
     }
     loops.setData([...byCycle].map(([c, data]) => ({ label: 'cycle ' + c, data, line: true })));
     entropy.setData([{ label: 'entropy', data: states.filter((s) => s.entropy !== null).map((s) => ({ x: s.idx, y: s.entropy })), line: true }]);
+  }
+
+  // The CLI's choice (client/plot_job.cc): first, middle and last cycle; per
+  // cycle its loading states (the carried state, the previous cycle's last,
+  // first), at most 12 circles, always the largest; envelope tau = c + mu_M sigma.
+  function drawMohr(cycles) {
+    if (!cycles.length) { mohr.setData([]); return; }
+    const first = cycles[0].cycle, last = cycles[cycles.length - 1].cycle;
+    const pick = [...new Set([first, Math.floor((first + last) / 2), last])];
+    const sets = [];
+    let smax = 0;
+    for (const c of pick) {
+      const prev = states.filter((s) => s.cycle === c - 1);
+      const load = (prev.length ? [prev[prev.length - 1]] : []).concat(states.filter((s) => s.cycle === c && s.phase === 'load'));
+      const peak = Math.max(0, ...load.map((s) => s.sigma_yy_mpa || 0));
+      const stressed = load.filter((s) => s.sigma_yy_mpa > 1e-6 * peak && s.sigma_xx_mpa !== null);
+      const drawn = [];
+      for (let k = 0; k < 12 && k < stressed.length; k++) {
+        const i = stressed.length <= 12 ? k : stressed.length - 1 - Math.floor((k * (stressed.length - 1)) / 11);
+        if (drawn[drawn.length - 1] !== stressed[i]) drawn.push(stressed[i]);
+      }
+      const pts = [];
+      for (const s of drawn) {
+        const C = 0.5 * (s.sigma_yy_mpa + s.sigma_xx_mpa), R = 0.5 * Math.abs(s.sigma_yy_mpa - s.sigma_xx_mpa);
+        for (let k = 0; k <= 48; k++) pts.push({ x: C + R * Math.cos((Math.PI * k) / 48), y: R * Math.sin((Math.PI * k) / 48) });
+        pts.push({ x: NaN, y: NaN });  // a gap between circles
+        smax = Math.max(smax, C + R);
+      }
+      sets.push({ label: 'cycle ' + c, data: pts, line: true, borderColor: GL.color(sets.length), backgroundColor: GL.color(sets.length) });
+    }
+    pick.forEach((c, k) => {
+      const row = cycles.find((r) => r.cycle === c);
+      if (!row || row.mu_m === null || row.cohesion_mpa === null) return;
+      // The envelope in its cycle's colour, dashed.
+      sets.push({ label: `envelope ${c}: μ_M ${GL.num(row.mu_m, 3)}, c ${GL.num(row.cohesion_mpa, 3)} MPa`, line: true, borderDash: [6, 4],
+        borderColor: GL.color(k), backgroundColor: GL.color(k),
+        data: [{ x: 0, y: row.cohesion_mpa }, { x: smax, y: row.cohesion_mpa + row.mu_m * smax }] });
+    });
+    mohr.setData(sets);
+  }
+
+  // Each cycle's K curve (the worker's k_curve_mpa) and the fit of the
+  // summary cycle (the limit cycle, else the last): K0 + a (σ/σ0 - 1)^α.
+  async function drawBulk(cycles, limitCycle) {
+    for (const c of cycles) if (!cycleRows.has(c.cycle)) cycleRows.set(c.cycle, await GL.api(`/api/v1/jobs/${id}/cycles/${c.cycle}`));
+    const rows = cycles.map((c) => cycleRows.get(c.cycle));
+    const sets = rows.map((r) => ({ label: 'cycle ' + r.cycle, line: true,
+      data: (r.k_curve_mpa || []).filter((p) => Array.isArray(p) && p.length === 2).map(([x, y]) => ({ x, y })) }));
+    const lc = rows.find((r) => r.cycle === limitCycle) || rows[rows.length - 1];
+    if (lc && [lc.k0_mpa, lc.a_mpa, lc.alpha, lc.sigma0_mpa].every((v) => typeof v === 'number' && Number.isFinite(v)) && lc.sigma0_mpa > 0) {
+      const smax = Math.max(0, ...(lc.k_curve_mpa || []).map((p) => p[0]));
+      if (smax > lc.sigma0_mpa) {
+        const fit = [];
+        for (let k = 0; k <= 60; k++) { const x = lc.sigma0_mpa + ((smax - lc.sigma0_mpa) * k) / 60; fit.push({ x, y: lc.k0_mpa + lc.a_mpa * Math.pow(x / lc.sigma0_mpa - 1, lc.alpha) }); }
+        sets.push({ label: `fit, cycle ${lc.cycle}: α ${GL.num(lc.alpha, 3)}`, data: fit, line: true, borderDash: [6, 4], borderColor: '#000', backgroundColor: '#000', pointRadius: 0 });
+      }
+    }
+    bulk.setData(sets);
+  }
+
+  // Contact directions from the vertical, folded into [-90°, 90°) in
+  // angle_bins bins (worker/core/entropy.h); a contact line has no sense,
+  // so each bin is drawn both ways. Radius: share of contacts.
+  async function drawRose() {
+    const lastCycle = Math.max(0, ...states.map((s) => s.cycle));
+    const load = states.filter((s) => s.cycle === lastCycle && s.phase === 'load');
+    const picks = [states[0], load[load.length - 1]].filter((s, i, a) => s && a.indexOf(s) === i);
+    const rows = [];
+    for (const s of picks) rows.push(await GL.api(`/api/v1/jobs/${id}/states/${s.idx}`));
+    const canvas = el('canvas', { width: 560, height: 300, 'aria-label': 'contact-angle rose' });
+    const ctx = canvas.getContext('2d');
+    const cx = 280, cy = 165, R = 120;
+    ctx.font = '12px system-ui, sans-serif';
+    ctx.fillStyle = '#666';
+    ctx.textAlign = 'center';
+    ctx.fillText('contact-angle rose (0° = vertical)', cx, 16);
+    ctx.strokeStyle = '#d8dde6';
+    for (const f of [0.5, 1]) { ctx.beginPath(); ctx.arc(cx, cy, R * f, 0, 2 * Math.PI); ctx.stroke(); }
+    let fmax = 0;
+    const shares = rows.map((r) => { const n = (r.angle_counts || []).reduce((a, b) => a + b, 0) || 1; return (r.angle_counts || []).map((c) => c / n); });
+    for (const sh of shares) for (const v of sh) fmax = Math.max(fmax, v);
+    shares.forEach((sh, k) => {
+      const N = sh.length;
+      ctx.strokeStyle = GL.color(k);
+      ctx.fillStyle = GL.color(k) + '40';
+      for (const sense of [0, Math.PI]) {
+        ctx.beginPath();
+        for (let b = 0; b < N; b++) {
+          const r = (R * sh[b]) / (fmax || 1);
+          const a0 = -Math.PI / 2 + (Math.PI * b) / N + sense, a1 = a0 + Math.PI / N;
+          // From the vertical, clockwise: canvas angle = phi - 90°.
+          ctx.moveTo(cx, cy);
+          ctx.arc(cx, cy, r, a0 - Math.PI / 2, a1 - Math.PI / 2);
+          ctx.closePath();
+        }
+        ctx.fill();
+        ctx.stroke();
+      }
+      ctx.fillStyle = GL.color(k);
+      ctx.textAlign = 'left';
+      ctx.fillText(`state ${rows[k].index} (cycle ${rows[k].cycle}, ${rows[k].phase})`, 10, 40 + 16 * k);
+    });
+    canvas.dataset.states = String(rows.length);
+    roseBox.replaceChildren(canvas);
   }
 
   function drawCycles(cycles) {
@@ -120,7 +229,11 @@
     states.push(...fresh.items);
     statesToken = fresh.token;
     drawStates();
-    drawCycles((await GL.pages(`/api/v1/jobs/${id}/cycles`, '', 5000)).items);
+    const cycles = (await GL.pages(`/api/v1/jobs/${id}/cycles`, '', 5000)).items;
+    drawCycles(cycles);
+    drawMohr(cycles);
+    await drawBulk(cycles, job.limit_cycle);
+    if (fresh.items.length && states.length) await drawRose();
     const snaps = (await GL.api(`/api/v1/jobs/${id}/snapshots`)).items;
     if (snapshotShown !== snaps.length) { snapshotShown = snaps.length; await showSnapshot(snaps); }
     GL.clearError();

@@ -23,7 +23,7 @@
     ['k_final_mpa', 'K_final', 'K_final / MPa'],
     ['coordination', 'Z (coordination)', 'Z'],
     ['porosity', 'porosity', 'porosity'],
-  ].map(([q, title, y]) => ({ q, chart: GL.chart(charts, title, 'μ (grain friction)', y) }));
+  ].map(([q, title, y]) => ({ q, chart: GL.chart(charts, title, 'μ (grain friction)', y, { grace: '4%' }) }));
 
   // Filter state: '' = all. Options come from the table's own values.
   const state = { polydispersity: '', angularity: '', rotation: '', status: '' };
