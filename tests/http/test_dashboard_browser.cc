@@ -68,7 +68,7 @@ TEST(DashboardBrowser, PagesShowWhatTheStoreHolds) {
   const std::string sweep = dump_dom(dir, base + "/sweeps/1");
   // mu 0.1: mean of 0.202 and 0.212, std 0.00707 (two seeds).
   EXPECT_NE(sweep.find("data-col=\"mu_m_mean\">0.207 ± 0.0071<"), std::string::npos) << sweep.substr(0, 4000);
-  EXPECT_EQ(text_of(sweep, "job-count"), "(4 of 4)");
+  EXPECT_EQ(text_of(sweep, "job-count"), "(1–4 of 4)");
   EXPECT_NE(sweep.find("4 of 4 done"), std::string::npos);
   // The four plots over mu: two points each (one series: delta 0.5, beta 0, rotation on).
   EXPECT_EQ(points_of(sweep, "μ_M (Mohr–Coulomb friction)"), "2");

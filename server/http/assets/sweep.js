@@ -16,7 +16,20 @@
       el('a', { href: `/api/v1/sweeps/${id}/jobs?format=csv` }, 'CSV'), ' ',
       el('a', { href: `/api/v1/sweeps/${id}/states?format=csv` }, 'states CSV'), ' ',
       el('a', { href: `/api/v1/sweeps/${id}/cycles?format=csv` }, 'cycles CSV'), ' ',
-      el('button', { id: 'compare' }, 'compare selected')), jobsBox);
+      el('button', { id: 'compare' }, 'compare selected')), jobsBox,
+    el('p', {}, el('button', { id: 'prev' }, '← previous'), ' ', el('button', { id: 'next' }, 'next →')));
+
+  // The job list is one server page at a time (filters applied by the
+  // server), so a poll of a 10,000-job sweep reads 200 jobs, not 10,000.
+  const kPage = 200;
+  const pager = { tokens: [''], at: 0, next: null };
+  const jobQuery = () => {
+    const q = [];
+    for (const k of ['polydispersity', 'angularity', 'rotation', 'status']) if (state[k] !== '') q.push(k + '=' + encodeURIComponent(state[k]));
+    q.push('limit=' + kPage);
+    if (pager.tokens[pager.at]) q.push('page_token=' + encodeURIComponent(pager.tokens[pager.at]));
+    return `/api/v1/sweeps/${id}/jobs?` + q.join('&');
+  };
 
   const plots = [
     ['mu_m', 'μ_M (Mohr–Coulomb friction)', 'μ_M'],
@@ -30,7 +43,7 @@
   const selects = {};
   for (const [key, label] of [['polydispersity', 'δ'], ['angularity', 'β'], ['rotation', 'rotation'], ['status', 'job status']]) {
     const s = el('select', { id: 'filter-' + key }, el('option', { value: '' }, 'all'));
-    s.addEventListener('change', () => { state[key] = s.value; render(); });
+    s.addEventListener('change', () => { state[key] = s.value; pager.tokens = ['']; pager.at = 0; refresh().catch(GL.showError); });
     selects[key] = s;
     filters.append(el('label', {}, label + ' ', s));
   }
@@ -69,8 +82,12 @@
     }
     mohrBox.replaceChildren(GL.table(sumCols(['mu_m', 'cohesion_mpa', 'coordination', 'porosity', 'entropy']), mohr, { id: 'mohr-table' }));
     bulkBox.replaceChildren(GL.table(sumCols(['k_final_mpa', 'alpha', 'coordination', 'porosity']), data.bulk.filter(keep), { id: 'bulk-table' }));
-    const jobs = data.jobs.filter((j) => keep(j) && (state.status === '' || GL.statusName(j.status) === state.status));
-    document.getElementById('job-count').textContent = `(${jobs.length} of ${data.jobs.length})`;
+    const jobs = data.jobs;
+    const first = pager.at * kPage;
+    document.getElementById('job-count').textContent = jobs.length
+      ? `(${first + 1}–${first + jobs.length} of ${data.total}${data.filtered ? ' matching the filters' : ''})` : '(none match)';
+    document.getElementById('prev').disabled = pager.at === 0;
+    document.getElementById('next').disabled = !pager.next;
     jobsBox.replaceChildren(GL.table([
       { key: 'pick', title: 'compare', fmt: (_, j) => el('input', { type: 'checkbox', value: j.id, class: 'pick', checked: picked.has(String(j.id)) ? '' : null }) },
       { key: 'id', fmt: (v) => el('a', { href: '/jobs/' + v }, String(v)) },
@@ -93,14 +110,32 @@
     location.href = '/compare?jobs=' + ids.join(',');
   });
 
-  GL.poll(async () => {
-    const [sweep, mohr, bulk, jobs] = await Promise.all([
-      GL.api('/api/v1/sweeps/' + id), GL.api(`/api/v1/sweeps/${id}/mohr`), GL.api(`/api/v1/sweeps/${id}/bulk`),
-      GL.pages(`/api/v1/sweeps/${id}/jobs`, '', 1000),
-    ]);
+  document.getElementById('next').addEventListener('click', () => {
+    if (!pager.next) return;
+    pager.tokens[pager.at + 1] = pager.next;
+    pager.at++;
+    refresh().catch(GL.showError);
+  });
+  document.getElementById('prev').addEventListener('click', () => { if (pager.at > 0) { pager.at--; refresh().catch(GL.showError); } });
+
+  let last = null;  // the latest sweep, mohr and bulk; a filter change reuses them
+  async function refresh(full) {
+    if (full || !last) {
+      const [sweep, mohr, bulk, running] = await Promise.all([
+        GL.api('/api/v1/sweeps/' + id), GL.api(`/api/v1/sweeps/${id}/mohr`), GL.api(`/api/v1/sweeps/${id}/bulk`),
+        GL.api(`/api/v1/sweeps/${id}/jobs?status=running&limit=1000`),
+      ]);
+      last = { sweep, mohr, bulk, running: running.items };
+    }
+    const jobs = await GL.api(jobQuery());
+    pager.next = jobs.next_page_token;
+    show(last.sweep, last.mohr, last.bulk, last.running, jobs.items);
+    return last.sweep;
+  }
+
+  function show(sweep, mohr, bulk, running, jobs) {
     GL.clearError();
     document.title = `sweep ${id} ${sweep.name} · granlab`;
-    const running = jobs.items.filter((j) => GL.statusName(j.status) === 'running');
     const eta = running.length ? Math.max(...running.map((j) => j.eta_s)) : -1;
     head.replaceChildren(el('dl', { class: 'facts' },
       el('dt', {}, 'name'), el('dd', {}, sweep.name || '(unnamed)'),
@@ -110,12 +145,17 @@
         ` ${sweep.done} of ${sweep.jobs} done, ${sweep.running} running, ${sweep.queued} queued` +
         (sweep.failed ? `, ${sweep.failed} failed` : '') + (sweep.cancelled ? `, ${sweep.cancelled} cancelled` : '')),
       el('dt', {}, 'ETA'), el('dd', {}, running.length ? 'running jobs: ' + GL.duration(eta) : '–')));
-    data = { mohr: mohr.items, bulk: bulk.items, jobs: jobs.items };
+    const filtered = ['polydispersity', 'angularity', 'rotation', 'status'].some((k) => state[k] !== '');
+    data = { mohr: mohr.items, bulk: bulk.items, jobs, total: sweep.jobs, filtered };
     setOptions(selects.polydispersity, uniq(mohr.items, 'polydispersity'));
     setOptions(selects.angularity, uniq(mohr.items, 'angularity'));
     setOptions(selects.rotation, uniq(mohr.items, 'rotation'));
     setOptions(selects.status, ['queued', 'running', 'done', 'failed', 'cancelled']);
     render();
+  }
+
+  GL.poll(async () => {
+    const sweep = await refresh(true);
     return sweep.queued + sweep.running > 0;  // stop polling once nothing can change
   }, 5000);
 })();
