@@ -6,6 +6,7 @@
 //   sweep 1 (alice): 4 jobs, mu {0.1, 0.3} x seeds {1, 2}, delta 0.5,
 //                    rotation on, each done with 12 states in 2 cycles.
 //   sweep 2 (bob):   1 job, mu 0.5, rotation off, queued.
+// With big_snapshot, alice's first job has a 10^4-grain snapshot of its last state.
 #pragma once
 
 #include <fcntl.h>
@@ -25,6 +26,8 @@
 #include <vector>
 
 #include "../server/server_test_util.h"
+#include "core/snapshot.h"
+#include "core/snapshot_json.h"
 #include "server/queue.h"
 #include "server/store.h"
 
@@ -37,6 +40,42 @@ inline std::string read_text(const std::string& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+// A 100 x 100 grain square packing (10^4 grains, ~2 10^4 contacts with
+// forces) as the snapshot row of a state: how large a packing the job page
+// must draw in under a second.
+inline std::string big_snapshot_json(std::int64_t state_index, int cycle) {
+  constexpr int n = 100;
+  constexpr double r = 0.5e-3;
+  SnapshotRecord s;
+  s.cycle = cycle;
+  s.index = state_index;
+  s.label = "end";
+  s.load = false;
+  s.width = n * 2 * r;
+  s.face_bottom = 0;
+  s.face_top = n * 2 * r;
+  s.r_max = r;
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < n; ++k) {
+      s.x.push_back((2 * k + 1) * r);
+      s.y.push_back((2 * i + 1) * r);
+      s.r.push_back(r * (0.9 + 0.1 * ((i * 7 + k * 3) % 5) / 4.0));
+      s.group.push_back(0);
+    }
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < n; ++k) {
+      const int a = i * n + k;
+      for (int b : {k + 1 < n ? a + 1 : -1, i + 1 < n ? a + n : -1}) {
+        if (b < 0) continue;
+        s.ci.push_back(a);
+        s.cj.push_back(b);
+        s.fn.push_back(1.0 + (a * 31 + b * 17) % 97);
+        s.ft.push_back(0.1);
+      }
+    }
+  return to_json(s).dump();
 }
 
 struct DashboardStore {
@@ -65,7 +104,7 @@ inline NewJob make_job(double mu, std::int64_t seed, bool rotation, const std::s
 
 // Fills `path` as described at the top; every row goes through the queue's
 // checks, as a worker's report would.
-inline DashboardStore fill_store(const std::string& path) {
+inline DashboardStore fill_store(const std::string& path, bool big_snapshot = false) {
   DashboardStore out;
   auto store = open_store(path);
   for (const char* u : {"alice", "bob"}) out.tokens[u] = *store->create_token(u, Role::kUser);
@@ -93,6 +132,11 @@ inline DashboardStore fill_store(const std::string& path) {
     for (int i = 0; i < kStatesPerJob; ++i) {
       const int cycle = 1 + i / (kStatesPerJob / 2);
       Status st = queue.report(g->job_id, g->lease_id, ReportKind::kState, i, state_json(i, cycle));
+      EXPECT_TRUE(st.ok()) << st.ToString();
+    }
+    if (big_snapshot && k == 0) {
+      Status st = queue.report(g->job_id, g->lease_id, ReportKind::kSnapshot, kStatesPerJob - 1,
+                               big_snapshot_json(kStatesPerJob - 1, 2));
       EXPECT_TRUE(st.ok()) << st.ToString();
     }
     for (int c = 1; c <= 2; ++c) {

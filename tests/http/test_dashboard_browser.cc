@@ -55,7 +55,7 @@ TEST(DashboardBrowser, PagesShowWhatTheStoreHolds) {
   if (!chromium()) GTEST_SKIP() << "chromium is not installed (apt-get install chromium)";
   TempDir dir;
   const std::string db = dir.file("dash.db");
-  DashboardStore store = fill_store(db);
+  DashboardStore store = fill_store(db, /*big_snapshot=*/true);
   DashboardProcess server(dir, db, "127.0.0.1:0");
   ASSERT_GT(server.port(), 0) << server.log();
   const std::string base = "http://127.0.0.1:" + std::to_string(server.port());
@@ -78,6 +78,11 @@ TEST(DashboardBrowser, PagesShowWhatTheStoreHolds) {
   EXPECT_EQ(points_of(job, "σ_yy – ε_yy loops"), std::to_string(kStatesPerJob));
   EXPECT_EQ(points_of(job, "μ_M per cycle"), "2");
   EXPECT_EQ(text_of(job, "job-status"), "done");
+
+  // The job's 10^4-grain snapshot is drawn (its timing is not measurable
+  // here: under virtual time the page's clock stands still while it draws).
+  const std::string caption = text_of(job, "packing-caption");
+  EXPECT_EQ(caption.rfind("10000 grains, fetched and drawn in ", 0), 0u) << caption;
 
   // Progress moves: bob's queued job runs and finishes while the server
   // serves (a worker's commits, written here from this process).

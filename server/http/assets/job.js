@@ -214,7 +214,7 @@
       const t0 = performance.now();
       const snap = await GL.api(`/api/v1/jobs/${id}/snapshots/${pick.value}`);
       const canvas = drawPacking(snap);
-      if (canvas) holder.replaceChildren(canvas, el('p', { class: 'muted' }, `${canvas.dataset.grains} grains, drawn in ${Math.round(performance.now() - t0)} ms`));
+      if (canvas) holder.replaceChildren(canvas, el('p', { class: 'muted', id: 'packing-caption' }, `${canvas.dataset.grains} grains, fetched and drawn in ${Math.round(performance.now() - t0)} ms`));
     };
     pick.addEventListener('change', load);
     snapBox.replaceChildren(pick, holder);
