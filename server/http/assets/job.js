@@ -190,17 +190,22 @@
       for (const f of fn) fmax = Math.max(fmax, Math.abs(f));
       ctx.strokeStyle = '#9b1c1c';
       // The box is periodic in x: a contact across the side walls would be
-      // drawn as a line across the whole packing, so it is left out.
+      // drawn as a line across the whole packing, so it is left out. Line
+      // widths in 8 classes, one path each: 2 10^4 contacts are 8 strokes.
       const half = (snap.width || Infinity) / 2;
+      const classes = Array.from({ length: 8 }, () => []);
       for (let k = 0; k < ci.length; k++) {
-        const w = 3 * Math.abs(fn[k] || 0) / fmax;
-        if (w < 0.15 || Math.abs(xs[ci[k]] - xs[cj[k]]) > half) continue;
-        ctx.lineWidth = w;
-        ctx.beginPath();
-        ctx.moveTo(X(xs[ci[k]]), Y(ys[ci[k]]));
-        ctx.lineTo(X(xs[cj[k]]), Y(ys[cj[k]]));
-        ctx.stroke();
+        const f = Math.abs(fn[k] || 0) / fmax;
+        if (f < 0.05 || Math.abs(xs[ci[k]] - xs[cj[k]]) > half) continue;
+        classes[Math.min(7, Math.floor(f * 8))].push(k);
       }
+      classes.forEach((list, c) => {
+        if (!list.length) return;
+        ctx.lineWidth = (3 * (c + 0.5)) / 8;
+        ctx.beginPath();
+        for (const k of list) { ctx.moveTo(X(xs[ci[k]]), Y(ys[ci[k]])); ctx.lineTo(X(xs[cj[k]]), Y(ys[cj[k]])); }
+        ctx.stroke();
+      });
     }
     canvas.dataset.grains = String(xs.length);
     return canvas;
@@ -213,8 +218,11 @@
     const load = async () => {
       const t0 = performance.now();
       const snap = await GL.api(`/api/v1/jobs/${id}/snapshots/${pick.value}`);
+      const t1 = performance.now();
       const canvas = drawPacking(snap);
-      if (canvas) holder.replaceChildren(canvas, el('p', { class: 'muted', id: 'packing-caption' }, `${canvas.dataset.grains} grains, fetched and drawn in ${Math.round(performance.now() - t0)} ms`));
+      const t2 = performance.now();
+      if (canvas) holder.replaceChildren(canvas, el('p', { class: 'muted', id: 'packing-caption' },
+        `${canvas.dataset.grains} grains, fetched and drawn in ${Math.round(t2 - t0)} ms (drawn in ${Math.round(t2 - t1)} ms)`));
     };
     pick.addEventListener('change', load);
     snapBox.replaceChildren(pick, holder);
