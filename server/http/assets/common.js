@@ -45,6 +45,9 @@ const GL = (() => {
     let timer = null;
     const round = async () => {
       timer = null;
+      // Every fetch leaves a resource-timing entry (Chrome keeps up to 250):
+      // a page polling for hours should not carry them.
+      if (performance.clearResourceTimings) performance.clearResourceTimings();
       let again = true;
       try { again = await fn(); } catch (e) { showError(e); }
       if (again !== false) timer = setTimeout(tick, ms);
@@ -161,7 +164,17 @@ const GL = (() => {
     });
     return {
       setData(datasets) {
-        c.data.datasets = datasets.map((d, i) => Object.assign({ borderColor: color(i), backgroundColor: color(i), showLine: !!d.line }, d));
+        // The dataset objects Chart.js knows are kept and updated in place
+        // (Chart.js keeps per-dataset state keyed on them); only their
+        // number changes when series come or go.
+        const cur = c.data.datasets;
+        datasets.forEach((d, i) => {
+          const full = Object.assign({ borderColor: color(i), backgroundColor: color(i), showLine: !!d.line }, d);
+          if (!cur[i]) { cur.push(full); return; }
+          for (const k of Object.keys(cur[i])) if (!(k in full)) delete cur[i][k];
+          Object.assign(cur[i], full);
+        });
+        cur.length = datasets.length;
         // The y range covers the error bars too, not only the means.
         let lo = Infinity, hi = -Infinity;
         for (const d of datasets) for (const p of d.data) if (p.err > 0) { lo = Math.min(lo, p.y - p.err); hi = Math.max(hi, p.y + p.err); }
