@@ -162,8 +162,13 @@ const GL = (() => {
         elements: { point: { radius: opts && opts.radius !== undefined ? opts.radius : 3 }, line: { borderWidth: 1.5 } },
       },
     });
+    let drawn = '';
     return {
       setData(datasets) {
+        // A poll that brings nothing new leaves the chart alone.
+        const sig = JSON.stringify(datasets);
+        if (sig === drawn) return;
+        drawn = sig;
         // The dataset objects Chart.js knows are kept and updated in place
         // (Chart.js keeps per-dataset state keyed on them); only their
         // number changes when series come or go.
