@@ -88,7 +88,7 @@ struct JobRow {
   std::string error;
   std::optional<double> eps_yy, sigma_yy_mpa;  // latest state
   double wall_s = 0;   // job row's wall_s when done, else the sum over stored states
-  double eta_s = -1;   // remaining wall time estimate, -1 if unknown (core/eta.h)
+  double eta_s = -1;   // remaining wall time estimate, -1 if unknown (core/remaining_time.h)
   double states_per_cycle = 0;  // estimate, for the ETA
   std::int64_t changed_seq = 0;
 };

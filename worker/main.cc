@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "core/eta.h"
+#include "core/remaining_time.h"
 #include "core/protocol.h"
 #include "core/records_json.h"
 #include "core/snapshot_json.h"

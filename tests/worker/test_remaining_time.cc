@@ -1,7 +1,7 @@
-// The run ETA (core/eta.h) on hand-computed wall-time profiles.
+// The run ETA (core/remaining_time.h) on hand-computed wall-time profiles.
 #include <gtest/gtest.h>
 
-#include "core/eta.h"
+#include "core/remaining_time.h"
 
 namespace granlab {
 namespace {

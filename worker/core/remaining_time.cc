@@ -1,4 +1,4 @@
-#include "core/eta.h"
+#include "core/remaining_time.h"
 
 #include <algorithm>
 #include <numeric>
