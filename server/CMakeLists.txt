@@ -15,7 +15,8 @@ add_library(granlab_server_lib STATIC
   store_tables.cc
   store_tokens.cc
   sweep.cc
-  tables.cc)
+  tables.cc
+  unix_listener.cc)
 # Includes are "server/x.h" from the source root, like the core's "core/x.h".
 target_include_directories(granlab_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(granlab_server_lib PUBLIC

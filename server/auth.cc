@@ -69,6 +69,19 @@ Result<std::string> bearer_token(std::string_view v) {
 }
 
 Result<bool> check_listen_policy(std::string_view listen, bool tls, AuthMode mode) {
+  if (listen.starts_with("unix-abstract:")) {
+    // No file permissions guard an abstract name: every local OS user can
+    // connect, so a tokenless caller there must not become the admin.
+    if (mode != AuthMode::kRequired)
+      return Status::FailedPrecondition(
+          "refusing --listen '" + std::string(listen) +
+          "' with --auth auto: any local user can connect to an abstract socket. Give --auth required (and "
+          "tokens from `granlab-server token add NAME`), or listen on unix:PATH");
+    return true;
+  }
+  // The peer uid of a unix socket is only checked on plaintext connections
+  // (server/unix_listener.h), so under TLS tokens are needed there too.
+  if (listen.starts_with("unix:")) return mode == AuthMode::kRequired || tls;
   if (is_loopback_address(listen)) return mode == AuthMode::kRequired;
   if (!tls)
     return Status::FailedPrecondition(

@@ -8,7 +8,8 @@
 //   admin  - everything (also the worker RPCs)
 //   worker - the worker RPCs only
 // On a loopback address in --auth auto mode a request without any token is
-// the built-in admin "local"; a request with a token must carry a valid one.
+// the built-in admin "local" (on a unix socket only from the server's own
+// uid); a request with a token must carry a valid one.
 #pragma once
 
 #include <cstdint>
@@ -52,6 +53,9 @@ using granlab::is_loopback_address;
 // The start-up policy: on a non-loopback address TLS and tokens are both
 // required. Returns the effective "tokens required" flag, or an error
 // explaining what to add. `tls` is whether a certificate and key were given.
+// `unix-abstract:` needs --auth required; on `unix:` a tokenless caller is the
+// admin only if its uid is the server's (checked per connection, see
+// server/unix_listener.h).
 Result<bool> check_listen_policy(std::string_view listen, bool tls, AuthMode mode);
 
 }  // namespace granlab::server

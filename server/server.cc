@@ -15,9 +15,12 @@
 #include <fstream>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "granlab.grpc.pb.h"
 #include "server/sqlite.h"
 #include "server/tables.h"
+#include "server/unix_listener.h"
 
 namespace granlab::server {
 namespace {
@@ -152,6 +155,7 @@ struct Core {
   std::condition_variable stop_cv;
   bool stopping = false;
   std::atomic<int> watch_streams{0};
+  const UnixListener* unix_listener = nullptr;  // set when listening on a plaintext unix: socket
 
   Core(Store& s, ServerOptions o, bool req) : store(s), opt(std::move(o)), tokens_required(req), queue(s, opt.queue) {}
 
@@ -175,6 +179,7 @@ struct Core {
         return {StatusCode::UNAUTHENTICATED,
                 "this server requires a token: send metadata 'authorization: Bearer <token>' (create one with "
                 "`granlab-server token add NAME`)"};
+      if (auto s = local_peer(ctx); !s.ok()) return s;
       auto local = store.local_admin();
       if (!local.ok()) return to_grpc(local.status());
       out = *local;
@@ -189,6 +194,20 @@ struct Core {
     out = **id;
     spdlog::debug("rpc from {}: token of '{}' ({})", ctx->peer(), out.name, role_name(out.role));
     return grpc::Status::OK;
+  }
+
+  // A tokenless caller on a unix socket is the admin only if it runs as the
+  // admin uid: the socket file's permissions may let other users in.
+  grpc::Status local_peer(ServerContext* ctx) const {
+    if (!unix_listener) return grpc::Status::OK;
+    const long long want = opt.local_admin_uid >= 0 ? opt.local_admin_uid : static_cast<long long>(::geteuid());
+    const auto uid = unix_listener->peer_uid(ctx->peer());
+    if (uid && static_cast<long long>(*uid) == want) return grpc::Status::OK;
+    spdlog::warn("refused a tokenless call on the unix socket from uid {} (only uid {} may call without a token)",
+                 uid ? std::to_string(*uid) : "unknown", want);
+    return {StatusCode::UNAUTHENTICATED,
+            "a token is required: only uid " + std::to_string(want) +
+                " may call this unix socket without one (send 'authorization: Bearer <token>')"};
   }
 
   grpc::Status user(ServerContext* ctx, Identity& out) {
@@ -545,6 +564,8 @@ struct Server::Impl {
   std::unique_ptr<GranlabService> user_svc;
   std::unique_ptr<WorkerService> worker_svc;
   std::unique_ptr<grpc::Server> server;
+  // After `server`, so it is destroyed first: its accept thread feeds the server.
+  std::unique_ptr<UnixListener> unix_listener;
   int port = 0, local_port = 0;
   std::once_flag shutdown_once;
 };
@@ -595,7 +616,15 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder b;
-  b.AddListeningPort(opt.listen, creds, &impl->port);
+  if (opt.listen.starts_with("unix:") && !tls) {
+    auto l = UnixListener::bind(opt.listen);
+    if (!l.ok()) return l.status();
+    impl->unix_listener = std::move(l).value();
+    impl->core->unix_listener = impl->unix_listener.get();
+    impl->port = 1;  // what gRPC reports for a bound unix socket
+  } else {
+    b.AddListeningPort(opt.listen, creds, &impl->port);
+  }
   if (tls && opt.local_plaintext_port)
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &impl->local_port);
   {
@@ -610,6 +639,7 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   impl->server = b.BuildAndStart();
   if (!impl->server || impl->port == 0 || (tls && opt.local_plaintext_port && impl->local_port == 0))
     return Status::Io("cannot listen on '" + opt.listen + "' (address in use, or not an address of this machine?)");
+  if (impl->unix_listener) impl->unix_listener->start(impl->server.get());
   if (auto n = store.extend_running_leases(wall_clock() + opt.queue.lease_seconds); n.ok() && *n > 0)
     spdlog::info("{} job(s) were running before this start; their workers have {} s to heartbeat", *n,
                  opt.queue.lease_seconds);
@@ -626,6 +656,7 @@ void Server::shutdown(double grace_s) {
       impl_->core->stopping = true;
     }
     impl_->core->stop_cv.notify_all();  // Watch loops return at once
+    if (impl_->unix_listener) impl_->unix_listener->stop();
     impl_->server->Shutdown(std::chrono::system_clock::now() +
                             std::chrono::milliseconds(static_cast<int>(grace_s * 1000)));
     impl_->core->queue.stop_reaper();

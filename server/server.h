@@ -32,6 +32,9 @@ struct ServerOptions {
   // workers (tokens are still required there). Without TLS the main port is
   // used and local_port() == port().
   bool local_plaintext_port = false;
+  // On a plaintext `unix:` socket, the OS uid whose tokenless calls are the
+  // admin "local"; -1 means the server's own uid. Other uids need a token.
+  long long local_admin_uid = -1;
 };
 
 class Server {

@@ -511,6 +511,11 @@ TEST(Auth, LoopbackAndListenPolicy) {
   EXPECT_TRUE(*check_listen_policy("0.0.0.0:50551", true, AuthMode::kAuto));  // TLS: tokens required
   EXPECT_FALSE(*check_listen_policy("127.0.0.1:1", false, AuthMode::kAuto));
   EXPECT_TRUE(*check_listen_policy("127.0.0.1:1", false, AuthMode::kRequired));
+  EXPECT_EQ(check_listen_policy("unix-abstract:gl", false, AuthMode::kAuto).status().code(),
+            StatusCode::kFailedPrecondition);  // any local user could connect
+  EXPECT_TRUE(*check_listen_policy("unix-abstract:gl", false, AuthMode::kRequired));
+  EXPECT_FALSE(*check_listen_policy("unix:/tmp/gl.sock", false, AuthMode::kAuto));  // peer uid checked
+  EXPECT_TRUE(*check_listen_policy("unix:/tmp/gl.sock", true, AuthMode::kAuto));    // not under TLS
   EXPECT_EQ(*bearer_token("Bearer abc"), "abc");
   EXPECT_EQ(*bearer_token("bearer  abc "), "abc");
   EXPECT_FALSE(bearer_token("Basic abc").ok());

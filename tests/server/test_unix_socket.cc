@@ -1,0 +1,68 @@
+// Local sockets and the tokenless admin (issue 15, item 3): an abstract
+// socket is refused in --auth auto mode, and on a `unix:` socket only the
+// admin uid may call without a token.
+#include <unistd.h>
+
+#include "server_test_util.h"
+
+namespace granlab::server::testing {
+namespace {
+
+struct UnixServer {
+  TempDir dir;
+  std::unique_ptr<Store> store = open_store(dir.file("granlab.db"));
+  std::unique_ptr<Server> server;
+  std::shared_ptr<grpc::Channel> channel;
+
+  explicit UnixServer(long long admin_uid) {
+    ServerOptions opt;
+    opt.listen = "unix:" + dir.file("granlab.sock");
+    opt.local_admin_uid = admin_uid;
+    auto s = Server::start(*store, opt);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    if (s.ok()) server = std::move(s).value();
+    channel = grpc::CreateChannel(opt.listen, grpc::InsecureChannelCredentials());
+  }
+  grpc::StatusCode list_sweeps(const std::string& token = "") {
+    v1::ListSweepsResponse r;
+    return v1::Granlab::NewStub(channel)->ListSweeps(LiveServer::ctx(token).get(), {}, &r).error_code();
+  }
+};
+
+TEST(UnixSocket, AbstractSocketNeedsAuthRequired) {
+  TempDir dir;
+  auto store = open_store(dir.file("granlab.db"));
+  ServerOptions opt;
+  opt.listen = "unix-abstract:granlab-test-" + std::to_string(::getpid());
+  auto refused = Server::start(*store, opt);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.status().message().find("--auth required"), std::string::npos) << refused.status().message();
+
+  opt.auth = AuthMode::kRequired;
+  auto started = Server::start(*store, opt);
+  ASSERT_TRUE(started.ok()) << started.status().ToString();
+  EXPECT_TRUE((*started)->tokens_required());
+}
+
+TEST(UnixSocket, OwnUidIsTheTokenlessAdmin) {
+  UnixServer s(-1);  // the server's own uid, which is also ours
+  ASSERT_TRUE(s.server);
+  EXPECT_FALSE(s.server->tokens_required());
+  EXPECT_EQ(s.list_sweeps(), grpc::StatusCode::OK);
+}
+
+TEST(UnixSocket, ForeignUidNeedsAToken) {
+  // Our uid is not the admin uid here: to the server we are another user.
+  UnixServer s(static_cast<long long>(::geteuid()) + 1);
+  ASSERT_TRUE(s.server);
+  EXPECT_EQ(s.list_sweeps(), grpc::StatusCode::UNAUTHENTICATED);
+  v1::LeaseResponse lease;
+  EXPECT_EQ(v1::Worker::NewStub(s.channel)->Lease(LiveServer::ctx().get(), {}, &lease).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  const std::string alice = *s.store->create_token("alice", Role::kUser);
+  EXPECT_EQ(s.list_sweeps(alice), grpc::StatusCode::OK);
+}
+
+}  // namespace
+}  // namespace granlab::server::testing
