@@ -21,9 +21,10 @@
 // deterministic, so a retry would fail the same way. Resubmitting an
 // identical job requeues it (Store::submit_sweep).
 //
-// Cancel (Store::cancel_*): queued and running jobs become CANCELLED; the
+// Cancel (Store::cancel_*): withdraws a sweep's claim on its queued and
+// running jobs; a job no sweep claims any more becomes CANCELLED and its
 // running worker learns it from its next Heartbeat. A job shared by two
-// sweeps is one computation, so cancelling it cancels it for both.
+// users' sweeps keeps running while either still wants it.
 #pragma once
 
 #include <atomic>

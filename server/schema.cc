@@ -191,6 +191,10 @@ const std::vector<Migration>& migrations() {
       {1, "initial schema: users, tokens, sweeps, jobs, sweep_jobs, states, cycles, histograms, checkpoints, views",
        kV1},
       {2, "snapshots: positions, radii and contact forces at chosen states", kV2},
+      // A shared job is cancelled per sweep: the job stops only when no
+      // sweep that still wants it is left (Store::cancel_sweep).
+      {3, "sweep_jobs.cancelled_by: who withdrew a sweep's claim on a shared job",
+       "ALTER TABLE sweep_jobs ADD COLUMN cancelled_by TEXT;"},
   };
   return kAll;
 }

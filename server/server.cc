@@ -355,7 +355,8 @@ class GranlabService final : public v1::Granlab::Service {
     } else {
       JobRow row;
       if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
-      n = c_.store.cancel_job(req->job_id(), who.name, wall_clock());
+      const auto owner = who.is_admin() ? std::nullopt : std::optional<std::int64_t>(who.user_id);
+      n = c_.store.cancel_job(req->job_id(), owner, who.name, wall_clock());
     }
     if (!n.ok()) return to_grpc(n.status());
     spdlog::info("{} cancelled {} job(s) of {} {}", who.name, *n, req->sweep_id() ? "sweep" : "job",

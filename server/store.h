@@ -171,11 +171,16 @@ class Store {
   Result<std::vector<JobRow>> list_jobs(const JobFilter& f);
   // The sweeps that contain the job, as (sweep id, owner user id), by sweep id.
   Result<std::vector<std::pair<std::int64_t, std::int64_t>>> job_sweeps(std::int64_t job_id);
-  // Marks queued and running jobs cancelled; returns how many changed. A
-  // running job's worker learns it from its next Heartbeat. A job shared by
-  // several sweeps is cancelled for all of them (the job is one computation).
+  // Withdraws the sweep's claim on its queued and running jobs; returns how
+  // many claims were withdrawn. A job is marked cancelled only once no sweep
+  // of anyone still claims it, so one user cannot stop another's shared
+  // (de-duplicated) job. A running job's worker learns it from its next
+  // Heartbeat.
   Result<int> cancel_sweep(std::int64_t sweep_id, const std::string& by, double now);
-  Result<int> cancel_job(std::int64_t job_id, const std::string& by, double now);
+  // The same for one job: the claims of `owner_id`'s sweeps, or of every
+  // sweep when owner_id is empty (an admin's cancel).
+  Result<int> cancel_job(std::int64_t job_id, std::optional<std::int64_t> owner_id, const std::string& by,
+                         double now);
 
   // --- the queue's operations (see queue.h for the policy) ---
   Result<LeaseGrant> lease(const std::string& worker_host, const std::string& worker_id, const std::string& leased_by,

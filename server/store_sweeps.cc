@@ -240,22 +240,53 @@ Result<std::vector<std::pair<std::int64_t, std::int64_t>>> Store::job_sweeps(std
   return out;
 }
 
-Result<int> Store::cancel_sweep(std::int64_t sweep_id, const std::string& by, double now) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  GL_ASSIGN(Stmt st, writer_->prepare(
+namespace {
+
+// Marks cancelled the queued and running jobs among `claims` (a SELECT of
+// job ids) that no sweep claims any more. Returns how many it stopped.
+Result<int> stop_unclaimed(Db& db, const std::string& claims, const std::string& by, double now,
+                           std::int64_t seq) {
+  GL_ASSIGN(Stmt st, db.prepare(
                          "UPDATE jobs SET status = 'cancelled', error = ?, finished_at = ?, lease_expires = NULL, "
-                         "changed_seq = ? WHERE status IN ('queued', 'running') AND "
-                         "id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)"));
-  GL_TRY(st.bind(1, "cancelled by " + by).bind(2, now).bind(3, next_seq()).bind(4, sweep_id).run());
-  return writer_->changes();
+                         "changed_seq = ? WHERE status IN ('queued', 'running') AND id IN (" + claims + ") AND "
+                         "NOT EXISTS (SELECT 1 FROM sweep_jobs o WHERE o.job_id = jobs.id AND o.cancelled_by IS NULL)"));
+  GL_TRY(st.bind(1, "cancelled by " + by).bind(2, now).bind(3, seq).run());
+  return db.changes();
 }
 
-Result<int> Store::cancel_job(std::int64_t job_id, const std::string& by, double now) {
+}  // namespace
+
+Result<int> Store::cancel_sweep(std::int64_t sweep_id, const std::string& by, double now) {
   std::lock_guard<std::mutex> lk(write_mu_);
-  GL_ASSIGN(Stmt st, writer_->prepare(
-                         "UPDATE jobs SET status = 'cancelled', error = ?, finished_at = ?, lease_expires = NULL, "
-                         "changed_seq = ? WHERE status IN ('queued', 'running') AND id = ?"));
-  GL_TRY(st.bind(1, "cancelled by " + by).bind(2, now).bind(3, next_seq()).bind(4, job_id).run());
-  return writer_->changes();
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  const std::string id = std::to_string(sweep_id);
+  GL_ASSIGN(Stmt st, db.prepare(
+                         "UPDATE sweep_jobs SET cancelled_by = ? WHERE sweep_id = ? AND cancelled_by IS NULL AND "
+                         "job_id IN (SELECT id FROM jobs WHERE status IN ('queued', 'running'))"));
+  GL_TRY(st.bind(1, by).bind(2, sweep_id).run());
+  const int withdrawn = db.changes();
+  GL_TRY(stop_unclaimed(db, "SELECT job_id FROM sweep_jobs WHERE sweep_id = " + id, by, now, next_seq()).status());
+  GL_TRY(txn->commit());
+  return withdrawn;
+}
+
+Result<int> Store::cancel_job(std::int64_t job_id, std::optional<std::int64_t> owner_id, const std::string& by,
+                              double now) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  Db& db = *writer_;
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  std::string sql =
+      "UPDATE sweep_jobs SET cancelled_by = ? WHERE job_id = ? AND cancelled_by IS NULL AND "
+      "job_id IN (SELECT id FROM jobs WHERE status IN ('queued', 'running'))";
+  if (owner_id) sql += " AND sweep_id IN (SELECT id FROM sweeps WHERE owner_id = ?)";
+  GL_ASSIGN(Stmt st, db.prepare(sql));
+  st.bind(1, by).bind(2, job_id);
+  if (owner_id) st.bind(3, *owner_id);
+  GL_TRY(st.run());
+  const int withdrawn = db.changes() > 0 ? 1 : 0;
+  GL_TRY(stop_unclaimed(db, "SELECT " + std::to_string(job_id), by, now, next_seq()).status());
+  GL_TRY(txn->commit());
+  return withdrawn;
 }
 }  // namespace granlab::server

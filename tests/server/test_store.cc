@@ -522,5 +522,52 @@ TEST(Auth, LoopbackAndListenPolicy) {
   EXPECT_FALSE(bearer_token("Bearer ").ok());
 }
 
+// Issue 15, item 2: one user's cancel must not stop a job another user's
+// sweep shares with it (de-duplication makes the two sweeps one job).
+TEST(Store, CancelOfASharedJobLeavesTheOtherUsersSweepRunning) {
+  Fixture f;
+  const std::int64_t alice = (*f.store->identify(*f.store->create_token("alice", Role::kUser)))->user_id;
+  const std::int64_t bob = (*f.store->identify(*f.store->create_token("bob", Role::kUser)))->user_id;
+  auto sb = f.store->submit_sweep(bob, "b", "{}", "test-version", make_jobs(1), f.now);
+  auto sa = f.store->submit_sweep(alice, "a", "{}", "test-version", make_jobs(1), f.now);
+  ASSERT_TRUE(sa.ok() && sb.ok());
+  ASSERT_EQ(sa->known, 1);  // the same job
+  auto g = f.lease();
+  ASSERT_TRUE(g.has_job);
+
+  EXPECT_EQ(*f.store->cancel_sweep(sa->sweep_id, "alice", f.now), 1);  // alice's claim withdrawn
+  EXPECT_EQ(*f.store->cancel_job(g.job_id, alice, "alice", f.now), 0);  // nothing of hers left to withdraw
+  EXPECT_FALSE(*f.queue.heartbeat(g.job_id, g.lease_id));             // the worker keeps going for bob
+  auto job = f.store->get_job(g.job_id);
+  EXPECT_EQ((*job)->status, JobState::kRunning);
+  EXPECT_EQ((*job)->error.find("cancelled"), std::string::npos) << (*job)->error;
+
+  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
+  ASSERT_TRUE(f.queue.complete(g.job_id, g.lease_id, testing::job_json(1), "").ok());
+  EXPECT_EQ((*f.store->get_sweep(sb->sweep_id))->done, 1);
+  EXPECT_EQ((*f.store->get_sweep(sb->sweep_id))->cancelled, 0);
+}
+
+// The last claim withdrawn stops the job; an admin's cancel withdraws all.
+TEST(Store, CancelStopsAJobOnceNoSweepClaimsIt) {
+  Fixture f;
+  const std::int64_t alice = (*f.store->identify(*f.store->create_token("alice", Role::kUser)))->user_id;
+  const std::int64_t bob = (*f.store->identify(*f.store->create_token("bob", Role::kUser)))->user_id;
+  auto sa = f.store->submit_sweep(alice, "a", "{}", "test-version", make_jobs(2), f.now);
+  auto sb = f.store->submit_sweep(bob, "b", "{}", "test-version", make_jobs(2), f.now);
+  ASSERT_TRUE(sa.ok() && sb.ok());
+  EXPECT_EQ(*f.store->cancel_sweep(sa->sweep_id, "alice", f.now), 2);
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs WHERE status = 'cancelled'"), "0");
+  EXPECT_EQ(*f.store->cancel_sweep(sb->sweep_id, "bob", f.now), 2);
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs WHERE status = 'cancelled' AND error = 'cancelled by bob'"), "2");
+  // Resubmitted, the job runs again; an admin's cancel then stops it at once.
+  auto sc = f.store->submit_sweep(alice, "c", "{}", "test-version", make_jobs(1), f.now);
+  ASSERT_TRUE(sc.ok());
+  EXPECT_EQ(sc->revived, 1);
+  const std::string id = f.one("SELECT job_id FROM sweep_jobs WHERE sweep_id = " + std::to_string(sc->sweep_id));
+  EXPECT_EQ(*f.store->cancel_job(std::stoll(id), std::nullopt, "root", f.now), 1);
+  EXPECT_EQ(f.one("SELECT status FROM jobs WHERE id = " + id), "cancelled");
+}
+
 }  // namespace
 }  // namespace granlab::server
