@@ -267,4 +267,8 @@ class Store {
   std::map<std::int64_t, double> token_last_used_;  // token id -> unix s of the last last_used_at write
 };
 
+// The sweeps that contain the job, as (sweep id, owner user id), by sweep id,
+// on any connection to the store (the dashboard's read-only ones too).
+Result<std::vector<std::pair<std::int64_t, std::int64_t>>> sweeps_of_job(Db& db, std::int64_t job_id);
+
 }  // namespace granlab::server

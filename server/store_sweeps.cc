@@ -227,9 +227,12 @@ Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f) {
 Result<std::vector<std::pair<std::int64_t, std::int64_t>>> Store::job_sweeps(std::int64_t job_id) {
   ReaderLease rd(*this);
   if (!rd.ok()) return rd.status();
-  GL_ASSIGN(Stmt st, rd.db().prepare(
-                         "SELECT s.id, s.owner_id FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id "
-                         "WHERE sj.job_id = ? ORDER BY s.id"));
+  return sweeps_of_job(rd.db(), job_id);
+}
+
+Result<std::vector<std::pair<std::int64_t, std::int64_t>>> sweeps_of_job(Db& db, std::int64_t job_id) {
+  GL_ASSIGN(Stmt st, db.prepare("SELECT s.id, s.owner_id FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id "
+                                "WHERE sj.job_id = ? ORDER BY s.id"));
   st.bind(1, job_id);
   std::vector<std::pair<std::int64_t, std::int64_t>> out;
   for (;;) {

@@ -9,6 +9,7 @@
 
 #include "core/remaining_time.h"
 #include "granlab.pb.h"
+#include "server/store.h"
 
 namespace granlab::server::http {
 namespace {
@@ -316,16 +317,7 @@ Result<std::optional<Json>> get_job(Db& db, std::int64_t id, std::int64_t contex
 }
 
 Result<std::vector<std::pair<std::int64_t, std::int64_t>>> job_sweeps(Db& db, std::int64_t job_id) {
-  GL_ASSIGN(Stmt st, db.prepare("SELECT s.id, s.owner_id FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id "
-                                "WHERE sj.job_id = ? ORDER BY s.id"));
-  st.bind(1, job_id);
-  std::vector<std::pair<std::int64_t, std::int64_t>> out;
-  for (;;) {
-    GL_ASSIGN(bool row, st.step());
-    if (!row) break;
-    out.emplace_back(st.i64(0), st.i64(1));
-  }
-  return out;
+  return sweeps_of_job(db, job_id);  // the store's query, on this read-only connection
 }
 
 Result<Page> list_rows(Db& db, const RowQuery& q) {
