@@ -6,6 +6,7 @@ add_library(granlab_server_lib STATIC
   queue.cc
   records.cc
   schema.cc
+  rpc_core.cc
   server.cc
   sqlite.cc
   store.cc
@@ -16,7 +17,9 @@ add_library(granlab_server_lib STATIC
   store_tokens.cc
   sweep.cc
   tables.cc
-  unix_listener.cc)
+  unix_listener.cc
+  user_service.cc
+  worker_service.cc)
 # Includes are "server/x.h" from the source root, like the core's "core/x.h".
 target_include_directories(granlab_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(granlab_server_lib PUBLIC

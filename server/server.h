@@ -1,6 +1,6 @@
 // The gRPC server: services granlab.v1.Granlab (users) and granlab.v1.Worker
 // (workers), plus the standard grpc.health.v1 health service, on one port.
-// The generated gRPC headers stay inside server.cc / services.cc so this
+// The generated gRPC headers stay inside the edge's own files (rpc_core.h) so this
 // header is cheap to include (main.cc, tests).
 #pragma once
 

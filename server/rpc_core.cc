@@ -1,0 +1,184 @@
+// Status mapping, message fillers, and who a caller is and what it may see.
+#include "server/rpc_core.h"
+
+#include <google/protobuf/util/json_util.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+
+#include "server/sqlite.h"
+
+#include <unistd.h>
+
+namespace granlab::server::rpc {
+namespace {
+v1::JobStatus to_proto(JobState s) { return static_cast<v1::JobStatus>(static_cast<int>(s)); }
+}  // namespace
+
+grpc::Status to_grpc(const Status& s) {
+  switch (s.code()) {
+    case granlab::StatusCode::kOk: return grpc::Status::OK;
+    case granlab::StatusCode::kInvalidArgument: return {StatusCode::INVALID_ARGUMENT, s.message()};
+    case granlab::StatusCode::kFailedPrecondition: return {StatusCode::FAILED_PRECONDITION, s.message()};
+    default:
+      // A busy or full store is the server's passing condition, not a bug:
+      // the client may retry (workers do, with backoff, keeping their rows).
+      if (is_store_busy(s)) {
+        spdlog::warn("{}", s.message());
+        return {StatusCode::UNAVAILABLE, s.message()};
+      }
+      if (is_store_full(s)) {
+        spdlog::warn("{}", s.message());
+        return {StatusCode::RESOURCE_EXHAUSTED, s.message()};
+      }
+      spdlog::error("internal error: {}", s.ToString());
+      return {StatusCode::INTERNAL, s.ToString()};
+  }
+}
+
+grpc::Status invalid(const std::string& m) { return {StatusCode::INVALID_ARGUMENT, m}; }
+grpc::Status not_found(const std::string& m) { return {StatusCode::NOT_FOUND, m}; }
+grpc::Status denied(const std::string& m) { return {StatusCode::PERMISSION_DENIED, m}; }
+
+grpc::Status positive_id(const char* field, std::int64_t v) {
+  if (v <= 0) return invalid(std::string(field) + " = " + std::to_string(v) + ": must be a positive id");
+  return grpc::Status::OK;
+}
+
+void fill_job(const JobRow& r, v1::Job* j) {
+  j->set_id(r.id);
+  j->set_sweep_id(r.sweep_id);
+  j->set_scene_json(r.scene_json);
+  j->set_scene_hash(r.scene_hash);
+  j->set_seed(r.seed);
+  j->set_status(to_proto(r.status));
+  j->set_attempts(r.attempts);
+  j->set_worker_host(r.worker_host);
+  j->set_states_done(r.states_done);
+  j->set_cycle(r.cycle);
+  j->set_cycles_planned(r.cycles_planned);
+  j->set_error(r.error);
+  j->set_eps_yy(r.eps_yy.value_or(0));
+  j->set_sigma_yy_mpa(r.sigma_yy_mpa.value_or(0));
+  j->set_eta_s(r.eta_s);
+  j->set_code_version(r.code_version);
+  j->set_wall_s(r.wall_s);
+}
+
+void fill_sweep(const SweepRow& r, v1::Sweep* s) {
+  s->set_id(r.id);
+  s->set_name(r.name);
+  s->set_owner(r.owner);
+  s->set_jobs(r.jobs);
+  s->set_queued(r.queued);
+  s->set_running(r.running);
+  s->set_done(r.done);
+  s->set_failed(r.failed);
+  s->set_cancelled(r.cancelled);
+  s->set_created_at(r.created_at);
+  // The spec was stored by this server as protobuf JSON; unknown fields from
+  // a newer server are ignored rather than failing the whole call.
+  google::protobuf::util::JsonParseOptions o;
+  o.ignore_unknown_fields = true;
+  if (!google::protobuf::util::JsonStringToMessage(r.spec_json, s->mutable_spec(), o).ok())
+    spdlog::warn("sweep {}: stored spec is not readable", r.id);
+}
+
+grpc::Status Core::authenticate(ServerContext* ctx, Identity& out) {
+  const auto& md = ctx->client_metadata();
+  auto it = md.find("authorization");
+  std::string header;
+  if (it != md.end()) header.assign(it->second.data(), it->second.size());
+  if (spdlog::should_log(spdlog::level::trace)) {
+    // Metadata keys and sizes only: a value may be a credential.
+    std::string keys;
+    for (const auto& [k, v] : md) keys += fmt::format(" {}({} bytes)", std::string_view(k.data(), k.size()), v.size());
+    spdlog::trace("rpc from {}: metadata{}", ctx->peer(), keys);
+  }
+  auto tok = bearer_token(header);
+  if (!tok.ok()) return {StatusCode::UNAUTHENTICATED, tok.status().message()};
+  if (tok->empty()) {
+    if (tokens_required)
+      return {StatusCode::UNAUTHENTICATED,
+              "this server requires a token: send metadata 'authorization: Bearer <token>' (create one with "
+              "`granlab-server token add NAME`)"};
+    if (auto s = local_peer(ctx); !s.ok()) return s;
+    auto local = store.local_admin();
+    if (!local.ok()) return to_grpc(local.status());
+    out = *local;
+    return grpc::Status::OK;
+  }
+  auto id = store.identify(*tok);
+  if (!id.ok()) return to_grpc(id.status());
+  if (!*id) {
+    spdlog::warn("rejected an unknown token from {}", ctx->peer());
+    return {StatusCode::UNAUTHENTICATED, "unknown or revoked token"};
+  }
+  out = **id;
+  spdlog::debug("rpc from {}: token of '{}' ({})", ctx->peer(), out.name, role_name(out.role));
+  return grpc::Status::OK;
+}
+
+grpc::Status Core::local_peer(ServerContext* ctx) const {
+  if (!unix_listener) return grpc::Status::OK;
+  const long long want = opt.local_admin_uid >= 0 ? opt.local_admin_uid : static_cast<long long>(::geteuid());
+  const auto uid = unix_listener->peer_uid(ctx->peer());
+  if (uid && static_cast<long long>(*uid) == want) return grpc::Status::OK;
+  spdlog::warn("refused a tokenless call on the unix socket from uid {} (only uid {} may call without a token)",
+               uid ? std::to_string(*uid) : "unknown", want);
+  return {StatusCode::UNAUTHENTICATED,
+          "a token is required: only uid " + std::to_string(want) +
+              " may call this unix socket without one (send 'authorization: Bearer <token>')"};
+}
+
+grpc::Status Core::user(ServerContext* ctx, Identity& out) {
+  grpc::Status s = authenticate(ctx, out);
+  if (!s.ok()) return s;
+  if (out.role == Role::kWorker)
+    return denied("a worker token cannot call the user service (granlab.v1.Granlab); use a user token");
+  return grpc::Status::OK;
+}
+
+grpc::Status Core::worker(ServerContext* ctx, Identity& out) {
+  grpc::Status s = authenticate(ctx, out);
+  if (!s.ok()) return s;
+  if (out.role == Role::kUser)
+    return denied("a user token cannot call the worker service (granlab.v1.Worker); use a worker token "
+                  "(`granlab-server token add NAME --worker`)");
+  return grpc::Status::OK;
+}
+
+grpc::Status Core::visible_sweep(const Identity& who, std::int64_t id, SweepRow& out) {
+  if (auto s = positive_id("sweep_id", id); !s.ok()) return s;
+  auto r = store.get_sweep(id);
+  if (!r.ok()) return to_grpc(r.status());
+  if (!*r) return not_found("sweep " + std::to_string(id) + " does not exist");
+  if (!who.is_admin() && (*r)->owner_id != who.user_id)
+    return denied("sweep " + std::to_string(id) + " belongs to another user");
+  out = **r;
+  return grpc::Status::OK;
+}
+
+grpc::Status Core::visible_job(const Identity& who, std::int64_t id, JobRow& out) {
+  if (auto s = positive_id("job_id", id); !s.ok()) return s;
+  auto r = store.get_job(id);
+  if (!r.ok()) return to_grpc(r.status());
+  if (!*r) return not_found("job " + std::to_string(id) + " does not exist");
+  if (!who.is_admin()) {
+    auto sweeps = store.job_sweeps(id);
+    if (!sweeps.ok()) return to_grpc(sweeps.status());
+    auto mine = std::find_if(sweeps->begin(), sweeps->end(), [&](const auto& p) { return p.second == who.user_id; });
+    if (mine == sweeps->end()) return denied("job " + std::to_string(id) + " belongs to another user's sweep");
+    (*r)->sweep_id = mine->first;  // report the job under the caller's own sweep
+  }
+  out = **r;
+  return grpc::Status::OK;
+}
+
+bool Core::sleep(double s) {
+  std::unique_lock<std::mutex> lk(stop_mu);
+  stop_cv.wait_for(lk, std::chrono::duration<double>(s), [this] { return stopping; });
+  return !stopping;
+}
+
+}  // namespace granlab::server::rpc

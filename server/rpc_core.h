@@ -1,0 +1,77 @@
+// The RPC edge's shared parts, for the files that implement it (rpc_core.cc,
+// user_service.cc, worker_service.cc, server.cc): the Status mapping, the
+// message fillers and Core (store, queue, authentication, ownership,
+// shutdown). Not for other callers: it pulls in the generated gRPC headers,
+// which server.h keeps out of main.cc and the tests.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "granlab.grpc.pb.h"
+#include "server/server.h"
+#include "server/unix_listener.h"
+
+namespace granlab::server::rpc {
+
+namespace v1 = granlab::v1;
+using grpc::ServerContext;
+using grpc::StatusCode;
+
+// Store codes to gRPC codes: busy -> UNAVAILABLE, full -> RESOURCE_EXHAUSTED
+// (both retried by workers), anything unexpected -> INTERNAL (logged).
+grpc::Status to_grpc(const Status& s);
+grpc::Status invalid(const std::string& m);
+grpc::Status not_found(const std::string& m);
+grpc::Status denied(const std::string& m);
+grpc::Status positive_id(const char* field, std::int64_t v);
+
+void fill_job(const JobRow& r, v1::Job* j);
+void fill_sweep(const SweepRow& r, v1::Sweep* s);
+
+// Shared by both services: the store, the queue, auth and shutdown state.
+struct Core {
+  Store& store;
+  ServerOptions opt;
+  bool tokens_required = false;
+  Queue queue;
+  std::mutex stop_mu;
+  std::condition_variable stop_cv;
+  bool stopping = false;
+  std::atomic<int> watch_streams{0};
+  const UnixListener* unix_listener = nullptr;  // set when listening on a plaintext unix: socket
+
+  Core(Store& s, ServerOptions o, bool req) : store(s), opt(std::move(o)), tokens_required(req), queue(s, opt.queue) {}
+
+  // The caller's identity from `authorization: Bearer <token>`. Tokens are
+  // never logged; a failed check logs only the peer.
+  grpc::Status authenticate(ServerContext* ctx, Identity& out);
+
+  // A tokenless caller on a unix socket is the admin only if it runs as the
+  // admin uid: the socket file's permissions may let other users in.
+  grpc::Status local_peer(ServerContext* ctx) const;
+
+  grpc::Status user(ServerContext* ctx, Identity& out);
+
+  // Worker RPCs: worker tokens, and admins (so a worker started by hand on a
+  // loopback server needs no token).
+  grpc::Status worker(ServerContext* ctx, Identity& out);
+
+  // The sweep, if it exists and the caller may see it.
+  grpc::Status visible_sweep(const Identity& who, std::int64_t id, SweepRow& out);
+
+  grpc::Status visible_job(const Identity& who, std::int64_t id, JobRow& out);
+
+  // Sleeps up to `s` seconds; false when the server is stopping.
+  bool sleep(double s);
+};
+
+std::unique_ptr<grpc::Service> make_user_service(Core& core);
+std::unique_ptr<grpc::Service> make_worker_service(Core& core);
+
+}  // namespace granlab::server::rpc

@@ -1,0 +1,226 @@
+// granlab.v1.Granlab, the users' service: submit, list, show, cancel,
+// watch, tables and rows. Every method authenticates first and then checks
+// that the caller may see the sweep or job it names.
+#include <google/protobuf/util/json_util.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+
+#include "server/rpc_core.h"
+#include "server/tables.h"
+
+namespace granlab::server::rpc {
+namespace {
+
+class GranlabService final : public v1::Granlab::Service {
+ public:
+  explicit GranlabService(Core& c) : c_(c) {}
+
+  grpc::Status SubmitSweep(ServerContext* ctx, const v1::SubmitSweepRequest* req,
+                           v1::SubmitSweepResponse* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    if (!req->has_spec()) return invalid("spec: missing");
+    const v1::SweepSpec& spec = req->spec();
+    auto jobs = expand_sweep(spec, c_.opt.limits);
+    if (!jobs.ok()) return to_grpc(jobs.status());
+    std::string spec_json;
+    google::protobuf::util::JsonPrintOptions jo;
+    jo.preserve_proto_field_names = true;
+    if (!google::protobuf::util::MessageToJsonString(spec, &spec_json, jo).ok())
+      return {StatusCode::INTERNAL, "cannot render the spec as JSON"};
+    auto r = c_.store.submit_sweep(who.user_id, spec.name(), spec_json, c_.opt.code_version, *jobs, wall_clock());
+    if (!r.ok()) return to_grpc(r.status());
+    spdlog::info("sweep {} '{}' by {}: {} jobs ({} known, {} requeued)", r->sweep_id, spec.name(), who.name, r->jobs,
+                 r->known, r->revived);
+    resp->set_sweep_id(r->sweep_id);
+    resp->set_jobs(r->jobs);
+    resp->set_known(r->known);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status GetSweep(ServerContext* ctx, const v1::GetSweepRequest* req, v1::Sweep* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    SweepRow row;
+    if (auto s = c_.visible_sweep(who, req->sweep_id(), row); !s.ok()) return s;
+    fill_sweep(row, resp);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status ListSweeps(ServerContext* ctx, const v1::ListSweepsRequest* req,
+                          v1::ListSweepsResponse* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    if (req->all_users() && !who.is_admin()) return denied("all_users: only an admin may list other users' sweeps");
+    auto rows = c_.store.list_sweeps(req->all_users() ? std::nullopt : std::optional<std::int64_t>(who.user_id));
+    if (!rows.ok()) return to_grpc(rows.status());
+    for (const SweepRow& r : *rows) fill_sweep(r, resp->add_sweeps());
+    return grpc::Status::OK;
+  }
+
+  grpc::Status GetJob(ServerContext* ctx, const v1::GetJobRequest* req, v1::Job* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    JobRow row;
+    if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
+    fill_job(row, resp);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status ListJobs(ServerContext* ctx, const v1::ListJobsRequest* req, v1::ListJobsResponse* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    if (!v1::JobStatus_IsValid(req->status()))
+      return invalid("status = " + std::to_string(req->status()) + ": not a JobStatus value");
+    if (req->sweep_id() < 0) return invalid("sweep_id = " + std::to_string(req->sweep_id()) + ": must be >= 0");
+    JobFilter f;
+    if (req->sweep_id() > 0) {
+      SweepRow row;
+      if (auto s = c_.visible_sweep(who, req->sweep_id(), row); !s.ok()) return s;
+      f.sweep_id = req->sweep_id();
+    } else if (!who.is_admin()) {
+      f.owner_id = who.user_id;  // sweep_id 0: the caller's jobs; an admin's: every job
+    }
+    if (req->status() != v1::JOB_STATUS_UNSPECIFIED) f.status = static_cast<JobState>(req->status());
+    auto rows = c_.store.list_jobs(f);
+    if (!rows.ok()) return to_grpc(rows.status());
+    for (const JobRow& r : *rows) fill_job(r, resp->add_jobs());
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Cancel(ServerContext* ctx, const v1::CancelRequest* req, v1::CancelResponse* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    if ((req->sweep_id() != 0) == (req->job_id() != 0))
+      return invalid("sweep_id / job_id: set exactly one of the two");
+    Result<int> n = 0;
+    if (req->sweep_id() != 0) {
+      SweepRow row;
+      if (auto s = c_.visible_sweep(who, req->sweep_id(), row); !s.ok()) return s;
+      n = c_.store.cancel_sweep(req->sweep_id(), who.name, wall_clock());
+    } else {
+      JobRow row;
+      if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
+      const auto owner = who.is_admin() ? std::nullopt : std::optional<std::int64_t>(who.user_id);
+      n = c_.store.cancel_job(req->job_id(), owner, who.name, wall_clock());
+    }
+    if (!n.ok()) return to_grpc(n.status());
+    spdlog::info("{} cancelled {} job(s) of {} {}", who.name, *n, req->sweep_id() ? "sweep" : "job",
+                 req->sweep_id() ? req->sweep_id() : req->job_id());
+    resp->set_cancelled(*n);
+    return grpc::Status::OK;
+  }
+
+  // Polls the store and sends what changed: the first event carries every
+  // job, later ones the jobs whose changed_seq moved, at most kChunk jobs per
+  // event (a 10,000-job sweep would otherwise exceed a client's default 4 MiB
+  // message limit). Ends with finished = true once nothing is queued or
+  // running. The sweep is read before the jobs, so when it says "finished"
+  // every job's final change is in the job list read after it.
+  grpc::Status Watch(ServerContext* ctx, const v1::WatchRequest* req,
+                     grpc::ServerWriter<v1::WatchEvent>* writer) override {
+    constexpr size_t kChunk = 500;
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    SweepRow sweep;
+    if (auto s = c_.visible_sweep(who, req->sweep_id(), sweep); !s.ok()) return s;
+    // Admission: a bounded number of streams; the extra one is refused, not queued.
+    struct Slot {
+      std::atomic<int>& n;
+      ~Slot() { --n; }
+    } slot{c_.watch_streams};
+    if (const int n = ++c_.watch_streams; n > c_.opt.max_watch_streams) {
+      spdlog::warn("watch of sweep {} by {} refused: {} streams open (--max-watches {})", req->sweep_id(), who.name,
+                   n - 1, c_.opt.max_watch_streams);
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "the server already serves " + std::to_string(c_.opt.max_watch_streams) +
+                  " watch streams (--max-watches); retry later, or poll GetSweep"};
+    }
+    std::int64_t seen = 0;
+    bool first = true;
+    for (;;) {
+      if (ctx->IsCancelled()) return {StatusCode::CANCELLED, "watch cancelled by the client"};
+      auto sw = c_.store.get_sweep(req->sweep_id());
+      if (!sw.ok()) return to_grpc(sw.status());
+      if (!*sw) return not_found("sweep " + std::to_string(req->sweep_id()) + " no longer exists");
+      auto jobs = c_.store.list_jobs({req->sweep_id(), std::nullopt, std::nullopt, seen});
+      if (!jobs.ok()) return to_grpc(jobs.status());
+      const bool finished = (*sw)->queued + (*sw)->running == 0;
+      if (first || !jobs->empty() || finished) {
+        size_t i = 0;
+        do {
+          v1::WatchEvent ev;
+          fill_sweep(**sw, ev.mutable_sweep());
+          const size_t end = std::min(jobs->size(), i + kChunk);
+          for (; i < end; ++i) {
+            fill_job((*jobs)[i], ev.add_jobs());
+            seen = std::max(seen, (*jobs)[i].changed_seq);
+          }
+          ev.set_finished(finished && i == jobs->size());
+          if (!writer->Write(ev)) return {StatusCode::CANCELLED, "watch stream closed by the client"};
+        } while (i < jobs->size());
+      }
+      if (finished) return grpc::Status::OK;
+      first = false;
+      if (!c_.sleep(c_.opt.watch_poll_s)) return {StatusCode::UNAVAILABLE, "server is shutting down"};
+    }
+  }
+
+  grpc::Status GetTable(ServerContext* ctx, const v1::GetTableRequest* req, v1::Table* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    const std::string& t = req->table();
+    if (t != "mohr" && t != "bulk" && t != "cycles" && t != "states")
+      return invalid("table = '" + t.substr(0, 64) + "': must be one of " + kTableNames);
+    if ((req->sweep_id() != 0) == (req->job_id() != 0)) return invalid("sweep_id / job_id: set exactly one of the two");
+    if (req->sweep_id() != 0) {
+      SweepRow row;
+      if (auto s = c_.visible_sweep(who, req->sweep_id(), row); !s.ok()) return s;
+    } else {
+      JobRow row;
+      if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
+    }
+    auto data = build_table(c_.store, t, req->sweep_id(), req->job_id());
+    if (!data.ok()) return to_grpc(data.status());
+    for (const auto& c : data->columns) resp->add_columns(c);
+    for (const auto& r : data->rows) {
+      auto* row = resp->add_rows();
+      for (const auto& cell : r) row->add_cells(cell);
+    }
+    return grpc::Status::OK;
+  }
+
+  grpc::Status GetRows(ServerContext* ctx, const v1::GetRowsRequest* req, v1::GetRowsResponse* resp) override {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    const std::string& k = req->kind();
+    if (k != "state" && k != "cycle" && k != "snapshot" && k != "job")
+      return invalid("kind = '" + k.substr(0, 32) + "': must be state, cycle, snapshot or job");
+    if (req->index() < -1) return invalid("index = " + std::to_string(req->index()) + ": must be >= -1");
+    JobRow row;
+    if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
+    auto rows = c_.store.json_rows(req->job_id(), k, req->index());
+    if (!rows.ok()) return to_grpc(rows.status());
+    if (req->index() >= 0 && k != "job" && rows->empty())
+      return not_found("job " + std::to_string(req->job_id()) + " has no " + k + " row with index " +
+                       std::to_string(req->index()));
+    for (const auto& r : *rows) {
+      auto* out = resp->add_rows();
+      out->set_index(r.index);
+      out->set_cycle(r.cycle);
+      out->set_label(r.label);
+      out->set_json(r.json);
+    }
+    return grpc::Status::OK;
+  }
+
+ private:
+  Core& c_;
+};
+
+}  // namespace
+
+std::unique_ptr<grpc::Service> make_user_service(Core& core) { return std::make_unique<GranlabService>(core); }
+
+}  // namespace granlab::server::rpc

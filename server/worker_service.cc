@@ -1,0 +1,103 @@
+// granlab.v1.Worker, the workers' service: lease, heartbeat, report rows,
+// checkpoints, complete, fail, release. Worker tokens (or an admin) only;
+// the queue checks the lease of every call.
+#include <spdlog/spdlog.h>
+
+#include "server/rpc_core.h"
+
+namespace granlab::server::rpc {
+namespace {
+
+class WorkerService final : public v1::Worker::Service {
+ public:
+  explicit WorkerService(Core& c) : c_(c) {}
+
+  grpc::Status Lease(ServerContext* ctx, const v1::LeaseRequest* req, v1::LeaseResponse* resp) override {
+    Identity who;
+    if (auto s = c_.worker(ctx, who); !s.ok()) return s;
+    auto g = c_.queue.lease(req->worker_host(), req->worker_id(), who.name);
+    if (!g.ok()) return to_grpc(g.status());
+    resp->set_lease_seconds(c_.opt.queue.lease_seconds);
+    if (!g->has_job) return grpc::Status::OK;
+    spdlog::info("job {} leased to host '{}' (credential {}){}", g->job_id, req->worker_host(), who.name,
+                 g->checkpoint.empty() ? std::string()
+                                       : fmt::format(", resuming at state {}", g->next_index));
+    resp->set_has_job(true);
+    resp->set_job_id(g->job_id);
+    resp->set_lease_id(g->lease_id);
+    resp->set_scene_json(g->scene_json);
+    resp->set_checkpoint(std::move(g->checkpoint));
+    resp->set_next_index(g->next_index);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Heartbeat(ServerContext* ctx, const v1::HeartbeatRequest* req,
+                         v1::HeartbeatResponse* resp) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    auto r = c_.queue.heartbeat(req->job_id(), req->lease_id());
+    if (!r.ok()) return to_grpc(r.status());
+    resp->set_cancelled(*r);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Report(ServerContext* ctx, const v1::ReportRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    ReportKind kind;
+    if (req->kind() == v1::ReportRequest::STATE) kind = ReportKind::kState;
+    else if (req->kind() == v1::ReportRequest::CYCLE) kind = ReportKind::kCycle;
+    else if (req->kind() == v1::ReportRequest::SNAPSHOT) kind = ReportKind::kSnapshot;
+    else return invalid("kind = " + std::to_string(req->kind()) + ": must be STATE, CYCLE or SNAPSHOT");
+    spdlog::trace("report job {} {} {} ({} bytes) by '{}'", req->job_id(),
+                  kind == ReportKind::kState ? "state" : kind == ReportKind::kCycle ? "cycle" : "snapshot",
+                  req->index(), req->json().size(), who.name);
+    return to_grpc(c_.queue.report(req->job_id(), req->lease_id(), kind, req->index(), req->json()));
+  }
+
+  grpc::Status UploadCheckpoint(ServerContext* ctx, const v1::CheckpointRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    return to_grpc(c_.queue.checkpoint(req->job_id(), req->lease_id(), req->next_index(), req->data()));
+  }
+
+  grpc::Status Complete(ServerContext* ctx, const v1::CompleteRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    Status st = c_.queue.complete(req->job_id(), req->lease_id(), req->job_json(), req->profile_json());
+    if (st.ok()) spdlog::info("job {} done", req->job_id());
+    return to_grpc(st);
+  }
+
+  grpc::Status Fail(ServerContext* ctx, const v1::FailRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    Status st = c_.queue.fail(req->job_id(), req->lease_id(), req->error());
+    if (st.ok()) spdlog::warn("job {} failed: {}", req->job_id(), req->error().substr(0, 500));
+    return to_grpc(st);
+  }
+
+  grpc::Status Release(ServerContext* ctx, const v1::ReleaseRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    if (req->reason().size() > 200) return to_grpc(Status::InvalidArgument("reason: more than 200 bytes"));
+    Status st = c_.queue.release(req->job_id(), req->lease_id());
+    if (st.ok())
+      spdlog::info("job {} released by its worker ({}): queued again from its checkpoint", req->job_id(),
+                   req->reason().empty() ? "no reason given" : req->reason());
+    return to_grpc(st);
+  }
+
+ private:
+  grpc::Status check(ServerContext* ctx, Identity& who, std::int64_t job_id) {
+    if (auto s = c_.worker(ctx, who); !s.ok()) return s;
+    return positive_id("job_id", job_id);
+  }
+  Core& c_;
+};
+
+}  // namespace
+
+std::unique_ptr<grpc::Service> make_worker_service(Core& core) { return std::make_unique<WorkerService>(core); }
+
+}  // namespace granlab::server::rpc
