@@ -1,0 +1,413 @@
+// One leased job (job_run.h).
+//
+// Threads: the calling thread runs the protocol and sends every row
+// synchronously from the observer, so rows leave in the order the core
+// produces them and a checkpoint is uploaded only after every row before its
+// next_index has been acknowledged (the server deletes rows >= next_index on
+// requeue, so nothing is lost or duplicated). A heartbeat thread keeps the
+// lease and learns about cancellation.
+#include "job_run.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "core/protocol.h"
+#include "core/records_json.h"
+#include "core/snapshot_json.h"
+#include "core/version.h"
+#include "serve_control.h"
+
+namespace granlab::serve {
+namespace {
+
+class JobRun {
+ public:
+  JobRun(WorkerClient& client, const ServeOptions& opt, const v1::LeaseResponse& lease, std::string host,
+         std::string worker_id)
+      : client_(client), opt_(opt), lease_(lease), host_(std::move(host)), worker_id_(std::move(worker_id)) {}
+
+  JobEnd run() {
+    t0_ = Clock::now();
+    logf("job %lld: leased (lease %lld, %d s), %s", job(), static_cast<long long>(lease_.lease_id()),
+         lease_.lease_seconds(),
+         lease_.checkpoint().empty()
+             ? "from the start"
+             : ("resuming at state " + std::to_string(lease_.next_index())).c_str());
+    std::thread hb(&JobRun::heartbeat_loop, this);
+    JobEnd end;
+    try {
+      end = run_job();
+    } catch (const std::exception& e) {
+      end = fail(std::string("internal error in the worker: ") + e.what());
+    }
+    {
+      std::lock_guard lk(hb_m_);
+      hb_done_ = true;
+    }
+    hb_cv_.notify_all();
+    hb.join();
+    return end;
+  }
+
+ private:
+  class Observer;
+  friend class Observer;
+  enum class Call { kOk, kLost, kRejected, kAuth, kGaveUp };
+
+  long long job() const { return static_cast<long long>(lease_.job_id()); }
+
+  // Calls `call` until the server acknowledges, backing off on transient
+  // errors. Gives up only when the lease is lost, the request is rejected,
+  // the credential is refused, or a stop signal's grace period has passed.
+  template <class F>
+  Call until_ack(const std::string& what, F&& call, std::string* detail = nullptr) {
+    Control& ctl = Control::get();
+    Backoff backoff;
+    int tries = 0;
+    for (;;) {
+      const grpc::Status s = call();
+      switch (classify(s)) {
+        case Disposition::kOk:
+          if (tries > 0) logf("job %lld: %s delivered after %d retries", job(), what.c_str(), tries);
+          return Call::kOk;
+        case Disposition::kLeaseLost:
+          logf("job %lld: %s: %s: the lease is no longer ours", job(), what.c_str(), describe(s).c_str());
+          lost_ = true;
+          return Call::kLost;
+        case Disposition::kAuth:
+          logf("job %lld: %s: %s: the server refuses the worker credential", job(), what.c_str(),
+               describe(s).c_str());
+          auth_ = true;
+          return Call::kAuth;
+        case Disposition::kRejected:
+          if (detail) *detail = describe(s);
+          return Call::kRejected;
+        case Disposition::kRetry:
+          break;
+      }
+      if (lost_) return Call::kLost;  // the heartbeat learnt it meanwhile
+      if (auth_) return Call::kAuth;
+      if (tries == 0) logf("job %lld: %s: %s; retrying with backoff", job(), what.c_str(), describe(s).c_str());
+      ++tries;
+      ++call_retries_;
+      double wait = backoff.next();
+      if (ctl.hard_stop()) return Call::kGaveUp;
+      const bool was_stopping = ctl.stopping();
+      if (was_stopping) {
+        const double left = opt_.stop_grace_s - ctl.since_stop();
+        if (left <= 0) {
+          logf("job %lld: %s: giving up after the %.0f s stop grace", job(), what.c_str(), opt_.stop_grace_s);
+          return Call::kGaveUp;
+        }
+        wait = std::min(wait, left);
+      }
+      ctl.sleep(wait, [&] { return ctl.hard_stop() || lost_.load() || (ctl.stopping() && !was_stopping); });
+    }
+  }
+
+  void heartbeat_loop() {
+    const double lease_s = lease_.lease_seconds() > 0 ? lease_.lease_seconds() : 30.0;
+    const double interval = std::max(0.1, lease_s / 3.0);
+    double wait = interval;
+    bool failing = false;
+    std::unique_lock lk(hb_m_);
+    for (;;) {
+      if (hb_cv_.wait_for(lk, dur(wait), [&] { return hb_done_; })) return;
+      lk.unlock();
+      v1::HeartbeatRequest req;
+      req.set_job_id(lease_.job_id());
+      req.set_lease_id(lease_.lease_id());
+      v1::HeartbeatResponse resp;
+      const grpc::Status s = client_.heartbeat(req, &resp, std::min(interval, kCallTimeout));
+      lk.lock();
+      switch (classify(s)) {
+        case Disposition::kOk:
+          if (failing) logf("job %lld: heartbeat delivered again", job());
+          failing = false;
+          wait = interval;
+          if (resp.cancelled() && !cancelled_.exchange(true)) {
+            logf("job %lld: cancelled by the server; stopping at the next state boundary", job());
+            Control::get().notify();
+          }
+          break;
+        case Disposition::kLeaseLost:
+          logf("job %lld: heartbeat: %s: the lease is lost; stopping at the next state boundary", job(),
+               describe(s).c_str());
+          lost_ = true;
+          Control::get().notify();
+          return;
+        case Disposition::kAuth:
+          logf("job %lld: heartbeat: %s: the server refuses the worker credential", job(), describe(s).c_str());
+          auth_ = true;
+          Control::get().notify();
+          return;
+        default:
+          if (!failing) logf("job %lld: heartbeat: %s; retrying", job(), describe(s).c_str());
+          failing = true;
+          wait = std::min(interval, 2.0);
+          break;
+      }
+    }
+  }
+
+  JobEnd fail(const std::string& error) {
+    logf("job %lld: failed: %s", job(), error.c_str());
+    v1::FailRequest req;
+    req.set_job_id(lease_.job_id());
+    req.set_lease_id(lease_.lease_id());
+    req.set_error(error);
+    std::string detail;
+    const Call c = until_ack("fail", [&] { return client_.fail(req, kCallTimeout); }, &detail);
+    if (c == Call::kRejected) logf("job %lld: the server rejected the failure report: %s", job(), detail.c_str());
+    if (c == Call::kAuth) return JobEnd::kAuth;
+    return JobEnd::kFailed;
+  }
+
+  // After the stop's checkpoint: hands the job back so that another worker can
+  // resume it now rather than when the lease expires (which is what happens if
+  // this does not get through within the stop grace).
+  bool release() {
+    const auto req = release_request(lease_, "the worker was asked to stop (SIGTERM/SIGINT)");
+    return until_ack("release", [&] { return client_.release(req, kCallTimeout); }) == Call::kOk;
+  }
+
+  // Uploads a checkpoint; returns how to go on, or nullopt to keep running.
+  std::optional<JobEnd> checkpoint(const Protocol& pr) {
+    const auto t = Clock::now();
+    v1::CheckpointRequest req;
+    req.set_job_id(lease_.job_id());
+    req.set_lease_id(lease_.lease_id());
+    req.set_next_index(pr.next_index());
+    req.set_data(pr.checkpoint());
+    const std::size_t bytes = req.data().size();
+    std::string detail;
+    const std::string what = "checkpoint at state " + std::to_string(pr.next_index());
+    switch (until_ack(what, [&] { return client_.upload_checkpoint(req, checkpoint_timeout(bytes)); }, &detail)) {
+      case Call::kOk:
+        ++checkpoints_;
+        if (!opt_.quiet)
+          logf("job %lld: %s stored (%.0f kB, %.2f s)", job(), what.c_str(), static_cast<double>(bytes) / 1e3,
+               secs_since(t));
+        return std::nullopt;
+      case Call::kLost: return JobEnd::kLost;
+      case Call::kAuth: return JobEnd::kAuth;
+      case Call::kGaveUp: return JobEnd::kStopFailed;
+      case Call::kRejected: return fail("the server rejected the " + what + ": " + detail);
+    }
+    return std::nullopt;
+  }
+
+  nlohmann::json profile_json(const Protocol& pr) const {
+    const System& sys = pr.system();
+    const Profile& p = sys.profile();
+    return {
+        {"wall_s", secs_since(t0_)},  // this attempt: lease to complete
+        {"setup_s", setup_s_},        // deposition, or deposition + restore when resumed
+        {"resumed", !lease_.checkpoint().empty()},
+        {"resumed_from_index", lease_.next_index()},
+        {"neighbour_s", p.neighbour_s},
+        {"forces_s", p.forces_s},
+        {"integrate_s", p.integrate_s},
+        {"guards_s", p.guards_s},
+        {"steps", p.steps},
+        {"rebuilds", p.rebuilds},
+        {"retries", p.retries},
+        {"particles", sys.scene().clumps() ? sys.state().b.size() : sys.state().p.size()},
+        {"pipeline", sys.pipeline()},
+        {"rows_reported", rows_reported_},
+        {"call_retries", call_retries_},
+        {"checkpoints", checkpoints_},
+        {"worker_host", host_},
+        {"worker_id", worker_id_},
+        {"code_version", granlab::kGitDescribe},
+    };
+  }
+
+  JobEnd run_job();
+
+  WorkerClient& client_;
+  const ServeOptions& opt_;
+  const v1::LeaseResponse& lease_;
+  const std::string host_, worker_id_;
+  Clock::time_point t0_;
+  double setup_s_ = 0;
+  std::atomic<bool> cancelled_{false}, lost_{false}, auth_{false};
+  std::int64_t rows_reported_ = 0, call_retries_ = 0, checkpoints_ = 0;
+  // Heartbeat thread.
+  std::mutex hb_m_;
+  std::condition_variable hb_cv_;
+  bool hb_done_ = false;
+};
+
+// Streams each row as the core produces it and decides the state boundaries
+// at which the run pauses (checkpoint, stop, cancel).
+class JobRun::Observer : public ProtocolObserver {
+ public:
+  Observer(JobRun& j, std::int64_t first_index) : j_(j), expect_index_(first_index), last_ckpt_(Clock::now()) {}
+
+  void on_state(const StateRecord& r) override {
+    if (abandon_) return;
+    if (r.index != expect_index_) {
+      error_ = "internal: the core produced state " + std::to_string(r.index) + ", expected " +
+               std::to_string(expect_index_);
+      abandon_ = true;
+      return;
+    }
+    ++expect_index_;
+    if (!deliver(v1::ReportRequest::STATE, r.index, dump(to_json(r)), "state " + std::to_string(r.index))) return;
+    if (!j_.opt_.quiet)
+      logf("job %lld cycle %d %-6s state %lld eps_yy %+.4f sigma_yy %.4g MPa%s", j_.job(), r.cycle,
+           phase_name(r.phase), static_cast<long long>(r.index), r.m.eps_yy, r.m.sigma_yy * 1e-6,
+           r.converged ? "" : " (not static)");
+  }
+  void on_cycle(const CycleRecord& c) override {
+    if (abandon_) return;
+    if (!deliver(v1::ReportRequest::CYCLE, c.cycle, dump(to_json(c)), "cycle " + std::to_string(c.cycle))) return;
+    cycle_done_ = true;
+    if (!j_.opt_.quiet) {
+      char mu[32] = "n/a";
+      if (c.mohr) std::snprintf(mu, sizeof mu, "%.4g", c.mohr->mu);
+      logf("job %lld cycle %d done: mu_M %s, Z %.3f, porosity %.4f%s", j_.job(), c.cycle, mu, c.coordination,
+           c.porosity, c.stationary ? ", stationary" : "");
+    }
+  }
+  void on_job(const JobRecord& jr) override { job_json_ = dump(to_json(jr)); }
+  void on_snapshot(const SnapshotRecord& s) override {
+    if (abandon_) return;
+    deliver(v1::ReportRequest::SNAPSHOT, s.index, dump(to_json(s)), "snapshot of state " + std::to_string(s.index));
+  }
+  bool should_stop() override {
+    return abandon_ || j_.lost_ || j_.auth_ || j_.cancelled_ || Control::get().stopping() || cycle_done_ ||
+           secs_since(last_ckpt_) >= j_.opt_.checkpoint_every_s;
+  }
+
+  void checkpointed() {
+    cycle_done_ = false;
+    last_ckpt_ = Clock::now();
+  }
+  const std::string& error() const { return error_; }
+  bool gave_up() const { return gave_up_; }
+  const std::string& job_json() const { return job_json_; }
+
+ private:
+  bool deliver(v1::ReportRequest::Kind kind, std::int64_t index, std::string json, const std::string& what) {
+    v1::ReportRequest req;
+    req.set_job_id(j_.lease_.job_id());
+    req.set_lease_id(j_.lease_.lease_id());
+    req.set_kind(kind);
+    req.set_index(index);
+    req.set_json(std::move(json));
+    std::string detail;
+    switch (j_.until_ack(what, [&] { return j_.client_.report(req, kCallTimeout); }, &detail)) {
+      case Call::kOk:
+        ++j_.rows_reported_;
+        return true;
+      case Call::kRejected:
+        error_ = "the server rejected " + what + ": " + detail;
+        break;
+      case Call::kGaveUp:
+        gave_up_ = true;
+        break;
+      case Call::kLost:
+      case Call::kAuth:
+        break;
+    }
+    abandon_ = true;
+    return false;
+  }
+
+  JobRun& j_;
+  std::int64_t expect_index_;
+  bool abandon_ = false, gave_up_ = false, cycle_done_ = false;
+  std::string error_, job_json_;
+  Clock::time_point last_ckpt_;
+};
+
+JobEnd JobRun::run_job() {
+  auto scene = Scene::parse(lease_.scene_json());
+  if (!scene.ok()) return fail("scene: " + scene.status().ToString());
+  const auto ts = Clock::now();
+  Result<Protocol> made = Status::Internal("unset");
+  if (lease_.checkpoint().empty()) {
+    made = Protocol::create(*scene);
+  } else {
+    made = Protocol::resume(*scene, lease_.checkpoint());
+  }
+  if (!made.ok())
+    return fail((lease_.checkpoint().empty() ? "setup: " : "resume from checkpoint: ") + made.status().ToString());
+  Protocol& pr = made.value();
+  setup_s_ = secs_since(ts);
+  if (pr.next_index() != lease_.next_index())
+    return fail(std::string(lease_.checkpoint().empty() ? "no checkpoint: the run starts" : "the checkpoint resumes") +
+                " at state " + std::to_string(pr.next_index()) + " but the lease says next_index " +
+                std::to_string(lease_.next_index()));
+  if (pr.finished()) return fail("the checkpoint is of a finished run: nothing left to compute");
+  if (auth_) return JobEnd::kAuth;
+  if (lost_) return JobEnd::kLost;
+  if (cancelled_) return JobEnd::kCancelled;
+
+  Observer obs(*this, pr.next_index());
+  for (;;) {
+    const Status st = pr.run(obs);
+    if (auth_) return JobEnd::kAuth;
+    if (lost_) {
+      logf("job %lld: abandoned (lease lost) at state %lld", job(), static_cast<long long>(pr.next_index()));
+      return JobEnd::kLost;
+    }
+    if (!obs.error().empty()) return fail(obs.error());
+    if (obs.gave_up()) {
+      logf("job %lld: a row could not be delivered before the stop; no checkpoint", job());
+      return JobEnd::kStopFailed;
+    }
+    if (!st.ok()) return fail(st.ToString());
+    if (cancelled_) {
+      logf("job %lld: stopped (cancelled) at state %lld", job(), static_cast<long long>(pr.next_index()));
+      return JobEnd::kCancelled;
+    }
+    if (pr.finished()) break;
+    if (auto end = checkpoint(pr)) return *end;
+    obs.checkpointed();
+    if (Control::get().stopping()) {
+      const bool handed_back = release();
+      logf("job %lld: stopped at state %lld; %s", job(), static_cast<long long>(pr.next_index()),
+           handed_back ? "released: the server queues it again from the checkpoint now"
+                       : "not released: the server queues it again from the checkpoint when the lease expires");
+      return JobEnd::kStopped;
+    }
+  }
+
+  v1::CompleteRequest req;
+  req.set_job_id(lease_.job_id());
+  req.set_lease_id(lease_.lease_id());
+  req.set_job_json(obs.job_json());
+  req.set_profile_json(dump(profile_json(pr)));
+  std::string detail;
+  switch (until_ack("complete", [&] { return client_.complete(req, kCallTimeout); }, &detail)) {
+    case Call::kOk:
+      logf("job %lld: done, %lld states, %.1f s", job(), static_cast<long long>(pr.next_index()), secs_since(t0_));
+      return JobEnd::kCompleted;
+    case Call::kLost: return JobEnd::kLost;
+    case Call::kAuth: return JobEnd::kAuth;
+    case Call::kGaveUp: return JobEnd::kStopFailed;
+    case Call::kRejected: return fail("the server rejected the job row: " + detail);
+  }
+  return JobEnd::kFailed;
+}
+
+}  // namespace
+
+JobEnd run_leased_job(WorkerClient& client, const ServeOptions& opt, const v1::LeaseResponse& lease,
+                      std::string host, std::string worker_id) {
+  return JobRun(client, opt, lease, std::move(host), std::move(worker_id)).run();
+}
+
+}  // namespace granlab::serve
