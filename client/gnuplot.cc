@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -79,11 +80,45 @@ std::string script(const Figure& fig) {
   return os.str();
 }
 
-Status run_gnuplot(const std::string& prelude, const std::filesystem::path& script_file) {
-  const auto err_file = std::filesystem::path(script_file).concat(".stderr");
+namespace {
+
+// A directory only this user can enter, removed with everything in it when
+// the owner goes out of scope.
+struct PrivateDir {
+  std::filesystem::path path;
+  ~PrivateDir() {
+    std::error_code ec;
+    if (!path.empty()) std::filesystem::remove_all(path, ec);
+  }
+};
+
+Status make_private_dir(PrivateDir& out) {
+  const char* tmp = std::getenv("TMPDIR");
+  std::string templ = std::string(tmp && *tmp ? tmp : "/tmp") + "/granlab-plot-XXXXXX";
+  if (::mkdtemp(templ.data()) == nullptr)  // mode 0700
+    return Status::Io("cannot create a private temporary directory from '" + templ + "': " + std::strerror(errno));
+  out.path = templ;
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status run_gnuplot(const std::string& prelude, const std::string& script_text) {
+  // gnuplot runs what the script says (it has `system`): the script it reads
+  // must be the one written here, so it lives in a directory no other user
+  // can write to, not next to the output where someone could swap it.
+  PrivateDir dir;
+  if (Status st = make_private_dir(dir); !st.ok()) return st;
+  const auto script_file = dir.path / "figure.gp";
+  const auto err_file = dir.path / "stderr";
+  {
+    std::ofstream out(script_file);
+    out << script_text;
+    if (!out) return Status::Io("cannot write " + script_file.string());
+  }
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
   posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
   std::string script_path = script_file.string();
   std::string e = "-e", pre = prelude, exe = "gnuplot";
@@ -92,19 +127,15 @@ Status run_gnuplot(const std::string& prelude, const std::filesystem::path& scri
   const int rc = posix_spawnp(&pid, "gnuplot", &fa, nullptr, argv, environ);
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) {
-    std::error_code ec;
-    std::filesystem::remove(err_file, ec);
     if (rc == ENOENT) return Status::FailedPrecondition("gnuplot is not installed (apt-get install gnuplot-nox)");
     return Status::Io(std::string("cannot start gnuplot: ") + std::strerror(rc));
   }
   int ws = 0;
   while (waitpid(pid, &ws, 0) < 0 && errno == EINTR) {
   }
-  std::string err = read_all(err_file);
-  std::error_code ec;
-  std::filesystem::remove(err_file, ec);
+  const std::string err = read_all(err_file);
   if (!WIFEXITED(ws) || WEXITSTATUS(ws) != 0)
-    return Status::Internal("gnuplot failed on " + script_path + ": " + (err.empty() ? "no message" : err));
+    return Status::Internal("gnuplot failed: " + (err.empty() ? std::string("no message") : err));
   return Status::Ok();
 }
 
@@ -115,12 +146,11 @@ Status render(const Figure& fig, const std::filesystem::path& base, const std::v
   std::error_code ec;
   if (base.has_parent_path()) std::filesystem::create_directories(base.parent_path(), ec);
   const auto gp = std::filesystem::path(base).concat(".gp");
+  const std::string text = "# granlab figure; render with: gnuplot -e \"set terminal pngcairo; set output 'x.png'\" " +
+                           gp.filename().string() + "\n" + script(fig);
   {
     std::ofstream out(gp);
-    if (!out) return Status::Io("cannot write " + gp.string());
-    out << "# granlab figure; render with: gnuplot -e \"set terminal pngcairo; set output 'x.png'\" "
-        << gp.filename().string() << "\n"
-        << script(fig);
+    out << text;
     if (!out) return Status::Io("cannot write " + gp.string());
   }
   const std::string size = std::to_string(fig.width) + "," + std::to_string(fig.height);
@@ -129,7 +159,7 @@ Status render(const Figure& fig, const std::filesystem::path& base, const std::v
     const auto out = std::filesystem::path(base).concat(png ? ".png" : ".svg");
     const std::string term = png ? "set terminal pngcairo enhanced font 'Sans,11' size " + size
                                  : "set terminal svg enhanced font 'Sans,11' size " + size;
-    if (Status st = run_gnuplot(term + "; set output " + quote(out.string()), gp); !st.ok()) return st;
+    if (Status st = run_gnuplot(term + "; set output " + quote(out.string()), text); !st.ok()) return st;
   }
   return Status::Ok();
 }

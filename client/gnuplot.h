@@ -38,8 +38,9 @@ enum class Format { kPng, kSvg };
 Status render(const Figure& fig, const std::filesystem::path& base,
               const std::vector<Format>& formats = {Format::kPng, Format::kSvg});
 
-// Runs `gnuplot -e PRELUDE SCRIPT_FILE`; exposed for figures that need a
+// Runs `gnuplot -e PRELUDE` on a copy of `script_text` in a private (0700)
+// temporary directory, removed afterwards; exposed for figures that need a
 // hand-written script (e.g. several panels).
-Status run_gnuplot(const std::string& prelude, const std::filesystem::path& script_file);
+Status run_gnuplot(const std::string& prelude, const std::string& script_text);
 
 }  // namespace granlab::plot

@@ -61,6 +61,26 @@ TEST(Gnuplot, ErrorsNameGnuplotsComplaint) {
   std::filesystem::remove(base.string() + ".png");
 }
 
+// The script gnuplot runs sits in a directory of mode 0700 (no other user
+// can swap it for one of theirs between writing and running) that is gone
+// afterwards. The script reports its own path and that mode, then fails on
+// purpose so both come back in the error.
+TEST(Gnuplot, RunsTheScriptFromAPrivateDirectoryItRemoves) {
+  const std::string probe =
+      "print 'path=' . ARG0\n"
+      "print system(\"stat -c mode=%a \\\"$(dirname '\" . ARG0 . \"')\\\"\")\n"
+      "exit status 3\n";
+  const Status st = run_gnuplot("set terminal dumb", probe);
+  ASSERT_FALSE(st.ok());
+  const std::string& m = st.message();
+  EXPECT_NE(m.find("mode=700"), std::string::npos) << m;
+  const auto at = m.find("path=");
+  ASSERT_NE(at, std::string::npos) << m;
+  const std::filesystem::path script = m.substr(at + 5, m.find('\n', at) - at - 5);
+  EXPECT_NE(script.string().find("/granlab-plot-"), std::string::npos) << script;
+  EXPECT_FALSE(std::filesystem::exists(script.parent_path())) << script.parent_path() << " should be removed";
+}
+
 TEST(Gnuplot, RejectsAbsurdSizes) {
   Figure f = two_series();
   f.width = 0;
