@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/args.h"
+#include "core/address.h"
 
 namespace granlab::cli {
 
@@ -64,6 +65,10 @@ Connection resolve_connection(const ConnectionFlags& flags, const EnvLookup& env
   else c.ca_cert_path = from_cfg("ca_cert");
 
   c.tls = flags.tls || !c.ca_cert_path.empty() || (cfg.contains("tls") && cfg["tls"].get<bool>());
+  if (!c.token.empty() && !c.tls && !flags.insecure && !is_loopback_address(c.server))
+    throw UsageError("refusing to send the token (from " + c.token_source + ") in clear text to " + c.server +
+                     ", which is not on this machine: use --tls (and --ca-cert FILE), or --insecure if the "
+                     "network is trusted");
   for (char ch : c.token)
     if (static_cast<unsigned char>(ch) < 0x21 || static_cast<unsigned char>(ch) > 0x7e)
       throw UsageError("the token from " + c.token_source + " contains a blank or non-printable character");

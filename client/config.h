@@ -6,7 +6,8 @@
 //   tls      --tls                        "tls"      off (on when a CA cert is given)
 // The config file is $XDG_CONFIG_HOME/granlab/config.json, else
 // ~/.config/granlab/config.json; a missing file is fine, a malformed one is
-// a usage error naming the file.
+// a usage error naming the file. A token is never sent in clear text to a
+// server off this machine unless --insecure says so (a usage error otherwise).
 #pragma once
 
 #include <functional>
@@ -21,6 +22,7 @@ struct ConnectionFlags {
   std::string token;
   std::string ca_cert;
   bool tls = false;
+  bool insecure = false;  // --insecure: allow a token in clear text to a remote server
   double timeout_s = 30.0;
 };
 

@@ -141,6 +141,8 @@ void add_global_flags(CLI::App& app, ConnectionFlags& flags) {
   app.add_option("--token", flags.token, "access token (else GRANLAB_TOKEN, else the config file)")
       ->type_name("TOKEN");
   app.add_flag("--tls", flags.tls, "connect with TLS (implied by --ca-cert)");
+  app.add_flag("--insecure", flags.insecure,
+               "allow sending a token without TLS to a server that is not on this machine (refused otherwise)");
   app.add_option("--ca-cert", flags.ca_cert, "PEM file of the CA that signed the server's certificate")
       ->type_name("FILE");
   app.add_option("--timeout", flags.timeout_s, "deadline of each request, in seconds (default 30)")
@@ -334,7 +336,7 @@ void add_footers(CLI::App& app) {
     sub->fallthrough();
     const std::string own = sub->get_footer();
     sub->footer(own + (own.empty() ? "" : "\n\n") +
-                "Global options --server, --token, --tls, --ca-cert, --timeout go before or after the\n"
+                "Global options --server, --token, --tls, --ca-cert, --insecure, --timeout go before or after the\n"
                 "command (see granlab --help for them, the config file and the exit codes).");
   }
 }

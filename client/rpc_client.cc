@@ -32,10 +32,11 @@ Client::Client(const Connection& c) : conn_(c) {
     if (!c.ca_cert_path.empty()) opts.pem_root_certs = read_text_file("--ca-cert", c.ca_cert_path);
     creds = grpc::SslCredentials(opts);
   } else {
+    // resolve_connection refused a clear-text token to a remote server
+    // unless --insecure was given.
     creds = grpc::InsecureChannelCredentials();
     if (!c.token.empty() && !is_loopback_address(c.server))
-      std::cerr << "granlab: warning: sending the token to " << c.server
-                << " without TLS; use --tls (and --ca-cert FILE) for a remote server\n";
+      std::cerr << "granlab: warning: --insecure: the token is sent to " << c.server << " without TLS\n";
   }
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(INT_MAX);  // tables and exports can be large

@@ -299,6 +299,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   serve->add_flag("--quiet", so.quiet, "no per-state progress lines on stderr");
+  serve->add_flag("--insecure", so.insecure,
+                  "allow sending the token without TLS to a server that is not on this machine (refused "
+                  "otherwise: anyone on the network path could read it)");
 #endif
   CLI11_PARSE(app, argc, argv);
   if (*fields) {

@@ -77,8 +77,15 @@ int run_serve(const ServeOptions& opt) {
   const std::string host = hostbuf;
   const std::string worker_id = host + ":" + std::to_string(::getpid());
   const bool tls = opt.tls || !opt.ca_cert.empty();
-  if (!opt.token.empty() && !tls && !is_loopback_address(opt.server))
-    logf("warning: the token is sent in clear text to %s; use --tls", opt.server.c_str());
+  if (!opt.token.empty() && !tls && !is_loopback_address(opt.server)) {
+    if (!opt.insecure) {
+      logf("refusing to send the token in clear text to %s, which is not on this machine: use --tls (and "
+           "--ca-cert FILE), or --insecure if the network is trusted",
+           opt.server.c_str());
+      return 2;
+    }
+    logf("warning: --insecure: the token is sent in clear text to %s", opt.server.c_str());
+  }
   logf("serving %s as %s (%s, %s)", opt.server.c_str(), worker_id.c_str(), tls ? "TLS" : "plaintext",
        opt.token.empty() ? "no token" : "token");
 

@@ -21,12 +21,16 @@ struct ServeOptions {
   double checkpoint_every_s = 300;         // wall-time checkpoint interval (also after every cycle)
   double stop_grace_s = 20;                // after SIGTERM: how long to keep retrying the last uploads
   bool quiet = false;                      // no per-state progress lines
+  // Send the token without TLS to a server that is not on this machine.
+  // Off by default: anyone on the path could read the token and use it.
+  bool insecure = false;
 };
 
 // Runs the lease loop until told to stop. Exit codes: 0 normal end (idle
 // limit, --once with a completed or cancelled job, SIGTERM/SIGINT after the
 // checkpoint is stored); 1 the --once job failed or was lost, or the stop
-// checkpoint could not be delivered; 2 bad options; 3 the server rejected the
+// checkpoint could not be delivered; 2 bad options (a token in clear text to
+// a remote server without --insecure among them); 3 the server rejected the
 // worker's credentials.
 int run_serve(const ServeOptions& opt);
 

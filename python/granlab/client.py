@@ -39,13 +39,15 @@ _TRANSIENT = frozenset({grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.DEADLINE_EX
 
 
 def connect(server: Optional[str] = None, token: Optional[str] = None, tls: Optional[bool] = None,
-            ca_cert: Optional[str] = None, *, timeout: float = 30.0) -> "Client":
+            ca_cert: Optional[str] = None, *, timeout: float = 30.0, insecure: bool = False) -> "Client":
     """A client for the granlab server found as the CLI finds it (``granlab.config``):
     the arguments, then ``GRANLAB_SERVER`` / ``GRANLAB_TOKEN``, then
     ``~/.config/granlab/config.json`` (``server``, ``token``, ``ca_cert``, ``tls``),
     then ``127.0.0.1:50551`` without a token. ``timeout``: seconds per unary call
-    (table calls get at least 300 s). Nothing is sent until the first call."""
-    return Client(resolve_connection(server=server, token=token, tls=tls, ca_cert=ca_cert, timeout=timeout))
+    (table calls get at least 300 s). ``insecure``: allow a token in clear text to a
+    server off this machine (refused otherwise). Nothing is sent until the first call."""
+    return Client(resolve_connection(server=server, token=token, tls=tls, ca_cert=ca_cert, timeout=timeout,
+                                     insecure=insecure))
 
 
 def _id_of(x, what: str) -> int:
@@ -101,8 +103,8 @@ class Client:
             self._channel = grpc.secure_channel(connection.server, grpc.ssl_channel_credentials(roots), options)
         else:
             if connection.token and not is_loopback(connection.server):
-                warnings.warn(f"granlab: sending the token to {connection.server} without TLS; use tls=True "
-                              "(and ca_cert=) for a remote server", stacklevel=3)
+                warnings.warn(f"granlab: insecure=True: the token is sent to {connection.server} without TLS",
+                              stacklevel=3)
             self._channel = grpc.insecure_channel(connection.server, options)
         self._stub = pb_grpc.GranlabStub(self._channel)
         self._metadata = (("authorization", "Bearer " + connection.token),) if connection.token else ()

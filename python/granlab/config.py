@@ -82,8 +82,11 @@ def _read_config(path: str) -> dict:
 
 def resolve_connection(server: Optional[str] = None, token: Optional[str] = None, tls: Optional[bool] = None,
                        ca_cert: Optional[str] = None, timeout: float = 30.0,
-                       env: Mapping[str, str] = os.environ, config_path: Optional[str] = None) -> Connection:
-    """The connection the CLI would use with these flags, environment and config file."""
+                       env: Mapping[str, str] = os.environ, config_path: Optional[str] = None,
+                       insecure: bool = False) -> Connection:
+    """The connection the CLI would use with these flags, environment and config file.
+    Like the CLI, refuses (``UsageError``) to send a token without TLS to a server
+    that is not on this machine unless ``insecure=True`` (``--insecure``)."""
     path = default_config_path(env) if config_path is None else config_path
     cfg = _read_config(path)
     try:
@@ -114,12 +117,17 @@ def resolve_connection(server: Optional[str] = None, token: Optional[str] = None
     use_tls = bool(tls) or bool(ca) or bool(cfg.get("tls", False))
     if any(not (0x21 <= ord(ch) <= 0x7E) for ch in tok):
         raise UsageError(f"the token from {tok_src} contains a blank or non-printable character")
+    if tok and not use_tls and not insecure and not is_loopback(srv):
+        raise UsageError(f"refusing to send the token (from {tok_src}) in clear text to {srv}, which is not on "
+                         "this machine: use tls=True (and ca_cert=), or insecure=True if the network is trusted")
     return Connection(server=srv, token=tok, ca_cert_path=ca, tls=use_tls, timeout_s=timeout,
                       server_source=srv_src, token_source=tok_src)
 
 
 def is_loopback(addr: str) -> bool:
-    """Whether a target address names this machine (client/commands.cc)."""
+    """Whether a target address names this machine (core/address.cc)."""
+    if addr.startswith(("unix:", "unix-abstract:")):
+        return True
     host = addr
     for p in ("ipv4:", "ipv6:"):
         if host.startswith(p):

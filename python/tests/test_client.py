@@ -300,12 +300,14 @@ def _outcome(fn) -> int:
     ("{not json", {}, "GOOD", 2),                                           # a malformed file: usage error
     ({"server": "GOOD", "colour": "red"}, {}, None, 2),                     # an unknown key: usage error
     ({"token": "has space"}, {"GRANLAB_SERVER": "GOOD"}, None, 2),          # a token with a blank
+    ({"server": "REMOTE", "token": "glt_x"}, {}, None, 2),                  # a clear-text token off this machine
 ])
 def test_connect_finds_server_and_token_as_the_cli(server, monkeypatch, config, env, arg, expect):
     good, dead = server.address, f"127.0.0.1:{free_port()}"
     bob = getattr(server, "_bob", None) or server.token_add("bob-env")
     server._bob = bob
-    sub = lambda v: {"GOOD": good, "DEAD": dead, "BOB": bob}.get(v, v) if isinstance(v, str) else v
+    remote = "192.0.2.1:50551"  # TEST-NET-1: refused before anything is sent
+    sub = lambda v: {"GOOD": good, "DEAD": dead, "BOB": bob, "REMOTE": remote}.get(v, v) if isinstance(v, str) else v
     cfg_dir = server.root / "xdg" / "granlab"
     cfg_dir.mkdir(parents=True, exist_ok=True)
     text = config if isinstance(config, str) else json.dumps({k: sub(v) for k, v in config.items()})

@@ -562,5 +562,28 @@ TEST(Config, PrecedenceFlagEnvFileDefault) {
   EXPECT_EQ(default_config_path(hl), "/x/granlab/config.json");
 }
 
+// A token crosses the network in clear text only when the user says so.
+TEST(Config, ClearTextTokenToARemoteServerNeedsInsecure) {
+  auto none = [](const char*) -> const char* { return nullptr; };
+  ConnectionFlags f;
+  f.server = "lab.example.org:50551";
+  f.token = "tok";
+  const std::string e = usage_error([&] { resolve_connection(f, none, "/nonexistent/x"); });
+  EXPECT_TRUE(contains(e, "lab.example.org:50551") && contains(e, "--insecure") && contains(e, "--token")) << e;
+  f.insecure = true;
+  EXPECT_EQ(resolve_connection(f, none, "/nonexistent/x").token, "tok");
+  f.insecure = false;
+  f.tls = true;
+  EXPECT_TRUE(resolve_connection(f, none, "/nonexistent/x").tls);
+  f.tls = false;
+  for (const char* local : {"127.0.0.1:50551", "localhost:1", "[::1]:2", "unix:/run/granlab.sock"}) {
+    f.server = local;
+    EXPECT_EQ(resolve_connection(f, none, "/nonexistent/x").server, local);
+  }
+  f.server = "lab.example.org:50551";
+  f.token.clear();
+  EXPECT_TRUE(resolve_connection(f, none, "/nonexistent/x").token.empty());  // nothing secret to send
+}
+
 }  // namespace
 }  // namespace granlab::cli

@@ -49,5 +49,23 @@ TEST(WorkerTokenFile, AValidFileServesABadOneIsRefusedAMissingOneIsAUsageError) 
   EXPECT_EQ(exit_status("GRANLAB_TOKEN_FILE=" + dir.file("empty") + " " + worker + " 2>/dev/null"), 2);
 }
 
+// A worker token in clear text to a server off this machine is refused
+// (exit 2, before any call) unless --insecure; TEST-NET-1 is never reached.
+TEST(WorkerTokenFile, AClearTextTokenToARemoteServerNeedsInsecure) {
+  if (!testing::worker_can_serve()) GTEST_SKIP() << "granlab-worker built without serve";
+  TempDir dir;
+  const std::string log = dir.file("w.log");
+  const std::string worker = std::string(GRANLAB_WORKER_BIN) + " serve --server 192.0.2.1:50551 --max-idle-s 0.5";
+  EXPECT_EQ(exit_status("GRANLAB_TOKEN=glt_x " + worker + " 2> " + log), 2);
+  EXPECT_NE(testing::slurp(log).find("refusing to send the token in clear text to 192.0.2.1:50551"),
+            std::string::npos)
+      << testing::slurp(log);
+  // With --insecure it serves (here: finds nothing and idles out, exit 0).
+  EXPECT_EQ(exit_status("GRANLAB_TOKEN=glt_x " + worker + " --insecure 2> " + log), 0) << testing::slurp(log);
+  EXPECT_NE(testing::slurp(log).find("--insecure: the token is sent in clear text"), std::string::npos);
+  // Without a token there is nothing to protect.
+  EXPECT_EQ(exit_status(worker + " 2>/dev/null"), 0);
+}
+
 }  // namespace
 }  // namespace granlab::server
