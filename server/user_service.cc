@@ -6,6 +6,7 @@
 
 #include <algorithm>
 
+#include "server/log_text.h"
 #include "server/rpc_core.h"
 #include "server/tables.h"
 
@@ -31,7 +32,7 @@ class GranlabService final : public v1::Granlab::Service {
       return {StatusCode::INTERNAL, "cannot render the spec as JSON"};
     auto r = c_.store.submit_sweep(who.user_id, spec.name(), spec_json, c_.opt.code_version, *jobs, wall_clock());
     if (!r.ok()) return to_grpc(r.status());
-    spdlog::info("sweep {} '{}' by {}: {} jobs ({} known, {} requeued)", r->sweep_id, spec.name(), who.name, r->jobs,
+    spdlog::info("sweep {} '{}' by {}: {} jobs ({} known, {} requeued)", r->sweep_id, log_text(spec.name()), who.name, r->jobs,
                  r->known, r->revived);
     resp->set_sweep_id(r->sweep_id);
     resp->set_jobs(r->jobs);

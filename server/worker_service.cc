@@ -3,6 +3,7 @@
 // the queue checks the lease of every call.
 #include <spdlog/spdlog.h>
 
+#include "server/log_text.h"
 #include "server/rpc_core.h"
 
 namespace granlab::server::rpc {
@@ -19,7 +20,7 @@ class WorkerService final : public v1::Worker::Service {
     if (!g.ok()) return to_grpc(g.status());
     resp->set_lease_seconds(c_.opt.queue.lease_seconds);
     if (!g->has_job) return grpc::Status::OK;
-    spdlog::info("job {} leased to host '{}' (credential {}){}", g->job_id, req->worker_host(), who.name,
+    spdlog::info("job {} leased to host '{}' (credential {}){}", g->job_id, log_text(req->worker_host()), who.name,
                  g->checkpoint.empty() ? std::string()
                                        : fmt::format(", resuming at state {}", g->next_index));
     resp->set_has_job(true);
@@ -73,7 +74,7 @@ class WorkerService final : public v1::Worker::Service {
     Identity who;
     if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
     Status st = c_.queue.fail(req->job_id(), req->lease_id(), req->error());
-    if (st.ok()) spdlog::warn("job {} failed: {}", req->job_id(), req->error().substr(0, 500));
+    if (st.ok()) spdlog::warn("job {} failed: {}", req->job_id(), log_text(req->error(), 500));
     return to_grpc(st);
   }
 
@@ -84,7 +85,7 @@ class WorkerService final : public v1::Worker::Service {
     Status st = c_.queue.release(req->job_id(), req->lease_id());
     if (st.ok())
       spdlog::info("job {} released by its worker ({}): queued again from its checkpoint", req->job_id(),
-                   req->reason().empty() ? "no reason given" : req->reason());
+                   req->reason().empty() ? std::string("no reason given") : log_text(req->reason()));
     return to_grpc(st);
   }
 

@@ -10,6 +10,7 @@
 #include "server/http/api.h"
 #include "server/http/context.h"
 #include "server/http/pages.h"
+#include "server/log_text.h"
 
 namespace granlab::server::http {
 namespace {
@@ -113,7 +114,7 @@ Result<std::unique_ptr<Dashboard>> Dashboard::start(Store& store, const Dashboar
       } catch (const HttpError& e) {
         send_json_error(res, e);
       } catch (const std::exception& e) {
-        spdlog::error("http {}: {}", req.path, e.what());
+        spdlog::error("http {}: {}", log_text(req.path), e.what());
         send_json_error(res, HttpError(500, e.what()));
       }
     };
@@ -131,7 +132,7 @@ Result<std::unique_ptr<Dashboard>> Dashboard::start(Store& store, const Dashboar
         res.status = e.status;
         res.set_content(error_page(e.status, e.what()), "text/html; charset=utf-8");
       } catch (const std::exception& e) {
-        spdlog::error("http {}: {}", req.path, e.what());
+        spdlog::error("http {}: {}", log_text(req.path), e.what());
         res.status = 500;
         res.set_content(error_page(500, e.what()), "text/html; charset=utf-8");
       }
