@@ -18,6 +18,7 @@ add_library(granlab_server_lib STATIC
   store_tokens.cc
   sweep.cc
   tables.cc
+  token_gate.cc
   unix_listener.cc
   user_service.cc
   worker_service.cc)

@@ -54,6 +54,8 @@ struct ServeArgs {
   int max_attempts = 3;
   int max_jobs = 10000;
   int max_watches = 256;
+  int max_memory_mib = 1024;
+  int max_threads = 0;
   std::string tls_cert, tls_key;
   std::string auth = "auto";
   std::string port_file;
@@ -100,6 +102,8 @@ int serve(const ServeArgs& a) {
   so.queue.max_attempts = a.max_attempts;
   so.limits.max_jobs = a.max_jobs;
   so.max_watch_streams = a.max_watches;
+  so.memory_quota_bytes = static_cast<std::size_t>(a.max_memory_mib) << 20;
+  so.max_threads = a.max_threads;
   so.local_plaintext_port = a.workers > 0;
   auto server = Server::start(**store, so);
   if (!server.ok()) return fail(exit_code(server.status()), server.status().message());
@@ -250,6 +254,15 @@ int main(int argc, char** argv) {
                         "concurrent Watch streams; one more gets RESOURCE_EXHAUSTED (clients retry)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
+  serve_cmd->add_option("--max-memory-mib", sa.max_memory_mib,
+                        "memory the gRPC transport may hold for all calls together, MiB; beyond it reading slows "
+                        "and calls are refused (bounds what huge bodies can pin on plaintext ports)")
+      ->capture_default_str()
+      ->check(CLI::Range(64, 1 << 20));
+  serve_cmd->add_option("--max-threads", sa.max_threads,
+                        "threads serving calls; one call more gets RESOURCE_EXHAUSTED (0 = --max-watches + 128)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 20));
   auto* cert = serve_cmd->add_option("--tls-cert", sa.tls_cert, "PEM certificate chain (enables TLS)");
   auto* key = serve_cmd->add_option("--tls-key", sa.tls_key, "PEM private key");
   cert->needs(key);

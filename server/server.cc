@@ -6,13 +6,16 @@
 #include "server/server.h"
 
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/resource_quota.h>
 #include <grpcpp/security/server_credentials.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
 #include "server/rpc_core.h"
+#include "server/token_gate.h"
 #include "server/unix_listener.h"
 
 namespace granlab::server {
@@ -66,6 +69,14 @@ class ParseErrorInterceptorFactory final : public grpc::experimental::ServerInte
 
 }  // namespace
 
+std::size_t message_limit(const ServerOptions& opt) {
+  return std::max(opt.queue.max_report_bytes, opt.queue.max_snapshot_bytes) + (64u << 10);
+}
+
+int max_threads(const ServerOptions& opt) {
+  return opt.max_threads > 0 ? opt.max_threads : opt.max_watch_streams + 128;
+}
+
 struct Server::Impl {
   std::unique_ptr<rpc::Core> core;
   std::unique_ptr<grpc::Service> user_svc;
@@ -102,6 +113,11 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   if (opt.limits.max_jobs < 1)
     return Status::InvalidArgument("--max-jobs-per-sweep = " + std::to_string(opt.limits.max_jobs) + ": must be >= 1");
 
+  auto impl = std::make_unique<Impl>();
+  impl->core = std::make_unique<rpc::Core>(store, opt, *required);
+  impl->user_svc = rpc::make_user_service(*impl->core);
+  impl->worker_svc = rpc::make_worker_service(*impl->core);
+
   std::shared_ptr<grpc::ServerCredentials> creds;
   if (tls) {
     Status err;
@@ -112,14 +128,11 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
     if (!err.ok()) return Status::Io("TLS: " + err.message());
     so.pem_key_cert_pairs.push_back(std::move(pair));
     creds = grpc::SslServerCredentials(so);
+    creds->SetAuthMetadataProcessor(std::make_shared<rpc::TokenGate>(*impl->core));
   } else {
     creds = grpc::InsecureServerCredentials();
   }
 
-  auto impl = std::make_unique<Impl>();
-  impl->core = std::make_unique<rpc::Core>(store, opt, *required);
-  impl->user_svc = rpc::make_user_service(*impl->core);
-  impl->worker_svc = rpc::make_worker_service(*impl->core);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder b;
@@ -142,7 +155,20 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   b.RegisterService(impl->user_svc.get());
   b.RegisterService(impl->worker_svc.get());
   // Checkpoints may be up to max_checkpoint_bytes; leave room for the framing.
-  b.SetMaxReceiveMessageSize(static_cast<int>(opt.queue.max_checkpoint_bytes + (16u << 20)));
+  // The largest message is a snapshot row: checkpoints come in chunks
+  // (UploadCheckpointChunks). gRPC reads a request whole before any handler
+  // sees it, so on plaintext ports this limit and the memory quota are what
+  // bound an unauthenticated caller; TLS ports refuse it on the metadata.
+  b.SetMaxReceiveMessageSize(static_cast<int>(message_limit(opt)));
+  grpc::ResourceQuota quota("granlab-server");
+  quota.Resize(opt.memory_quota_bytes);
+  quota.SetMaxThreads(max_threads(opt));
+  b.SetResourceQuota(quota);
+  // Without BDP probing a stream's receive window stays at 64 KiB, so a
+  // call the TokenGate refuses has at most that much read on its behalf
+  // (with probing: ~12 MB for a 64 MiB body, measured). Rows and 1 MiB
+  // checkpoint chunks still flow at tens of MB/s on a LAN.
+  b.AddChannelArgument(GRPC_ARG_HTTP2_BDP_PROBE, 0);
   impl->server = b.BuildAndStart();
   if (!impl->server || impl->port == 0 || (tls && opt.local_plaintext_port && impl->local_port == 0))
     return Status::Io("cannot listen on '" + opt.listen + "' (address in use, or not an address of this machine?)");

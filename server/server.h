@@ -35,7 +35,19 @@ struct ServerOptions {
   // On a plaintext `unix:` socket, the OS uid whose tokenless calls are the
   // admin "local"; -1 means the server's own uid. Other uids need a token.
   long long local_admin_uid = -1;
+  // Memory the gRPC transport may hold for all calls together (--max-memory-mib):
+  // beyond it gRPC slows reading and refuses calls. On plaintext ports it is
+  // what bounds callers that send huge bodies without a valid token.
+  std::size_t memory_quota_bytes = std::size_t{1} << 30;
+  // Threads serving calls (--max-threads); 0 = max_watch_streams + 128, so
+  // watches cannot take every thread. One call more is RESOURCE_EXHAUSTED.
+  int max_threads = 0;
 };
+
+// The receive limit of one message: the largest row (a snapshot) plus
+// framing. Checkpoints are uploaded in chunks below it.
+std::size_t message_limit(const ServerOptions& opt);
+int max_threads(const ServerOptions& opt);
 
 class Server {
  public:

@@ -62,6 +62,29 @@ class WorkerService final : public v1::Worker::Service {
     return to_grpc(c_.queue.checkpoint(req->job_id(), req->lease_id(), req->next_index(), req->data()));
   }
 
+  // Authenticated before the first chunk is read (a streaming handler runs
+  // on the metadata), and never more than the checkpoint limit held.
+  grpc::Status UploadCheckpointChunks(ServerContext* ctx, grpc::ServerReader<v1::CheckpointChunk>* reader,
+                                      v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = c_.worker(ctx, who); !s.ok()) return s;
+    v1::CheckpointChunk first;
+    if (!reader->Read(&first)) return invalid("checkpoint: no chunk received");
+    if (auto s = positive_id("job_id", first.job_id()); !s.ok()) return s;
+    const std::size_t limit = c_.opt.queue.max_checkpoint_bytes;
+    if (first.total_bytes() <= 0 || static_cast<std::uint64_t>(first.total_bytes()) > limit)
+      return invalid("total_bytes = " + std::to_string(first.total_bytes()) + ": must be in [1, " +
+                     std::to_string(limit) + "]");
+    const auto total = static_cast<std::size_t>(first.total_bytes());
+    std::string data = std::move(*first.mutable_data());
+    data.reserve(total);
+    for (v1::CheckpointChunk chunk; data.size() <= total && reader->Read(&chunk);) data += chunk.data();
+    if (data.size() != total)
+      return invalid("checkpoint: " + std::to_string(data.size()) + (data.size() > total ? "+" : "") +
+                     " bytes received, total_bytes said " + std::to_string(total));
+    return to_grpc(c_.queue.checkpoint(first.job_id(), first.lease_id(), first.next_index(), data));
+  }
+
   grpc::Status Complete(ServerContext* ctx, const v1::CompleteRequest* req, v1::ReportResponse*) override {
     Identity who;
     if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;

@@ -127,11 +127,31 @@ grpc::Status WorkerClient::report(const v1::ReportRequest& req, double timeout_s
   return stub_->Report(&ctx, req, &resp);
 }
 
+// In chunks of 1 MiB, well below the server's message limit, so a
+// checkpoint of any allowed size gets through.
 grpc::Status WorkerClient::upload_checkpoint(const v1::CheckpointRequest& req, double timeout_s) {
+  constexpr std::size_t kChunk = 1u << 20;
   grpc::ClientContext ctx;
   prepare(ctx, timeout_s);
   v1::ReportResponse resp;
-  return stub_->UploadCheckpoint(&ctx, req, &resp);
+  auto writer = stub_->UploadCheckpointChunks(&ctx, &resp);
+  const std::string& data = req.data();
+  std::size_t at = 0;
+  do {
+    v1::CheckpointChunk c;
+    if (at == 0) {
+      c.set_job_id(req.job_id());
+      c.set_lease_id(req.lease_id());
+      c.set_next_index(req.next_index());
+      c.set_total_bytes(static_cast<std::int64_t>(data.size()));
+    }
+    const std::size_t n = std::min(kChunk, data.size() - at);
+    c.set_data(data.substr(at, n));
+    at += n;
+    if (!writer->Write(c)) break;  // the server ended the call; Finish says why
+  } while (at < data.size());
+  writer->WritesDone();
+  return writer->Finish();
 }
 
 grpc::Status WorkerClient::complete(const v1::CompleteRequest& req, double timeout_s) {

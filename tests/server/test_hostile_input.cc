@@ -4,7 +4,8 @@
 // invalid UTF-8, truncated and garbage protobufs. Each goes to the scene parser
 // directly, to SubmitSweep as base_scene_json, or to the worker Report RPC as a
 // row; raw bytes go through a generic stub so they reach the server unparsed.
-// Every rejection must be INVALID_ARGUMENT (or the parser's kInvalidArgument)
+// Every rejection must be INVALID_ARGUMENT (or the parser's kInvalidArgument; a
+// message beyond the receive limit RESOURCE_EXHAUSTED, before it is parsed)
 // with a message, nothing may be stored, and nothing may crash (the sanitizer
 // build runs this too). The libFuzzer targets in fuzz/ explore the same entry
 // points at random; their crashes, if any, belong here.
@@ -157,6 +158,12 @@ TEST(HostileInput, SubmitSweepAnswersInvalidArgumentToEveryNastySpecAndStoresNot
       continue;
     }
     grpc::Status s = submit(srv, spec_with_scene(scene));
+    if (scene.size() > message_limit(ServerOptions{})) {
+      // Beyond the receive limit the message is refused before it is parsed.
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << "#" << i << ": " << s.error_message();
+      ++i;
+      continue;
+    }
     EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << "#" << i << ": " << s.error_message();
     // Invalid UTF-8 is refused while the request is parsed, before any field is looked at.
     const bool utf8 = s.error_message().find("not UTF-8") != std::string::npos;
@@ -205,8 +212,9 @@ TEST(HostileInput, SubmitSweepAnswersInvalidArgumentToEveryNastySpecAndStoresNot
     s.add_rotation(true);
     s.add_rotation(true);
   });
-  add("spec.name", [](auto& s) { s.set_name(std::string(64u << 20, 'n')); });
-  add("spec.base_scene_json", [](auto& s) { s.set_base_scene_json(std::string(64u << 20, ' ')); });
+  // 8 MiB: far over each field's own limit, within the message limit.
+  add("spec.name", [](auto& s) { s.set_name(std::string(8u << 20, 'n')); });
+  add("spec.base_scene_json", [](auto& s) { s.set_base_scene_json(std::string(8u << 20, ' ')); });
   for (const auto& [field, spec] : specs) {
     grpc::Status s = submit(srv, spec);
     EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << field << ": " << s.error_message();
