@@ -21,6 +21,9 @@ import subprocess
 import sys
 import tempfile
 
+from layout_file import missing_key, parse_layout
+from layout_file import write_data as write_layout_data
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
 SKIN_RMAX = 0.1  # granlab Scene::skin_rmax default, for layouts whose header lacks skin_rmax
@@ -36,46 +39,18 @@ def die(msg, code=2):
 # --- layout -> LAMMPS data ---------------------------------------------------
 
 def read_layout(path):
-    with open(path) as f:
-        lines = f.read().splitlines()
-    hdr = None
-    grains = []
-    for ln in lines:
-        if ln.startswith("#"):
-            toks = ln[1:].split()
-            if toks and toks[0] == "width":
-                hdr = {k: float(v) for k, v in zip(toks[0::2], toks[1::2])}
-            continue
-        if ln.strip():
-            x, y, r, g = ln.split()
-            grains.append((float(x), float(y), float(r), int(g)))
+    hdr, grains = parse_layout(path)
     if hdr is None or not grains:
         die("%s: not a granlab layout (need the '# width W dt DT ...' header and grain lines)" % path)
-    for key in ("width", "dt", "kn", "ks", "mu", "rho", "rotation"):
-        if key not in hdr:
-            die("%s: header lacks %r" % (path, key))
+    key = missing_key(hdr, ("width", "dt", "kn", "ks", "mu", "rho", "rotation"))
+    if key:
+        die("%s: header lacks %r" % (path, key))
     return hdr, grains
 
 
 def write_data(path, hdr, grains):
-    """atom_style sphere: id type diameter density x y z; type = group + 1.
-
-    read_data sets rmass = density * 4/3 pi (diameter/2)^3 also in 2d, which is
-    granlab's sphere mass, so density = rho (checked on atom 1 by in.granlab)."""
-    w = hdr["width"]
-    rmax = max(g[2] for g in grains)
-    ylo = min(g[1] - g[2] for g in grains) - 4 * rmax
-    yhi = max(g[1] + g[2] for g in grains) + 4 * rmax
-    with open(path, "w") as o:
-        o.write("granlab layout (compare.py)\n\n%d atoms\n3 atom types\n\n" % len(grains))
-        o.write("0 %.17g xlo xhi\n%.17g %.17g ylo yhi\n%.17g %.17g zlo zhi\n\n" % (w, ylo, yhi, -rmax, rmax))
-        o.write("Atoms # sphere\n\n")
-        for k, (x, y, r, g) in enumerate(grains):
-            x -= math.floor(x / w) * w  # granlab wraps x into [0, W) at its first list build
-            if x >= w:
-                x -= w
-            o.write("%d %d %.17g %.17g %.17g %.17g 0\n" % (k + 1, g + 1, 2.0 * r, hdr["rho"], x, y))
-    return rmax
+    """The LAMMPS data file (in.granlab checks the mass of atom 1)."""
+    return write_layout_data(path, hdr, grains, 4, "granlab layout (compare.py)")
 
 
 # --- runners ----------------------------------------------------------------
