@@ -10,6 +10,7 @@
 #include <cstdio>
 
 #include "core/protocol.h"
+#include "test_helpers.h"
 
 namespace granlab {
 namespace {
@@ -35,16 +36,7 @@ std::uint64_t hash_after_states(const Scene& s, int states) {
   return h;
 }
 
-Scene small(double mu, bool rotation, double angularity) {
-  Scene s;
-  s.width_rmax = 12;
-  s.height_rmax = 32;
-  s.mu = mu;
-  s.rotation = rotation;
-  s.angularity = angularity;
-  s.seed = 7;
-  return s;
-}
+Scene small(double mu, bool rotation, double angularity) { return testing::small_box(12, 32, mu, rotation, angularity); }
 
 TEST(PinnedDeterminism, NonRotatingDisks) {
   EXPECT_EQ(hash_after_states(small(0.5, false, 0.0), 30), 0xf8af448f6fd2df8cull);

@@ -21,6 +21,18 @@ inline Scene undamped_scene(double mu, bool rotation) {
   return s;
 }
 
+// A small box of the default material and damping, seed 7.
+inline Scene small_box(double width_rmax, double height_rmax, double mu, bool rotation, double angularity) {
+  Scene s;
+  s.width_rmax = width_rmax;
+  s.height_rmax = height_rmax;
+  s.mu = mu;
+  s.rotation = rotation;
+  s.angularity = angularity;
+  s.seed = 7;
+  return s;
+}
+
 inline System make(const Scene& s, const Layout& l) {
   auto r = System::from_layout(s, l);
   EXPECT_TRUE(r.ok()) << r.status().ToString();
