@@ -1,34 +1,37 @@
+# A GoogleTest executable of SOURCES linked to LIB. BINS are pairs KEY
+# target: GRANLAB_<KEY>_BIN is the target's path, built first. DISCOVER:
+# more arguments of gtest_discover_tests.
+function(granlab_gtest name)
+  cmake_parse_arguments(PARSE_ARGV 1 T "" "LIB" "SOURCES;BINS;DISCOVER")
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIB} GTest::gtest_main)
+  set(bins ${T_BINS})
+  while(bins)
+    list(POP_FRONT bins key target)
+    target_compile_definitions(${name} PRIVATE GRANLAB_${key}_BIN="$<TARGET_FILE:${target}>")
+    add_dependencies(${name} ${target})
+  endwhile()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 ${T_DISCOVER})
+endfunction()
+
 file(GLOB_RECURSE CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/worker/*.cc)
-add_executable(core_tests ${CORE_TEST_SOURCES})
-target_link_libraries(core_tests PRIVATE granlab_core GTest::gtest_main)
 # Long physics runs carry the label "long" via their test name prefix Long*.
-gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+granlab_gtest(core_tests LIB granlab_core SOURCES ${CORE_TEST_SOURCES} DISCOVER PROPERTIES TIMEOUT 900)
 
 # CLI units (argument parsing, table formatting, exit codes, progress bars).
+# The tiny end-to-end accuracy study runs the real CLI and workers.
 if(TARGET granlab_client_lib)
   file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cc)
-  add_executable(client_tests ${CLIENT_TEST_SOURCES})
-  target_link_libraries(client_tests PRIVATE granlab_client_lib GTest::gtest_main)
-  # The tiny end-to-end accuracy study runs the real CLI and workers.
-  target_compile_definitions(client_tests PRIVATE
-    GRANLAB_WORKER_BIN="$<TARGET_FILE:granlab-worker>"
-    GRANLAB_CLI_BIN="$<TARGET_FILE:granlab>")
-  add_dependencies(client_tests granlab-worker granlab)
-  gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60)
+  granlab_gtest(client_tests LIB granlab_client_lib SOURCES ${CLIENT_TEST_SOURCES}
+                BINS WORKER granlab-worker CLI granlab)
 endif()
 
 # Server: store, queue, RPCs over a real in-process server on loopback, and an
 # end-to-end run of granlab-server with a local pool of real workers.
 if(TARGET granlab_server_lib)
   file(GLOB SERVER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*.cc)
-  add_executable(server_tests ${SERVER_TEST_SOURCES})
-  target_link_libraries(server_tests PRIVATE granlab_server_lib GTest::gtest_main)
-  target_compile_definitions(server_tests PRIVATE
-    GRANLAB_SERVER_BIN="$<TARGET_FILE:granlab-server>"
-    GRANLAB_WORKER_BIN="$<TARGET_FILE:granlab-worker>"
-    GRANLAB_CLI_BIN="$<TARGET_FILE:granlab>")
-  add_dependencies(server_tests granlab-server granlab-worker granlab)
-  gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  granlab_gtest(server_tests LIB granlab_server_lib SOURCES ${SERVER_TEST_SOURCES}
+                BINS SERVER granlab-server WORKER granlab-worker CLI granlab DISCOVER PROPERTIES TIMEOUT 600)
   # Fault tests at length (tests/server/test_faults_*.cc, FaultsLong.DISABLED_*):
   # label `long`; they run only with GRANLAB_LONG=1 in the environment
   # (`GRANLAB_LONG=1 ctest -L long`), else they report SKIPPED at once.
@@ -44,18 +47,14 @@ endif()
 # server process over a store with real rows; the headless-Chromium test
 # has label `browser` and is skipped (77) without chromium.
 if(TARGET granlab_dashboard)
-  add_executable(dashboard_tests ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_api.cc
-                 ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_tls.cc)
-  target_link_libraries(dashboard_tests PRIVATE granlab_dashboard GTest::gtest_main)
-  target_compile_definitions(dashboard_tests PRIVATE GRANLAB_SERVER_BIN="$<TARGET_FILE:granlab-server>")
-  add_dependencies(dashboard_tests granlab-server)
-  gtest_discover_tests(dashboard_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
-  add_executable(dashboard_browser_tests ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_browser.cc)
-  target_link_libraries(dashboard_browser_tests PRIVATE granlab_dashboard GTest::gtest_main)
-  target_compile_definitions(dashboard_browser_tests PRIVATE GRANLAB_SERVER_BIN="$<TARGET_FILE:granlab-server>")
-  add_dependencies(dashboard_browser_tests granlab-server)
-  gtest_discover_tests(dashboard_browser_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS browser TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  granlab_gtest(dashboard_tests LIB granlab_dashboard
+                SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_api.cc
+                        ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_tls.cc
+                BINS SERVER granlab-server DISCOVER PROPERTIES TIMEOUT 120)
+  granlab_gtest(dashboard_browser_tests LIB granlab_dashboard
+                SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_browser.cc
+                BINS SERVER granlab-server
+                DISCOVER PROPERTIES LABELS browser TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endif()
 
 # Fuzzing (tests/fuzz): the scene parser and the server's request validation.

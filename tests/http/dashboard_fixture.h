@@ -25,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "../server/child_process.h"
 #include "../server/server_test_util.h"
 #include "core/snapshot.h"
 #include "core/snapshot_json.h"
@@ -34,13 +35,6 @@
 namespace granlab::server::testing {
 
 inline constexpr int kStatesPerJob = 12;
-
-inline std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // A 100 x 100 grain square packing (10^4 grains, ~2 10^4 contacts with
 // forces) as the snapshot row of a state: how large a packing the job page
@@ -179,18 +173,7 @@ class DashboardProcess {
                                      db,                 "--workers", "0",     "--http",      http,
                                      "--http-port-file", port_file_};
     args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fd, 1);
-      dup2(fd, 2);
-      execv(GRANLAB_SERVER_BIN, argv.data());
-      _exit(127);
-    }
-    ::close(fd);
+    pid_ = spawn_logged(args, log_, false);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (std::chrono::steady_clock::now() < deadline && !std::filesystem::exists(port_file_)) {
       int status = 0;
@@ -201,7 +184,7 @@ class DashboardProcess {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    port_ = std::atoi(read_text(port_file_).c_str());
+    port_ = std::atoi(slurp(port_file_).c_str());
   }
   ~DashboardProcess() {
     if (pid_ > 0) {
@@ -215,7 +198,7 @@ class DashboardProcess {
   int port() const { return port_; }
   // The exit code if the server stopped during start-up, else -1.
   int exit_code() const { return exit_code_; }
-  std::string log() const { return read_text(log_); }
+  std::string log() const { return slurp(log_); }
 
  private:
   std::string port_file_, log_;

@@ -48,25 +48,13 @@ class Proc {
   Proc() = default;
   Proc(const std::vector<std::string>& argv, const std::string& log, const std::vector<std::string>& env_extra = {})
       : log_(log) {
-    // Everything the child needs is built before fork: between fork and exec
-    // only async-signal-safe calls (the test has gRPC threads running).
     std::vector<std::string> envs;
     for (char** e = environ; *e; ++e) envs.emplace_back(*e);
     for (const auto& e : env_extra) envs.push_back(e);
-    std::vector<char*> av, ev;
-    for (const auto& a : argv) av.push_back(const_cast<char*>(a.c_str()));
-    av.push_back(nullptr);
+    std::vector<char*> ev;
     for (const auto& e : envs) ev.push_back(const_cast<char*>(e.c_str()));
     ev.push_back(nullptr);
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fd, 1);
-      dup2(fd, 2);
-      execve(av[0], av.data(), ev.data());
-      _exit(127);
-    }
-    ::close(fd);
+    pid_ = spawn_logged(argv, log, true, ev.data());
   }
   Proc(Proc&& o) noexcept : pid_(o.pid_), log_(std::move(o.log_)) { o.pid_ = 0; }
   Proc& operator=(Proc&& o) noexcept {

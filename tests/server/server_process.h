@@ -16,17 +16,12 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include "child_process.h"
 #include "server_test_util.h"
 
 namespace granlab::server::testing {
-
-inline std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 inline bool worker_can_serve() {
   const std::string cmd = std::string(GRANLAB_WORKER_BIN) + " serve --help >/dev/null 2>&1";
@@ -61,18 +56,9 @@ class ServerProcess {
  public:
   ServerProcess(const TempDir& dir, int workers, const std::string& tag = "", const std::string& db_name = "e2e.db")
       : port_file_(dir.file("port" + tag)), db_(dir.file(db_name)), log_(dir.file("server" + tag + ".log")) {
-    const std::string w = std::to_string(workers);
-    // Only async-signal-safe calls between fork and exec (gRPC threads run here).
-    const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fd, 2);
-      dup2(fd, 1);
-      execl(GRANLAB_SERVER_BIN, GRANLAB_SERVER_BIN, "serve", "--listen", "127.0.0.1:0", "--db", db_.c_str(),
-            "--workers", w.c_str(), "--port-file", port_file_.c_str(), "--lease-seconds", "10", nullptr);
-      _exit(127);
-    }
-    ::close(fd);
+    pid_ = spawn_logged({GRANLAB_SERVER_BIN, "serve", "--listen", "127.0.0.1:0", "--db", db_, "--workers",
+                         std::to_string(workers), "--port-file", port_file_, "--lease-seconds", "10"},
+                        log_, false);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (std::chrono::steady_clock::now() < deadline && !std::filesystem::exists(port_file_))
       std::this_thread::sleep_for(std::chrono::milliseconds(50));

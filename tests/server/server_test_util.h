@@ -4,11 +4,15 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <random>
 #include <string>
 
@@ -119,6 +123,32 @@ class LiveServer {
   v1::Worker::Stub& worker() { return *worker_; }
   std::string db_path() const { return dir_.file("granlab.db"); }
 
+  // A worker's row of the job lease holds, without a token.
+  grpc::Status report(const v1::LeaseResponse& lease, v1::ReportRequest::Kind kind, std::int64_t index,
+                      const std::string& row) {
+    v1::ReportRequest r;
+    r.set_job_id(lease.job_id());
+    r.set_lease_id(lease.lease_id());
+    r.set_kind(kind);
+    r.set_index(index);
+    r.set_json(row);
+    v1::ReportResponse resp;
+    return worker().Report(ctx().get(), r, &resp);
+  }
+
+  grpc::Status heartbeat(const v1::LeaseResponse& lease, v1::HeartbeatResponse* out) {
+    v1::HeartbeatRequest hb;
+    hb.set_job_id(lease.job_id());
+    hb.set_lease_id(lease.lease_id());
+    return worker().Heartbeat(ctx().get(), hb, out);
+  }
+
+  grpc::Status get_job(std::int64_t id, v1::Job* out) {
+    v1::GetJobRequest gj;
+    gj.set_job_id(id);
+    return user().GetJob(ctx().get(), gj, out);
+  }
+
   // A context carrying `authorization: Bearer <token>` (none if empty).
   static std::unique_ptr<grpc::ClientContext> ctx(const std::string& token = "", double timeout_s = 20) {
     auto c = std::make_unique<grpc::ClientContext>();
@@ -135,5 +165,29 @@ class LiveServer {
   std::unique_ptr<v1::Granlab::Stub> user_;
   std::unique_ptr<v1::Worker::Stub> worker_;
 };
+
+// Raw bytes to a method, through a generic stub (no client-side parsing);
+// the reply's bytes in *resp.
+inline grpc::Status raw_call(const std::shared_ptr<grpc::Channel>& ch, const std::string& method,
+                             const std::string& bytes, int deadline_s = 30, grpc::ByteBuffer* resp = nullptr) {
+  grpc::GenericStub generic(ch);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(deadline_s));
+  grpc::Slice slice(bytes);
+  grpc::ByteBuffer req(&slice, 1), ignored;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status status;
+  generic.UnaryCall(&ctx, method, grpc::StubOptions(), &req, resp ? resp : &ignored, [&](grpc::Status s) {
+    std::lock_guard<std::mutex> lk(mu);
+    status = s;
+    done = true;
+    cv.notify_all();
+  });
+  std::unique_lock<std::mutex> lk(mu);
+  cv.wait(lk, [&] { return done; });
+  return status;
+}
 
 }  // namespace granlab::server::testing

@@ -10,11 +10,7 @@
 // points at random; their crashes, if any, belong here.
 #include <gtest/gtest.h>
 
-#include <grpcpp/generic/generic_stub.h>
-
-#include <condition_variable>
 #include <limits>
-#include <mutex>
 
 #include "core/scene.h"
 #include "server/records.h"
@@ -25,6 +21,7 @@ namespace {
 
 namespace v1 = granlab::v1;
 using testing::LiveServer;
+using testing::raw_call;
 
 std::string nested(const std::string& open, const std::string& close, int depth, const std::string& inner = "1") {
   std::string s;
@@ -218,28 +215,6 @@ TEST(HostileInput, SubmitSweepAnswersInvalidArgumentToEveryNastySpecAndStoresNot
   EXPECT_TRUE(submit(srv, spec_with_scene(testing::tiny_scene())).ok());
 }
 
-// Raw bytes to a method, through a generic stub (no client-side parsing).
-grpc::Status raw_call(const std::shared_ptr<grpc::Channel>& ch, const std::string& method, const std::string& bytes) {
-  grpc::GenericStub generic(ch);
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
-  grpc::Slice slice(bytes);
-  grpc::ByteBuffer req(&slice, 1), resp;
-  std::mutex mu;
-  std::condition_variable cv;
-  bool done = false;
-  grpc::Status status;
-  generic.UnaryCall(&ctx, method, grpc::StubOptions(), &req, &resp, [&](grpc::Status s) {
-    std::lock_guard<std::mutex> lk(mu);
-    status = s;
-    done = true;
-    cv.notify_all();
-  });
-  std::unique_lock<std::mutex> lk(mu);
-  cv.wait(lk, [&] { return done; });
-  return status;
-}
-
 TEST(HostileInput, TruncatedAndGarbageProtobufsAreRejectedAndChangeNothing) {
   LiveServer srv;
   auto ch = grpc::CreateChannel("127.0.0.1:" + std::to_string(srv.port()), grpc::InsecureChannelCredentials());
@@ -314,14 +289,7 @@ TEST(HostileInput, MalformedWorkerRowsAreRejectedWithoutTouchingTheStore) {
   }
   int i = 0;
   for (const std::string& row : rows) {
-    v1::ReportRequest r;
-    r.set_job_id(lease.job_id());
-    r.set_lease_id(lease.lease_id());
-    r.set_kind(v1::ReportRequest::STATE);
-    r.set_index(0);
-    r.set_json(row);
-    v1::ReportResponse resp;
-    grpc::Status s = srv.worker().Report(LiveServer::ctx().get(), r, &resp);
+    grpc::Status s = srv.report(lease, v1::ReportRequest::STATE, 0, row);
     // Invalid UTF-8 in a proto3 string is caught by the client library
     // before sending (INTERNAL on this side); the raw-bytes test covers the
     // server side of that.
@@ -337,14 +305,7 @@ TEST(HostileInput, MalformedWorkerRowsAreRejectedWithoutTouchingTheStore) {
   auto n = srv.store().query("SELECT COUNT(*) FROM states");
   EXPECT_EQ(n->rows[0][0], "0");
   // The good row is then stored.
-  v1::ReportRequest r;
-  r.set_job_id(lease.job_id());
-  r.set_lease_id(lease.lease_id());
-  r.set_kind(v1::ReportRequest::STATE);
-  r.set_index(0);
-  r.set_json(good);
-  v1::ReportResponse resp;
-  grpc::Status s = srv.worker().Report(LiveServer::ctx().get(), r, &resp);
+  grpc::Status s = srv.report(lease, v1::ReportRequest::STATE, 0, good);
   EXPECT_TRUE(s.ok()) << s.error_message();
 }
 

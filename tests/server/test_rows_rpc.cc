@@ -31,14 +31,7 @@ TEST(RowsRpc, JobRowsAndSnapshotsComeBackAsStored) {
   const std::string snap = to_json(take_snapshot(p->system(), 1, 0, true, "start")).dump();
 
   auto report = [&](v1::ReportRequest::Kind kind, std::int64_t index, const std::string& j) {
-    v1::ReportRequest r;
-    r.set_job_id(lease.job_id());
-    r.set_lease_id(lease.lease_id());
-    r.set_kind(kind);
-    r.set_index(index);
-    r.set_json(j);
-    v1::ReportResponse out;
-    return srv.worker().Report(LiveServer::ctx().get(), r, &out);
+    return srv.report(lease, kind, index, j);
   };
   EXPECT_EQ(report(v1::ReportRequest::SNAPSHOT, 0, snap).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   ASSERT_TRUE(report(v1::ReportRequest::STATE, 0, testing::state_json(0)).ok());

@@ -12,8 +12,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <grpcpp/generic/generic_stub.h>
-
 #include "server_test_util.h"
 
 namespace granlab::server {
@@ -49,100 +47,50 @@ void expect_invalid(LiveServer& srv, const v1::SweepSpec& spec, const std::strin
 
 // ------------------------------------------------------------- validation
 
+// A bad spec: tiny_spec(seeds) with edit applied, and what the error must name.
+struct BadSpec {
+  int seeds;
+  void (*edit)(v1::SweepSpec&);
+  const char* field;
+};
+
+const BadSpec kBadSpecs[] = {
+    {2, [](v1::SweepSpec& s) { s.add_mu(0.5), s.add_mu(std::nan("")); }, "spec.mu[1] = nan"},
+    {2, [](v1::SweepSpec& s) { s.add_mu(0.1), s.add_mu(0.2), s.add_mu(-1); }, "spec.mu[2] = -1: scene field 'mu'"},
+    {2, [](v1::SweepSpec& s) { s.add_mu(std::numeric_limits<double>::infinity()); }, "spec.mu[0] = inf"},
+    {2, [](v1::SweepSpec& s) { s.set_seeds(-3); }, "spec.seeds = -3"},
+    {2, [](v1::SweepSpec& s) { s.set_first_seed(-1); }, "spec.first_seed = -1"},
+    {2, [](v1::SweepSpec& s) { s.set_seeds(1001); }, "spec.seeds = 1001"},
+    {2, [](v1::SweepSpec& s) { s.add_polydispersity(0.3), s.add_polydispersity(0.8); },
+     "spec.polydispersity[1] = 0.8: scene field 'polydispersity'"},
+    {2, [](v1::SweepSpec& s) { s.add_angularity(0.2), s.add_angularity(0.2); }, "spec.angularity[1] = 0.2: duplicate"},
+    // 20 x 1000 = 20,000 jobs > 10,000
+    {1000, [](v1::SweepSpec& s) { for (int i = 0; i < 20; ++i) s.add_mu(0.01 * i); }, "--max-jobs-per-sweep"},
+    {2, [](v1::SweepSpec& s) { s.set_name(std::string(201, 'n')); }, "spec.name"},
+    {2, [](v1::SweepSpec& s) { s.set_base_scene_json("{\"comment\":\"" + std::string(70000, 'x') + "\"}"); },
+     "spec.base_scene_json = (70014 bytes)"},
+    {2, [](v1::SweepSpec& s) { s.set_base_scene_json(R"({"width_rmax": 8, "frobnicate": 1})"); },
+     "unknown scene field 'frobnicate'"},
+    {2, [](v1::SweepSpec& s) { s.set_base_scene_json(R"({"width_rmax": 8,)"); }, "spec.base_scene_json"},
+    {2, [](v1::SweepSpec& s) { s.set_base_scene_json("[1,2]"); }, "spec.base_scene_json"},
+    {2, [](v1::SweepSpec& s) { s.set_cycles(20000); }, "spec.cycles = 20000"},
+    {2, [](v1::SweepSpec& s) { s.set_cycles(3), s.set_until_stationary(true); },
+     "spec.cycles = 3: must be 0 with until_stationary"},
+    // Valid values, invalid combination: angularity 0.9 needs a wider box.
+    {1,
+     [](v1::SweepSpec& s) {
+       s.set_base_scene_json(R"({"width_rmax":4,"height_rmax":28,"piston_rmax":4})");
+       s.add_angularity(0.9);
+     },
+     "spec.angularity[0] = 0.9: scene field 'width_rmax'"},
+};
+
 TEST(Rpc, SubmitValidatesEveryClassOfBadInputAndStoresNothing) {
   LiveServer srv;
-  {
-    auto s = tiny_spec();
-    s.add_mu(0.5);
-    s.add_mu(std::nan(""));
-    expect_invalid(srv, s, "spec.mu[1] = nan");
-  }
-  {
-    auto s = tiny_spec();
-    s.add_mu(0.1);
-    s.add_mu(0.2);
-    s.add_mu(-1);
-    expect_invalid(srv, s, "spec.mu[2] = -1: scene field 'mu'");
-  }
-  {
-    auto s = tiny_spec();
-    s.add_mu(std::numeric_limits<double>::infinity());
-    expect_invalid(srv, s, "spec.mu[0] = inf");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_seeds(-3);
-    expect_invalid(srv, s, "spec.seeds = -3");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_first_seed(-1);
-    expect_invalid(srv, s, "spec.first_seed = -1");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_seeds(1001);
-    expect_invalid(srv, s, "spec.seeds = 1001");
-  }
-  {
-    auto s = tiny_spec();
-    s.add_polydispersity(0.3);
-    s.add_polydispersity(0.8);
-    expect_invalid(srv, s, "spec.polydispersity[1] = 0.8: scene field 'polydispersity'");
-  }
-  {
-    auto s = tiny_spec();
-    s.add_angularity(0.2);
-    s.add_angularity(0.2);
-    expect_invalid(srv, s, "spec.angularity[1] = 0.2: duplicate");
-  }
-  {
-    auto s = tiny_spec(1000);  // 20 x 1000 = 20,000 jobs > 10,000
-    for (int i = 0; i < 20; ++i) s.add_mu(0.01 * i);
-    expect_invalid(srv, s, "--max-jobs-per-sweep");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_name(std::string(201, 'n'));
-    expect_invalid(srv, s, "spec.name");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_base_scene_json("{\"comment\":\"" + std::string(70000, 'x') + "\"}");
-    expect_invalid(srv, s, "spec.base_scene_json = (70014 bytes)");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_base_scene_json(R"({"width_rmax": 8, "frobnicate": 1})");
-    expect_invalid(srv, s, "unknown scene field 'frobnicate'");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_base_scene_json(R"({"width_rmax": 8,)");
-    expect_invalid(srv, s, "spec.base_scene_json");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_base_scene_json("[1,2]");
-    expect_invalid(srv, s, "spec.base_scene_json");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_cycles(20000);
-    expect_invalid(srv, s, "spec.cycles = 20000");
-  }
-  {
-    auto s = tiny_spec();
-    s.set_cycles(3);
-    s.set_until_stationary(true);
-    expect_invalid(srv, s, "spec.cycles = 3: must be 0 with until_stationary");
-  }
-  {
-    // Valid values, invalid combination: angularity 0.9 needs a wider box.
-    auto s = tiny_spec(1);
-    s.set_base_scene_json(R"({"width_rmax":4,"height_rmax":28,"piston_rmax":4})");
-    s.add_angularity(0.9);
-    expect_invalid(srv, s, "spec.angularity[0] = 0.9: scene field 'width_rmax'");
+  for (const BadSpec& b : kBadSpecs) {
+    auto s = tiny_spec(b.seeds);
+    b.edit(s);
+    expect_invalid(srv, s, b.field);
   }
   {
     v1::SubmitSweepRequest req;  // no spec at all
@@ -385,28 +333,13 @@ void run_fake_worker(LiveServer& srv, int states, double mu_m) {
   EXPECT_EQ(sc["width_rmax"], 8.0);
   v1::ReportResponse rr;
   for (int i = 0; i < states; ++i) {
-    v1::ReportRequest r;
-    r.set_job_id(lease.job_id());
-    r.set_lease_id(lease.lease_id());
-    r.set_kind(v1::ReportRequest::STATE);
-    r.set_index(i);
-    r.set_json(testing::state_json(i));
-    ASSERT_TRUE(srv.worker().Report(LiveServer::ctx().get(), r, &rr).ok());
+    ASSERT_TRUE(srv.report(lease, v1::ReportRequest::STATE, i, testing::state_json(i)).ok());
     std::this_thread::sleep_for(std::chrono::milliseconds(25));  // let Watch see intermediate states
-    v1::HeartbeatRequest hb;
-    hb.set_job_id(lease.job_id());
-    hb.set_lease_id(lease.lease_id());
     v1::HeartbeatResponse hr;
-    ASSERT_TRUE(srv.worker().Heartbeat(LiveServer::ctx().get(), hb, &hr).ok());
+    ASSERT_TRUE(srv.heartbeat(lease, &hr).ok());
     EXPECT_FALSE(hr.cancelled());
   }
-  v1::ReportRequest c;
-  c.set_job_id(lease.job_id());
-  c.set_lease_id(lease.lease_id());
-  c.set_kind(v1::ReportRequest::CYCLE);
-  c.set_index(1);
-  c.set_json(testing::cycle_json(1, mu_m));
-  ASSERT_TRUE(srv.worker().Report(LiveServer::ctx().get(), c, &rr).ok());
+  ASSERT_TRUE(srv.report(lease, v1::ReportRequest::CYCLE, 1, testing::cycle_json(1, mu_m)).ok());
   v1::CheckpointRequest ck;
   ck.set_job_id(lease.job_id());
   ck.set_lease_id(lease.lease_id());
@@ -419,21 +352,24 @@ void run_fake_worker(LiveServer& srv, int states, double mu_m) {
   done.set_job_json(testing::job_json(states));
   ASSERT_TRUE(srv.worker().Complete(LiveServer::ctx().get(), done, &rr).ok());
   // A stale lease is refused.
-  c.set_lease_id(lease.lease_id() ^ 1);
-  EXPECT_EQ(srv.worker().Report(LiveServer::ctx().get(), c, &rr).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  v1::LeaseResponse stale = lease;
+  stale.set_lease_id(lease.lease_id() ^ 1);
+  EXPECT_EQ(srv.report(stale, v1::ReportRequest::CYCLE, 1, testing::cycle_json(1, mu_m)).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
 }
 
-TEST(Rpc, WatchFollowsASweepToTheEndAndTablesSummariseIt) {
+// A server whose Watch streams poll every 50 ms, so tests see events quickly.
+ServerOptions quick_watch() {
   ServerOptions o;
   o.watch_poll_s = 0.05;
-  LiveServer srv(o);
-  v1::SubmitSweepResponse resp;
-  ASSERT_TRUE(submit(srv, tiny_spec(2), &resp).ok());
-  EXPECT_EQ(resp.jobs(), 2);
-  EXPECT_EQ(resp.known(), 0);
+  return o;
+}
 
+// Watches the sweep of two queued jobs while a fake worker runs both: every
+// job first, then events up to the finished sweep.
+void expect_watch_to_the_end(LiveServer& srv, std::int64_t sweep_id) {
   v1::WatchRequest wr;
-  wr.set_sweep_id(resp.sweep_id());
+  wr.set_sweep_id(sweep_id);
   auto ctx = LiveServer::ctx("", 60);
   auto reader = srv.user().Watch(ctx.get(), wr);
   v1::WatchEvent ev;
@@ -460,23 +396,13 @@ TEST(Rpc, WatchFollowsASweepToTheEndAndTablesSummariseIt) {
   EXPECT_TRUE(reader->Finish().ok());
   EXPECT_TRUE(finished);
   EXPECT_GT(events, 2);
+}
 
-  v1::ListJobsRequest lj;
-  lj.set_sweep_id(resp.sweep_id());
-  lj.set_status(v1::DONE);
-  v1::ListJobsResponse jobs;
-  ASSERT_TRUE(srv.user().ListJobs(LiveServer::ctx().get(), lj, &jobs).ok());
-  ASSERT_EQ(jobs.jobs_size(), 2);
-  EXPECT_EQ(jobs.jobs(0).states_done(), 4);
-  EXPECT_EQ(jobs.jobs(0).cycle(), 1);
-  EXPECT_EQ(jobs.jobs(0).worker_host(), "fake-host");
-  EXPECT_EQ(jobs.jobs(0).sweep_id(), resp.sweep_id());
-  EXPECT_EQ(jobs.jobs(0).eta_s(), 0);
-  EXPECT_FALSE(jobs.jobs(0).code_version().empty());
-
+// The mohr, bulk and states tables of the finished sweep, the cycles table of job_id.
+void expect_tables_summarise_it(LiveServer& srv, std::int64_t sweep_id, std::int64_t job_id) {
   v1::GetTableRequest tr;
   tr.set_table("mohr");
-  tr.set_sweep_id(resp.sweep_id());
+  tr.set_sweep_id(sweep_id);
   v1::Table t;
   ASSERT_TRUE(srv.user().GetTable(LiveServer::ctx().get(), tr, &t).ok());
   ASSERT_EQ(t.rows_size(), 1);  // one parameter point, two seeds
@@ -501,18 +427,45 @@ TEST(Rpc, WatchFollowsASweepToTheEndAndTablesSummariseIt) {
   EXPECT_EQ(t.columns(0), "job_id");
   tr.set_table("cycles");
   tr.set_sweep_id(0);
-  tr.set_job_id(jobs.jobs(1).id());
+  tr.set_job_id(job_id);
   ASSERT_TRUE(srv.user().GetTable(LiveServer::ctx().get(), tr, &t).ok());
   ASSERT_EQ(t.rows_size(), 1);
+}
+
+TEST(Rpc, WatchFollowsASweepToTheEndAndTablesSummariseIt) {
+  LiveServer srv(quick_watch());
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(submit(srv, tiny_spec(2), &resp).ok());
+  EXPECT_EQ(resp.jobs(), 2);
+  EXPECT_EQ(resp.known(), 0);
+
+  ASSERT_NO_FATAL_FAILURE(expect_watch_to_the_end(srv, resp.sweep_id()));
+
+  v1::ListJobsRequest lj;
+  lj.set_sweep_id(resp.sweep_id());
+  lj.set_status(v1::DONE);
+  v1::ListJobsResponse jobs;
+  ASSERT_TRUE(srv.user().ListJobs(LiveServer::ctx().get(), lj, &jobs).ok());
+  ASSERT_EQ(jobs.jobs_size(), 2);
+  EXPECT_EQ(jobs.jobs(0).states_done(), 4);
+  EXPECT_EQ(jobs.jobs(0).cycle(), 1);
+  EXPECT_EQ(jobs.jobs(0).worker_host(), "fake-host");
+  EXPECT_EQ(jobs.jobs(0).sweep_id(), resp.sweep_id());
+  EXPECT_EQ(jobs.jobs(0).eta_s(), 0);
+  EXPECT_FALSE(jobs.jobs(0).code_version().empty());
+
+  ASSERT_NO_FATAL_FAILURE(expect_tables_summarise_it(srv, resp.sweep_id(), jobs.jobs(1).id()));
 
   // Resubmitting the same sweep computes nothing new.
   v1::SubmitSweepResponse again;
   ASSERT_TRUE(submit(srv, tiny_spec(2), &again).ok());
   EXPECT_EQ(again.known(), again.jobs());
   // A watch of a finished sweep ends at once.
+  v1::WatchRequest wr;
   wr.set_sweep_id(again.sweep_id());
   auto ctx2 = LiveServer::ctx();
   auto r2 = srv.user().Watch(ctx2.get(), wr);
+  v1::WatchEvent ev;
   ASSERT_TRUE(r2->Read(&ev));
   EXPECT_TRUE(ev.finished());
   EXPECT_EQ(ev.jobs_size(), 2);
@@ -521,9 +474,7 @@ TEST(Rpc, WatchFollowsASweepToTheEndAndTablesSummariseIt) {
 }
 
 TEST(Rpc, AClientCancellingItsWatchEndsTheStreamQuietly) {
-  ServerOptions o;
-  o.watch_poll_s = 0.05;
-  LiveServer srv(o);
+  LiveServer srv(quick_watch());
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(submit(srv, tiny_spec(1), &resp).ok());
   v1::WatchRequest wr;
@@ -550,16 +501,11 @@ TEST(Rpc, CancelledRunningJobIsToldSoByItsHeartbeat) {
   v1::CancelResponse cr;
   ASSERT_TRUE(srv.user().Cancel(LiveServer::ctx().get(), c, &cr).ok());
   EXPECT_EQ(cr.cancelled(), 1);
-  v1::HeartbeatRequest hb;
-  hb.set_job_id(lease.job_id());
-  hb.set_lease_id(lease.lease_id());
   v1::HeartbeatResponse hr;
-  ASSERT_TRUE(srv.worker().Heartbeat(LiveServer::ctx().get(), hb, &hr).ok());
+  ASSERT_TRUE(srv.heartbeat(lease, &hr).ok());
   EXPECT_TRUE(hr.cancelled());
-  v1::GetJobRequest gj;
-  gj.set_job_id(lease.job_id());
   v1::Job job;
-  ASSERT_TRUE(srv.user().GetJob(LiveServer::ctx().get(), gj, &job).ok());
+  ASSERT_TRUE(srv.get_job(lease.job_id(), &job).ok());
   EXPECT_EQ(job.status(), v1::CANCELLED);
   EXPECT_NE(job.error().find("cancelled by local"), std::string::npos);
 }
@@ -586,10 +532,8 @@ TEST(Rpc, TheReaperRequeuesASilentWorkersJob) {
   ASSERT_TRUE(again.has_job());
   EXPECT_EQ(again.job_id(), lease.job_id());
   EXPECT_NE(again.lease_id(), lease.lease_id());
-  v1::GetJobRequest gj;
-  gj.set_job_id(lease.job_id());
   v1::Job job;
-  ASSERT_TRUE(srv.user().GetJob(LiveServer::ctx().get(), gj, &job).ok());
+  ASSERT_TRUE(srv.get_job(lease.job_id(), &job).ok());
   EXPECT_EQ(job.attempts(), 1);
   EXPECT_EQ(job.status(), v1::RUNNING);
 }
@@ -599,24 +543,8 @@ TEST(Rpc, HealthServiceAnswers) {
   auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(srv.port()), grpc::InsecureChannelCredentials());
   // grpc.health.v1.Health/Check with an empty HealthCheckRequest: the reply
   // is HealthCheckResponse{status: SERVING = 1}, i.e. the bytes 08 01.
-  grpc::GenericStub generic(channel);
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
-  grpc::ByteBuffer req, resp;
-  grpc::Slice empty("");
-  req = grpc::ByteBuffer(&empty, 1);
-  std::mutex mu;
-  std::condition_variable cv;
-  bool done = false;
-  grpc::Status status;
-  generic.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &req, &resp, [&](grpc::Status s) {
-    std::lock_guard<std::mutex> lk(mu);
-    status = s;
-    done = true;
-    cv.notify_all();
-  });
-  std::unique_lock<std::mutex> lk(mu);
-  cv.wait(lk, [&] { return done; });
+  grpc::ByteBuffer resp;
+  const grpc::Status status = testing::raw_call(channel, "/grpc.health.v1.Health/Check", "", 5, &resp);
   ASSERT_TRUE(status.ok()) << status.error_message();
   std::vector<grpc::Slice> slices;
   ASSERT_TRUE(resp.Dump(&slices).ok());

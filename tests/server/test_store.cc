@@ -64,6 +64,10 @@ struct Fixture {
     EXPECT_TRUE(g.ok()) << g.status().ToString();
     return g.ok() ? *g : LeaseGrant{};
   }
+  // A user with a fresh token; its id.
+  std::int64_t user(const std::string& name) {
+    return (*store->identify(*store->create_token(name, Role::kUser)))->user_id;
+  }
   // A leased job with state 0 stored, a checkpoint at 1 ("ck") and state 1 past it.
   LeaseGrant lease_past_a_checkpoint() {
     LeaseGrant g = lease();
@@ -522,22 +526,25 @@ TEST(Auth, LoopbackAndListenPolicy) {
   EXPECT_FALSE(bearer_token("Bearer ").ok());
 }
 
+// Alice and Bob, two users whose sweeps may share jobs.
+struct TwoUsers : Fixture {
+  std::int64_t alice = user("alice"), bob = user("bob");
+};
+
 // Issue 15, item 2: one user's cancel must not stop a job another user's
 // sweep shares with it (de-duplication makes the two sweeps one job).
 TEST(Store, CancelOfASharedJobLeavesTheOtherUsersSweepRunning) {
-  Fixture f;
-  const std::int64_t alice = (*f.store->identify(*f.store->create_token("alice", Role::kUser)))->user_id;
-  const std::int64_t bob = (*f.store->identify(*f.store->create_token("bob", Role::kUser)))->user_id;
-  auto sb = f.store->submit_sweep(bob, "b", "{}", "test-version", make_jobs(1), f.now);
-  auto sa = f.store->submit_sweep(alice, "a", "{}", "test-version", make_jobs(1), f.now);
+  TwoUsers f;
+  auto sb = f.store->submit_sweep(f.bob, "b", "{}", "test-version", make_jobs(1), f.now);
+  auto sa = f.store->submit_sweep(f.alice, "a", "{}", "test-version", make_jobs(1), f.now);
   ASSERT_TRUE(sa.ok() && sb.ok());
   ASSERT_EQ(sa->known, 1);  // the same job
   auto g = f.lease();
   ASSERT_TRUE(g.has_job);
 
-  EXPECT_EQ(*f.store->cancel_sweep(sa->sweep_id, "alice", f.now), 1);  // alice's claim withdrawn
-  EXPECT_EQ(*f.store->cancel_job(g.job_id, alice, "alice", f.now), 0);  // nothing of hers left to withdraw
-  EXPECT_FALSE(*f.queue.heartbeat(g.job_id, g.lease_id));             // the worker keeps going for bob
+  EXPECT_EQ(*f.store->cancel_sweep(sa->sweep_id, "alice", f.now), 1);    // alice's claim withdrawn
+  EXPECT_EQ(*f.store->cancel_job(g.job_id, f.alice, "alice", f.now), 0);  // nothing of hers left to withdraw
+  EXPECT_FALSE(*f.queue.heartbeat(g.job_id, g.lease_id));               // the worker keeps going for bob
   auto job = f.store->get_job(g.job_id);
   EXPECT_EQ((*job)->status, JobState::kRunning);
   EXPECT_EQ((*job)->error.find("cancelled"), std::string::npos) << (*job)->error;
@@ -550,18 +557,16 @@ TEST(Store, CancelOfASharedJobLeavesTheOtherUsersSweepRunning) {
 
 // The last claim withdrawn stops the job; an admin's cancel withdraws all.
 TEST(Store, CancelStopsAJobOnceNoSweepClaimsIt) {
-  Fixture f;
-  const std::int64_t alice = (*f.store->identify(*f.store->create_token("alice", Role::kUser)))->user_id;
-  const std::int64_t bob = (*f.store->identify(*f.store->create_token("bob", Role::kUser)))->user_id;
-  auto sa = f.store->submit_sweep(alice, "a", "{}", "test-version", make_jobs(2), f.now);
-  auto sb = f.store->submit_sweep(bob, "b", "{}", "test-version", make_jobs(2), f.now);
+  TwoUsers f;
+  auto sa = f.store->submit_sweep(f.alice, "a", "{}", "test-version", make_jobs(2), f.now);
+  auto sb = f.store->submit_sweep(f.bob, "b", "{}", "test-version", make_jobs(2), f.now);
   ASSERT_TRUE(sa.ok() && sb.ok());
   EXPECT_EQ(*f.store->cancel_sweep(sa->sweep_id, "alice", f.now), 2);
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs WHERE status = 'cancelled'"), "0");
   EXPECT_EQ(*f.store->cancel_sweep(sb->sweep_id, "bob", f.now), 2);
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs WHERE status = 'cancelled' AND error = 'cancelled by bob'"), "2");
   // Resubmitted, the job runs again; an admin's cancel then stops it at once.
-  auto sc = f.store->submit_sweep(alice, "c", "{}", "test-version", make_jobs(1), f.now);
+  auto sc = f.store->submit_sweep(f.alice, "c", "{}", "test-version", make_jobs(1), f.now);
   ASSERT_TRUE(sc.ok());
   EXPECT_EQ(sc->revived, 1);
   const std::string id = f.one("SELECT job_id FROM sweep_jobs WHERE sweep_id = " + std::to_string(sc->sweep_id));
