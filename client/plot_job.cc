@@ -92,28 +92,32 @@ std::string cycle_colour(int k, int n) {
   return buf;
 }
 
-Result<Figure> loops_figure(const JobRows& rows) {
+// One line per cycle through the cycle's states, point(state) -> {x, y}.
+template <class Point>
+Result<Figure> per_cycle_figure(const JobRows& rows, const char* title, const char* xlabel, const char* ylabel,
+                                const char* key, Point point) {
   if (Status st = need_states(rows); !st.ok()) return st;
-  Figure f;
-  f.title = "Hysteresis loops";
-  f.xlabel = "{/Symbol e}_{yy}";
-  f.ylabel = "{/Symbol s}_{yy} [MPa]";
+  Figure f{title, xlabel, ylabel};
   const int n = n_cycles(rows);
   for (int c = 1; c <= n; ++c) {
     Series s{cycle_title(c, n), line_style("linespoints pt 7 ps 0.4 lw 1.5", c, n), "1:2", {}};
-    for (const json* st : cycle_states(rows, c)) s.rows.push_back({num(*st, "eps_yy"), num(*st, "sigma_yy_mpa")});
+    for (const json* st : cycle_states(rows, c)) s.rows.push_back(point(*st));
     f.series.push_back(std::move(s));
   }
-  f.preamble = {"set key inside left top"};
+  f.preamble = {key};
   return f;
+}
+
+Result<Figure> loops_figure(const JobRows& rows) {
+  return per_cycle_figure(rows, "Hysteresis loops", "{/Symbol e}_{yy}", "{/Symbol s}_{yy} [MPa]",
+                          "set key inside left top", [](const json& st) -> std::vector<double> {
+                            return {num(st, "eps_yy"), num(st, "sigma_yy_mpa")};
+                          });
 }
 
 Result<Figure> bulk_figure(const JobRows& rows) {
   if (rows.cycles.empty()) return Status::FailedPrecondition("the job has no finished cycle yet (K comes per cycle)");
-  Figure f;
-  f.title = "Bulk modulus along the loading branch";
-  f.xlabel = "{/Symbol s}_{yy} [MPa]";
-  f.ylabel = "K [MPa]";
+  Figure f{"Bulk modulus along the loading branch", "{/Symbol s}_{yy} [MPa]", "K [MPa]"};
   const int n = rows.cycles.back().value("cycle", 1);
   for (const auto& cyc : rows.cycles) {
     const int c = cyc.value("cycle", 1);
@@ -153,10 +157,7 @@ Result<Figure> mohr_figure(const JobRows& rows) {
   const int first = rows.cycles.front().value("cycle", 1), last = rows.cycles.back().value("cycle", 1);
   std::set<int> pick = {first, (first + last) / 2, last};
   const int n = last;
-  Figure f;
-  f.title = "Mohr circles of loading states and Mohr-Coulomb envelopes";
-  f.xlabel = "{/Symbol s} [MPa]";
-  f.ylabel = "{/Symbol t} [MPa]";
+  Figure f{"Mohr circles of loading states and Mohr-Coulomb envelopes", "{/Symbol s} [MPa]", "{/Symbol t} [MPa]"};
   double smax = 0;
   for (int c : pick) {
     // The carried state (the previous cycle's last) is this cycle's first
@@ -251,10 +252,7 @@ Result<std::vector<const json*>> pick_states(const JobRows& rows, const std::vec
 Result<Figure> angle_histogram_figure(const JobRows& rows, const std::vector<long long>& states) {
   auto picked = pick_states(rows, states);
   if (!picked.ok()) return picked.status();
-  Figure f;
-  f.title = "Contact-angle distribution";
-  f.xlabel = "{/Symbol f} (normal from vertical) [deg]";
-  f.ylabel = "P({/Symbol f}) [1/deg]";
+  Figure f{"Contact-angle distribution", "{/Symbol f} (normal from vertical) [deg]", "P({/Symbol f}) [1/deg]"};
   const int n = static_cast<int>(picked->size());
   for (int k = 0; k < n; ++k) {
     const json& s = *(*picked)[k];
@@ -278,10 +276,7 @@ Result<Figure> angle_histogram_figure(const JobRows& rows, const std::vector<lon
 Result<Figure> angle_rose_figure(const JobRows& rows, const std::vector<long long>& states) {
   auto picked = pick_states(rows, states);
   if (!picked.ok()) return picked.status();
-  Figure f;
-  f.title = "Contact-normal rose (y = loading axis)";
-  f.xlabel = "x";
-  f.ylabel = "y";
+  Figure f{"Contact-normal rose (y = loading axis)", "x", "y"};
   const int n = static_cast<int>(picked->size());
   double rmax = 0;
   for (int k = 0; k < n; ++k) {
@@ -316,23 +311,12 @@ Result<Figure> angle_rose_figure(const JobRows& rows, const std::vector<long lon
 }
 
 Result<Figure> entropy_figure(const JobRows& rows) {
-  if (Status st = need_states(rows); !st.ok()) return st;
-  Figure f;
-  f.title = "Contact-angle entropy";
-  f.xlabel = "stress-state index";
-  f.ylabel = "S = -{/Symbol S} P_k ln P_k";
-  const int n = n_cycles(rows);
-  for (int c = 1; c <= n; ++c) {
-    Series s{cycle_title(c, n), line_style("linespoints pt 7 ps 0.4 lw 1.5", c, n), "1:2", {}};
-    for (const json* st : cycle_states(rows, c)) {
-      // A state without contacts has no angle distribution: a gap, not S = 0.
-      const bool none = st->value("contacts", 1LL) == 0;
-      s.rows.push_back({num(*st, "index"), none ? NAN : num(*st, "entropy")});
-    }
-    f.series.push_back(std::move(s));
-  }
-  f.preamble = {"set key inside right bottom"};
-  return f;
+  return per_cycle_figure(rows, "Contact-angle entropy", "stress-state index", "S = -{/Symbol S} P_k ln P_k",
+                          "set key inside right bottom", [](const json& st) -> std::vector<double> {
+                            // A state without contacts has no angle distribution: a gap, not S = 0.
+                            const bool none = st.value("contacts", 1LL) == 0;
+                            return {num(st, "index"), none ? NAN : num(st, "entropy")};
+                          });
 }
 
 }  // namespace granlab::plot

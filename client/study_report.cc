@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <map>
 #include <sstream>
 
@@ -105,6 +106,128 @@ TextTable study_table(const std::vector<StudyRow>& rows, bool human) {
   return t;
 }
 
+namespace {
+
+// A horizontal line across the plot at level (a fraction; plotted in %).
+void add_level(plot::Figure& fig, const std::string& title, const char* style, double level, double x0, double x1) {
+  plot::Series s;
+  s.title = title;
+  s.style = style;
+  s.rows = {{x0, level * 100}, {x1, level * 100}};
+  fig.series.push_back(s);
+}
+
+// Where a deviation of exactly 0 is drawn (a log axis has no 0): kZeroBelow
+// below the smallest positive deviation or level.
+double zero_line(const std::vector<const StudyRow*>& pts, int q, std::initializer_list<double> levels) {
+  double smallest = kNaN;
+  for (const StudyRow* r : pts)
+    if (r->dev[q] > 0 && !(smallest <= r->dev[q])) smallest = r->dev[q];
+  for (double h : levels)
+    if (std::isfinite(h) && h > 0 && !(smallest <= h)) smallest = h;
+  return std::isfinite(smallest) ? smallest / kZeroBelow : 1e-5;
+}
+
+// One point series per axis, in the order the axes first appear, and a label per point.
+void add_axis_points(plot::Figure& fig, const std::vector<const StudyRow*>& pts, int q, double zero_at) {
+  std::vector<std::string> order;
+  std::map<std::string, plot::Series> by_axis;
+  static const int kTypes[] = {7, 5, 9, 11, 13, 15, 4, 6, 8, 10};
+  for (const StudyRow* r : pts) {
+    if (!by_axis.count(r->axis)) {
+      plot::Series s;
+      s.title = r->axis == "chosen" ? "chosen (all changes together)" : literal(r->axis);
+      const int pt = r->axis == "chosen" ? 3 : kTypes[order.size() % 10];
+      s.style = "points pt " + std::to_string(pt) + " ps " + (r->axis == "chosen" ? "3 lc rgb 'black'" : "1.6");
+      by_axis[r->axis] = s;
+      order.push_back(r->axis);
+    }
+    by_axis[r->axis].rows.push_back({r->core_s, std::max(r->dev[q], zero_at) * 100});
+    // Axis rows name their keys in the legend already; label the values.
+    // ("tighter" mixes keys: keep them.)
+    const std::string lab = r->axis == "chosen"    ? std::string("chosen")
+                            : r->axis == "tighter" ? r->label
+                                                   : values_only(r->label);
+    // The chosen point often sits on an axis value: put its label below.
+    fig.preamble.push_back("set label '" + literal(lab) + "' at " + num(r->core_s) + "," +
+                           num(std::max(r->dev[q], zero_at) * 100) +
+                           (r->axis == "chosen" ? " offset 0.8,-1.0 font ',9,bold'" : " offset 0.8,0.6 font ',9'"));
+  }
+  for (const std::string& a : order) fig.series.push_back(by_axis[a]);
+}
+
+// The Pareto front of the points as a staircase to x1, its points ringed.
+void add_pareto_front(plot::Figure& fig, const std::vector<CostError>& ce, double x1) {
+  plot::Series front;
+  front.title = "Pareto front";
+  front.style = "steps lw 2 lc rgb '#d62728'";
+  for (std::size_t i : pareto_indices(ce)) front.rows.push_back({ce[i].cost, ce[i].error});
+  if (front.rows.empty()) return;
+  // Extend the staircase to the right edge: beyond the most accurate
+  // point, more cost buys nothing on this plot.
+  front.rows.push_back({x1, front.rows.back()[1]});
+  fig.series.push_back(front);
+  plot::Series ring;
+  ring.title = "";
+  ring.style = "points pt 6 ps 3 lc rgb '#d62728'";
+  ring.rows.assign(front.rows.begin(), front.rows.end() - 1);
+  fig.series.push_back(ring);
+}
+
+// Quantity q's deviation from the reference against the cost, one point per numerical axis row.
+plot::Figure error_vs_cost(const std::vector<const StudyRow*>& pts, int q, double ref_cost, double tol, double spread,
+                           double floor) {
+  plot::Figure fig;
+  fig.title = std::string("Accuracy study: ") + kPlotTitles[q] + " — deviation from the reference vs cost";
+  fig.xlabel = "cost [core-seconds]";
+  fig.ylabel = std::string("|Δ") + kPlotTitles[q] + "| / reference  [%]";
+  fig.logx = fig.logy = true;
+  fig.width = 1100;
+  fig.height = 700;
+  double xmin = std::isfinite(ref_cost) ? ref_cost : 1e300, xmax = std::isfinite(ref_cost) ? ref_cost : 0;
+  double ymin = 1e300, ymax = 0;
+  const double zero_at = zero_line(pts, q, {tol, spread, floor});
+  bool any_zero = false;
+  std::vector<CostError> ce;
+  for (const StudyRow* r : pts) {
+    any_zero |= r->dev[q] == 0;
+    const double y = std::max(r->dev[q], zero_at) * 100;
+    ce.push_back({r->core_s, y});
+    xmin = std::min(xmin, r->core_s), xmax = std::max(xmax, r->core_s);
+    ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+  }
+  for (double h : {tol, spread, floor})
+    if (std::isfinite(h) && h > 0) ymin = std::min(ymin, h * 100), ymax = std::max(ymax, h * 100);
+  if (pts.empty()) xmin = 1, xmax = 10, ymin = 0.01, ymax = 10;
+  // Room on the right for the labels of the dearest points.
+  const double x0 = xmin / 1.6, x1 = xmax * 2.5, y0 = ymin / 3, y1 = ymax * 3;
+  fig.preamble.push_back("set xrange [" + num(x0) + ":" + num(x1) + "]");
+  fig.preamble.push_back("set yrange [" + num(y0) + ":" + num(y1) + "]");
+  fig.preamble.push_back("set key outside right top box opaque");
+  fig.preamble.push_back("set format y '%g'");
+  if (std::isfinite(ref_cost)) {
+    fig.preamble.push_back("set arrow from " + num(ref_cost) + ", graph 0 to " + num(ref_cost) +
+                           ", graph 1 nohead dashtype 3 lc rgb 'gray40'");
+    fig.preamble.push_back("set label 'reference' at " + num(ref_cost) + ", graph 0.97 right offset -0.5,0 tc rgb 'gray40'");
+  }
+  if (any_zero)
+    fig.preamble.push_back("set label 'on this line: exactly the reference value' at graph 0.01, first " +
+                           num(zero_at * 100) + " offset 0,-0.8 font ',9' tc rgb 'gray40'");
+  add_axis_points(fig, pts, q, zero_at);
+  add_pareto_front(fig, ce, x1);
+  if (std::isfinite(tol))
+    add_level(fig, "tolerance " + num(tol * 100, "%g") + "%", "lines lw 2 dashtype 2 lc rgb '#2ca02c'", tol, x0, x1);
+  if (std::isfinite(spread) && spread > 0)
+    add_level(fig, "seed-to-seed spread " + num(spread * 100, "%.2g") + "%", "lines lw 2 dashtype 4 lc rgb '#1f77b4'",
+              spread, x0, x1);
+  if (std::isfinite(floor) && floor > 0)
+    add_level(fig, "numerical noise floor " + num(floor * 100, "%.2g") + "%", "lines lw 2 dashtype 3 lc rgb '#9467bd'",
+              floor, x0, x1);
+  return fig;
+}
+
+}  // namespace
+
 Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, const Values& spread, const Values& floor,
                    const fs::path& dir) {
   double ref_cost = kNaN;
@@ -114,108 +237,7 @@ Status write_plots(const std::vector<StudyRow>& rows, const Tolerances& tol, con
     std::vector<const StudyRow*> pts;
     for (const StudyRow& r : rows)
       if (is_numerical_axis(r.axis) && r.m.ok && std::isfinite(r.core_s) && std::isfinite(r.dev[q])) pts.push_back(&r);
-    plot::Figure fig;
-    fig.title = std::string("Accuracy study: ") + kPlotTitles[q] + " — deviation from the reference vs cost";
-    fig.xlabel = "cost [core-seconds]";
-    fig.ylabel = std::string("|Δ") + kPlotTitles[q] + "| / reference  [%]";
-    fig.logx = fig.logy = true;
-    fig.width = 1100;
-    fig.height = 700;
-    double xmin = std::isfinite(ref_cost) ? ref_cost : 1e300, xmax = std::isfinite(ref_cost) ? ref_cost : 0;
-    double ymin = 1e300, ymax = 0;
-    double smallest = kNaN;
-    for (const StudyRow* r : pts)
-      if (r->dev[q] > 0 && !(smallest <= r->dev[q])) smallest = r->dev[q];
-    for (double h : {tol.tol[q], spread[q], floor[q]})
-      if (std::isfinite(h) && h > 0 && !(smallest <= h)) smallest = h;
-    const double zero_at = std::isfinite(smallest) ? smallest / kZeroBelow : 1e-5;
-    bool any_zero = false;
-    std::vector<CostError> ce;
-    for (const StudyRow* r : pts) {
-      any_zero |= r->dev[q] == 0;
-      const double y = std::max(r->dev[q], zero_at) * 100;
-      ce.push_back({r->core_s, y});
-      xmin = std::min(xmin, r->core_s), xmax = std::max(xmax, r->core_s);
-      ymin = std::min(ymin, y), ymax = std::max(ymax, y);
-    }
-    for (double h : {tol.tol[q], spread[q], floor[q]})
-      if (std::isfinite(h) && h > 0) ymin = std::min(ymin, h * 100), ymax = std::max(ymax, h * 100);
-    if (pts.empty()) xmin = 1, xmax = 10, ymin = 0.01, ymax = 10;
-    // Room on the right for the labels of the dearest points.
-    const double x0 = xmin / 1.6, x1 = xmax * 2.5, y0 = ymin / 3, y1 = ymax * 3;
-    fig.preamble.push_back("set xrange [" + num(x0) + ":" + num(x1) + "]");
-    fig.preamble.push_back("set yrange [" + num(y0) + ":" + num(y1) + "]");
-    fig.preamble.push_back("set key outside right top box opaque");
-    fig.preamble.push_back("set format y '%g'");
-    if (std::isfinite(ref_cost)) {
-      fig.preamble.push_back("set arrow from " + num(ref_cost) + ", graph 0 to " + num(ref_cost) +
-                             ", graph 1 nohead dashtype 3 lc rgb 'gray40'");
-      fig.preamble.push_back("set label 'reference' at " + num(ref_cost) + ", graph 0.97 right offset -0.5,0 tc rgb 'gray40'");
-    }
-    if (any_zero)
-      fig.preamble.push_back("set label 'on this line: exactly the reference value' at graph 0.01, first " +
-                             num(zero_at * 100) + " offset 0,-0.8 font ',9' tc rgb 'gray40'");
-    // One point series per axis, in the order the axes first appear.
-    std::vector<std::string> order;
-    std::map<std::string, plot::Series> by_axis;
-    static const int kTypes[] = {7, 5, 9, 11, 13, 15, 4, 6, 8, 10};
-    for (const StudyRow* r : pts) {
-      if (!by_axis.count(r->axis)) {
-        plot::Series s;
-        s.title = r->axis == "chosen" ? "chosen (all changes together)" : literal(r->axis);
-        const int pt = r->axis == "chosen" ? 3 : kTypes[order.size() % 10];
-        s.style = "points pt " + std::to_string(pt) + " ps " + (r->axis == "chosen" ? "3 lc rgb 'black'" : "1.6");
-        by_axis[r->axis] = s;
-        order.push_back(r->axis);
-      }
-      by_axis[r->axis].rows.push_back({r->core_s, std::max(r->dev[q], zero_at) * 100});
-      // Axis rows name their keys in the legend already; label the values.
-      // ("tighter" mixes keys: keep them.)
-      const std::string lab = r->axis == "chosen"    ? std::string("chosen")
-                              : r->axis == "tighter" ? r->label
-                                                     : values_only(r->label);
-      // The chosen point often sits on an axis value: put its label below.
-      fig.preamble.push_back("set label '" + literal(lab) + "' at " + num(r->core_s) + "," +
-                             num(std::max(r->dev[q], zero_at) * 100) +
-                             (r->axis == "chosen" ? " offset 0.8,-1.0 font ',9,bold'" : " offset 0.8,0.6 font ',9'"));
-    }
-    for (const std::string& a : order) fig.series.push_back(by_axis[a]);
-    plot::Series front;
-    front.title = "Pareto front";
-    front.style = "steps lw 2 lc rgb '#d62728'";
-    for (std::size_t i : pareto_indices(ce)) front.rows.push_back({ce[i].cost, ce[i].error});
-    if (!front.rows.empty()) {
-      // Extend the staircase to the right edge: beyond the most accurate
-      // point, more cost buys nothing on this plot.
-      front.rows.push_back({x1, front.rows.back()[1]});
-      fig.series.push_back(front);
-      plot::Series ring;
-      ring.title = "";
-      ring.style = "points pt 6 ps 3 lc rgb '#d62728'";
-      ring.rows.assign(front.rows.begin(), front.rows.end() - 1);
-      fig.series.push_back(ring);
-    }
-    if (std::isfinite(tol.tol[q])) {
-      plot::Series t;
-      t.title = "tolerance " + num(tol.tol[q] * 100, "%g") + "%";
-      t.style = "lines lw 2 dashtype 2 lc rgb '#2ca02c'";
-      t.rows = {{x0, tol.tol[q] * 100}, {x1, tol.tol[q] * 100}};
-      fig.series.push_back(t);
-    }
-    if (std::isfinite(spread[q]) && spread[q] > 0) {
-      plot::Series s;
-      s.title = "seed-to-seed spread " + num(spread[q] * 100, "%.2g") + "%";
-      s.style = "lines lw 2 dashtype 4 lc rgb '#1f77b4'";
-      s.rows = {{x0, spread[q] * 100}, {x1, spread[q] * 100}};
-      fig.series.push_back(s);
-    }
-    if (std::isfinite(floor[q]) && floor[q] > 0) {
-      plot::Series s;
-      s.title = "numerical noise floor " + num(floor[q] * 100, "%.2g") + "%";
-      s.style = "lines lw 2 dashtype 3 lc rgb '#9467bd'";
-      s.rows = {{x0, floor[q] * 100}, {x1, floor[q] * 100}};
-      fig.series.push_back(s);
-    }
+    const plot::Figure fig = error_vs_cost(pts, q, ref_cost, tol.tol[q], spread[q], floor[q]);
     const Status st = plot::render(fig, dir / (std::string("error_vs_cost_") + kQuantityKeys[q]));
     if (!st.ok()) return st;
   }

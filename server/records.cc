@@ -97,18 +97,22 @@ Status get_counts(const json& j, const char* key, std::string& out) {
 
 constexpr std::int64_t kMaxIndex = 1'000'000'000;
 
+// An integer field that must also be the index the request names.
+Status get_index(const json& j, const char* key, std::int64_t& v, std::int64_t lo, std::int64_t hi,
+                 std::int64_t expected_index) {
+  if (Status s = get_int(j, key, v, lo, hi); !s.ok()) return s;
+  if (v != expected_index)
+    return bad(key, "= " + std::to_string(v) + " does not match the request's index " + std::to_string(expected_index));
+  return Status::Ok();
+}
+
 }  // namespace
 
 Result<StateColumns> parse_state_row(std::string_view text, std::int64_t expected_index) {
-  auto pj = parse_object(text, "state");
-  if (!pj.ok()) return pj.status();
-  const json& j = *pj;
+  GL_ASSIGN(const json j, parse_object(text, "state"));
   StateColumns c;
   std::int64_t v = 0;
-  if (Status s = get_int(j, "index", c.idx, 0, kMaxIndex); !s.ok()) return s;
-  if (c.idx != expected_index)
-    return bad("index", "= " + std::to_string(c.idx) + " does not match the request's index " +
-                            std::to_string(expected_index));
+  if (Status s = get_index(j, "index", c.idx, 0, kMaxIndex, expected_index); !s.ok()) return s;
   if (Status s = get_int(j, "cycle", v, 1, 100000); !s.ok()) return s;
   c.cycle = static_cast<int>(v);
   auto ph = j.find("phase");
@@ -140,15 +144,10 @@ Result<StateColumns> parse_state_row(std::string_view text, std::int64_t expecte
 }
 
 Result<CycleColumns> parse_cycle_row(std::string_view text, std::int64_t expected_index) {
-  auto pj = parse_object(text, "cycle");
-  if (!pj.ok()) return pj.status();
-  const json& j = *pj;
+  GL_ASSIGN(const json j, parse_object(text, "cycle"));
   CycleColumns c;
   std::int64_t v = 0;
-  if (Status s = get_int(j, "cycle", v, 1, 100000); !s.ok()) return s;
-  if (v != expected_index)
-    return bad("cycle", "= " + std::to_string(v) + " does not match the request's index " +
-                            std::to_string(expected_index));
+  if (Status s = get_index(j, "cycle", v, 1, 100000, expected_index); !s.ok()) return s;
   c.cycle = static_cast<int>(v);
   struct {
     const char* key;
@@ -166,9 +165,7 @@ Result<CycleColumns> parse_cycle_row(std::string_view text, std::int64_t expecte
 }
 
 Result<JobColumns> parse_job_row(std::string_view text) {
-  auto pj = parse_object(text, "job");
-  if (!pj.ok()) return pj.status();
-  const json& j = *pj;
+  GL_ASSIGN(const json j, parse_object(text, "job"));
   JobColumns c;
   std::int64_t v = 0;
   if (Status s = get_int(j, "cycles", v, 0, 100000); !s.ok()) return s;

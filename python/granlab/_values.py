@@ -112,6 +112,14 @@ def parse_values(option: str, text: str) -> List[float]:
     return out
 
 
+def _items(value, option: str, expected: str):
+    """enumerate(value) for a sequence; a UsageError naming what was expected otherwise."""
+    try:
+        return list(enumerate(value))
+    except TypeError:
+        raise UsageError(f"{option}: expected {expected}, got {type(value).__name__}") from None
+
+
 def axis(option: str, value) -> List[float]:
     """An axis argument as a list of floats ([] = not given). The server checks ranges."""
     if value is None:
@@ -122,13 +130,8 @@ def axis(option: str, value) -> List[float]:
         raise UsageError(f"{option}: {value!r} is not a number")
     if isinstance(value, numbers.Real):
         return [float(value)]
-    try:
-        items = list(value)
-    except TypeError:
-        raise UsageError(f"{option}: expected a number, a sequence of numbers or a range string "
-                         f"'a:b:step', got {type(value).__name__}") from None
     out = []
-    for i, v in enumerate(items):
+    for i, v in _items(value, option, "a number, a sequence of numbers or a range string 'a:b:step'"):
         if isinstance(v, bool) or not isinstance(v, numbers.Real):
             raise UsageError(f"{option}[{i}]: {v!r} is not a number")
         out.append(float(v))
@@ -150,13 +153,8 @@ def rotation(value) -> List[bool]:
         if t == "both":
             return [False, True]
         raise UsageError(f"rotation: '{value}' is not one of on, off, both")
-    try:
-        items = list(value)
-    except TypeError:
-        raise UsageError(f"rotation: expected True/False, 'on', 'off', 'both' or a sequence, got "
-                         f"{type(value).__name__}") from None
     out = []
-    for i, v in enumerate(items):
+    for i, v in _items(value, "rotation", "True/False, 'on', 'off', 'both' or a sequence"):
         if isinstance(v, bool):
             out.append(v)
         elif v in ("on", "off"):

@@ -460,28 +460,18 @@ class Job:
         self.client = client
         self._set(msg)
 
+    # The Job message's fields kept as they are.
+    _COPIED = ("id", "sweep_id", "seed", "scene_json", "scene_hash", "attempts", "worker_host", "states_done",
+               "cycle", "cycles_planned", "error", "eps_yy", "sigma_yy_mpa", "eta_s", "code_version", "wall_s")
+
     def _set(self, m) -> None:
-        self.id = m.id
-        self.sweep_id = m.sweep_id
+        for name in self._COPIED:
+            setattr(self, name, getattr(m, name))
         self.status = STATUS_NAMES.get(m.status, "unknown")
-        self.seed = m.seed
-        self.scene_json = m.scene_json
         try:
             self.scene = json.loads(m.scene_json) if m.scene_json else {}
         except ValueError:
             self.scene = {}
-        self.scene_hash = m.scene_hash
-        self.attempts = m.attempts
-        self.worker_host = m.worker_host
-        self.states_done = m.states_done
-        self.cycle = m.cycle
-        self.cycles_planned = m.cycles_planned
-        self.error = m.error
-        self.eps_yy = m.eps_yy
-        self.sigma_yy_mpa = m.sigma_yy_mpa
-        self.eta_s = m.eta_s
-        self.code_version = m.code_version
-        self.wall_s = m.wall_s
 
     mu = property(lambda self: self.scene.get("mu", math.nan))
     polydispersity = property(lambda self: self.scene.get("polydispersity", math.nan))

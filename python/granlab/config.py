@@ -80,6 +80,18 @@ def _read_config(path: str) -> dict:
     return cfg
 
 
+def _first_set(arg, key, env, cfg, path, default):
+    """(value, where it came from): the argument, else $GRANLAB_<KEY>, else the config file's key, else default."""
+    var = "GRANLAB_" + key.upper()
+    if arg:
+        return str(arg), key + "="
+    if env.get(var):
+        return env[var], var
+    if cfg.get(key):
+        return cfg[key], path
+    return default
+
+
 def resolve_connection(server: Optional[str] = None, token: Optional[str] = None, tls: Optional[bool] = None,
                        ca_cert: Optional[str] = None, timeout: float = 30.0,
                        env: Mapping[str, str] = os.environ, config_path: Optional[str] = None) -> Connection:
@@ -93,22 +105,8 @@ def resolve_connection(server: Optional[str] = None, token: Optional[str] = None
     if not timeout > 0:
         raise UsageError("timeout: must be a positive number of seconds")
 
-    if server:
-        srv, srv_src = str(server), "server="
-    elif env.get("GRANLAB_SERVER"):
-        srv, srv_src = env["GRANLAB_SERVER"], "GRANLAB_SERVER"
-    elif cfg.get("server"):
-        srv, srv_src = cfg["server"], path
-    else:
-        srv, srv_src = DEFAULT_SERVER, "default"
-
-    tok, tok_src = "", ""
-    if token:
-        tok, tok_src = str(token), "token="
-    elif env.get("GRANLAB_TOKEN"):
-        tok, tok_src = env["GRANLAB_TOKEN"], "GRANLAB_TOKEN"
-    elif cfg.get("token"):
-        tok, tok_src = cfg["token"], path
+    srv, srv_src = _first_set(server, "server", env, cfg, path, (DEFAULT_SERVER, "default"))
+    tok, tok_src = _first_set(token, "token", env, cfg, path, ("", ""))
 
     ca = str(ca_cert) if ca_cert else cfg.get("ca_cert", "")
     use_tls = bool(tls) or bool(ca) or bool(cfg.get("tls", False))

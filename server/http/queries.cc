@@ -5,6 +5,7 @@
 #include <cctype>
 #include <charconv>
 #include <functional>
+#include <initializer_list>
 #include <set>
 
 #include "core/remaining_time.h"
@@ -104,18 +105,25 @@ constexpr const char* kSweepSelect =
     "FROM sweeps s JOIN users u ON u.id = s.owner_id "
     "LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id ";
 
+// A key of a result object and the column it is copied from as it is
+// (integer or text); keys go in in this order (Json keeps it).
+struct Column {
+  const char* key;
+  int col;
+  bool text = false;
+};
+
+void copy_columns(Json& o, const Stmt& st, std::initializer_list<Column> cols) {
+  for (const Column& c : cols) {
+    if (c.text) o[c.key] = st.text(c.col);
+    else o[c.key] = st.i64(c.col);
+  }
+}
+
 Json sweep_object(const Stmt& st) {
   Json o = Json::object();
-  o["id"] = st.i64(0);
-  o["name"] = st.text(1);
-  o["owner"] = st.text(2);
-  o["jobs"] = st.i64(6);
-  o["queued"] = st.i64(7);
-  o["running"] = st.i64(8);
-  o["done"] = st.i64(9);
-  o["failed"] = st.i64(10);
-  o["cancelled"] = st.i64(11);
-  o["created_at"] = st.text(5);
+  copy_columns(o, st, {{"id", 0}, {"name", 1, true}, {"owner", 2, true}, {"jobs", 6}, {"queued", 7}, {"running", 8},
+                       {"done", 9}, {"failed", 10}, {"cancelled", 11}, {"created_at", 5, true}});
   o["spec"] = spec_json(st.text(4));
   return o;
 }
@@ -153,19 +161,13 @@ Result<double> running_eta(Db& db, std::int64_t id, int cycle, int cycles_planne
 Result<Json> job_object(Db& db, const Stmt& st, bool with_eta) {
   Json o = Json::object();
   const std::string status = st.text(5);
-  o["id"] = st.i64(0);
-  o["sweep_id"] = st.i64(1);
+  copy_columns(o, st, {{"id", 0}, {"sweep_id", 1}});
   Json scene = Json::parse(st.text(2), nullptr, false);
   o["scene_json"] = scene.is_discarded() ? Json(st.text(2)) : scene;
-  o["scene_hash"] = st.text(3);
-  o["seed"] = st.i64(4);
+  copy_columns(o, st, {{"scene_hash", 3, true}, {"seed", 4}});
   o["status"] = upper(status);
-  o["attempts"] = st.i64(6);
-  o["worker_host"] = st.text(7);
-  o["states_done"] = st.i64(8);
-  o["cycle"] = st.i64(9);
-  o["cycles_planned"] = st.i64(10);
-  o["error"] = st.text(11);
+  copy_columns(o, st, {{"attempts", 6}, {"worker_host", 7, true}, {"states_done", 8}, {"cycle", 9},
+                       {"cycles_planned", 10}, {"error", 11, true}});
   o["eps_yy"] = st.is_null(12) ? 0.0 : st.f64(12);
   o["sigma_yy_mpa"] = st.is_null(13) ? 0.0 : st.f64(13);
   double eta = -1, wall = st.f64(15);
