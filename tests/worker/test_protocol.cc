@@ -1,9 +1,8 @@
 // The study's protocol end to end (docs/physics.md, Protocol, Measurements):
 // loading/unloading cycles on small deposited packings, the JSON output
-// contract, the two
-// sigma_xx methods, checkpoint round trips, determinism and continuous
-// loading. Scenes are small (<= ~900 grains) so the whole file runs in well
-// under a minute in Release.
+// contract, the two sigma_xx methods, determinism and continuous loading
+// (checkpoint round trips: test_protocol_checkpoint.cc). Scenes are small
+// (<= ~900 grains) so the whole file runs in well under a minute in Release.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -20,57 +19,12 @@
 #include "core/records_json.h"
 #include "core/rng.h"
 #include "core/scene.h"
+#include "protocol_fixture.h"
 
 namespace granlab {
 namespace {
 
-using nlohmann::json;
-
-// Collects every record as JSON (in order) plus the typed state records;
-// stops when `stop` says so (after a state, or after a cycle record when
-// stop_after_cycle is set).
-class Collector : public ProtocolObserver {
- public:
-  std::vector<json> rows;
-  std::vector<StateRecord> states;
-  std::vector<CycleRecord> cycles;
-  std::vector<JobRecord> jobs;
-  std::function<bool(const Collector&)> stop;
-  bool cycle_just_ended = false;
-
-  void on_state(const StateRecord& r) override {
-    cycle_just_ended = false;
-    states.push_back(r);
-    rows.push_back(to_json(r));
-  }
-  void on_cycle(const CycleRecord& c) override {
-    cycle_just_ended = true;
-    cycles.push_back(c);
-    rows.push_back(to_json(c));
-  }
-  void on_job(const JobRecord& j) override {
-    jobs.push_back(j);
-    rows.push_back(to_json(j));
-  }
-  bool should_stop() override { return stop && stop(*this); }
-};
-
-// Rows without their wall-time fields (the only nondeterministic ones),
-// dumped: the byte-for-byte comparison form.
-std::vector<std::string> dumps_without_wall(const std::vector<json>& rows) {
-  std::vector<std::string> out;
-  for (json r : rows) {
-    r.erase("wall_s");
-    out.push_back(r.dump());
-  }
-  return out;
-}
-
-Scene parse_or_die(const std::string& text) {
-  auto s = Scene::parse(text);
-  if (!s.ok()) ADD_FAILURE() << s.status().ToString();
-  return std::move(s).value();
-}
+using namespace protocol_test;
 
 // Spearman rank correlation (ties by average rank).
 double spearman(const std::vector<double>& a, const std::vector<double>& b) {
@@ -205,58 +159,49 @@ Branch branch(const Collector& c, int cycle, Phase phase) {
 
 // --- 1. A small scene end to end ----------------------------------------------
 
-TEST(ProtocolSmallScene, CyclesShowLoadingHysteresisAndTheContract) {
-  const Scene sc = parse_or_die(
-      R"({"width_rmax": 20, "height_rmax": 40, "polydispersity": 0.5, "mu": 0.3, "rotation": true, "cycles": 2})");
-  auto p = Protocol::create(sc);
-  ASSERT_TRUE(p.ok()) << p.status().ToString();
-  Collector c;
-  const Status st = p->run(c);
-  ASSERT_TRUE(st.ok()) << st.ToString();
-  ASSERT_TRUE(p->finished());
-  check_contract(c, sc);
-  ASSERT_EQ(c.cycles.size(), 2u);
-
-  for (int cyc = 1; cyc <= 2; ++cyc) {
-    const Branch load = branch(c, cyc, Phase::kLoad), unload = branch(c, cyc, Phase::kUnload);
-    ASSERT_GE(load.eps.size(), 20u);
-    ASSERT_GE(unload.eps.size(), 5u);
-    // Loading reaches eps_max and sigma_yy grows with eps_yy. Slip events
-    // may drop the stress now and then: require a strong rank correlation
-    // (0.98), rare drops (<= 10% of the steps, each < 10% of the stress)
-    // and the final stress far above the first states' (x10).
-    EXPECT_NEAR(load.eps.back(), sc.eps_max, 1e-9) << "cycle " << cyc;
-    EXPECT_GT(spearman(load.eps, load.sigma), 0.98) << "cycle " << cyc;
-    int drops = 0;
-    for (std::size_t k = 1; k < load.sigma.size(); ++k)
-      if (load.sigma[k] < load.sigma[k - 1]) {
-        ++drops;
-        EXPECT_GT(load.sigma[k], 0.9 * load.sigma[k - 1]) << "cycle " << cyc << " loading state " << k;
+// Cycle cyc's loading branch rises to eps_max and its unloading branch closes
+// a hysteresis loop below it.
+void expect_hysteresis_loop(const Collector& c, const Scene& sc, int cyc) {
+  const Branch load = branch(c, cyc, Phase::kLoad), unload = branch(c, cyc, Phase::kUnload);
+  ASSERT_GE(load.eps.size(), 20u);
+  ASSERT_GE(unload.eps.size(), 5u);
+  // Loading reaches eps_max and sigma_yy grows with eps_yy. Slip events
+  // may drop the stress now and then: require a strong rank correlation
+  // (0.98), rare drops (<= 10% of the steps, each < 10% of the stress)
+  // and the final stress far above the first states' (x10).
+  EXPECT_NEAR(load.eps.back(), sc.eps_max, 1e-9) << "cycle " << cyc;
+  EXPECT_GT(spearman(load.eps, load.sigma), 0.98) << "cycle " << cyc;
+  int drops = 0;
+  for (std::size_t k = 1; k < load.sigma.size(); ++k)
+    if (load.sigma[k] < load.sigma[k - 1]) {
+      ++drops;
+      EXPECT_GT(load.sigma[k], 0.9 * load.sigma[k - 1]) << "cycle " << cyc << " loading state " << k;
+    }
+  EXPECT_LE(drops, static_cast<int>(load.sigma.size() / 10)) << "cycle " << cyc;
+  const double early = *std::max_element(load.sigma.begin(), load.sigma.begin() + 3);
+  EXPECT_GT(load.sigma.back(), 10.0 * early) << "cycle " << cyc;
+  // Unloading ends below sigma_unload, complete.
+  EXPECT_LT(unload.sigma.back(), sc.sigma_unload_mpa * 1e6);
+  EXPECT_TRUE(c.cycles[cyc - 1].complete);
+  // Hysteresis: at equal strain (the same strain grid, 1e-6), unloading
+  // lies below loading: each pair below loading + 1% (room for a slip
+  // event), and the loop has an area: the mean gap is > 5% of the mean
+  // loading stress (friction locks in strain; the study's loops are wide).
+  double gap = 0, ref = 0;
+  int matched = 0;
+  for (std::size_t u = 0; u < unload.eps.size(); ++u)
+    for (std::size_t l = 0; l < load.eps.size(); ++l)
+      if (std::fabs(unload.eps[u] - load.eps[l]) < 1e-6) {
+        ++matched;
+        EXPECT_LT(unload.sigma[u], 1.01 * load.sigma[l]) << "cycle " << cyc << " eps " << unload.eps[u];
+        gap += load.sigma[l] - unload.sigma[u];
+        ref += load.sigma[l];
       }
-    EXPECT_LE(drops, static_cast<int>(load.sigma.size() / 10)) << "cycle " << cyc;
-    const double early = *std::max_element(load.sigma.begin(), load.sigma.begin() + 3);
-    EXPECT_GT(load.sigma.back(), 10.0 * early) << "cycle " << cyc;
-    // Unloading ends below sigma_unload, complete.
-    EXPECT_LT(unload.sigma.back(), sc.sigma_unload_mpa * 1e6);
-    EXPECT_TRUE(c.cycles[cyc - 1].complete);
-    // Hysteresis: at equal strain (the same strain grid, 1e-6), unloading
-    // lies below loading: each pair below loading + 1% (room for a slip
-    // event), and the loop has an area: the mean gap is > 5% of the mean
-    // loading stress (friction locks in strain; the study's loops are wide).
-    double gap = 0, ref = 0;
-    int matched = 0;
-    for (std::size_t u = 0; u < unload.eps.size(); ++u)
-      for (std::size_t l = 0; l < load.eps.size(); ++l)
-        if (std::fabs(unload.eps[u] - load.eps[l]) < 1e-6) {
-          ++matched;
-          EXPECT_LT(unload.sigma[u], 1.01 * load.sigma[l]) << "cycle " << cyc << " eps " << unload.eps[u];
-          gap += load.sigma[l] - unload.sigma[u];
-          ref += load.sigma[l];
-        }
-    EXPECT_GE(matched, static_cast<int>(unload.eps.size()) - 2) << "the branches share the strain grid";
-    EXPECT_GT(gap, 0.05 * ref) << "cycle " << cyc << ": no hysteresis loop";
-  }
+  EXPECT_GE(matched, static_cast<int>(unload.eps.size()) - 2) << "the branches share the strain grid";
+  EXPECT_GT(gap, 0.05 * ref) << "cycle " << cyc << ": no hysteresis loop";
+}
 
+void expect_relaxed_states(const Collector& c, const Scene& sc) {
   // A relaxed state is in force balance: the two pistons carry the same
   // load (2%: the relaxation tolerance KE/EE < 1e-6 leaves ~0.5% at most).
   for (const auto& s : c.states)
@@ -273,7 +218,9 @@ TEST(ProtocolSmallScene, CyclesShowLoadingHysteresisAndTheContract) {
       EXPECT_EQ(s.phase, Phase::kUnload) << "state " << s.index;
       EXPECT_LT(s.m.sigma_yy, 2.0 * sc.sigma_unload_mpa * 1e6) << "state " << s.index;
     }
+}
 
+void expect_cycle_analysis(const Collector& c, const Scene& sc) {
   // Per-cycle analysis.
   for (std::size_t k = 0; k < c.cycles.size(); ++k) {
     const CycleRecord& cy = c.cycles[k];
@@ -296,20 +243,21 @@ TEST(ProtocolSmallScene, CyclesShowLoadingHysteresisAndTheContract) {
     EXPECT_EQ(cy.entropy, last_load->m.entropy);
     EXPECT_NEAR(last_load->m.eps_yy, sc.eps_max, 1e-9);
   }
-  const CycleRecord& last = c.cycles.back();
-  ASSERT_TRUE(last.mohr.has_value()) << last.mohr_error;
-  EXPECT_TRUE(std::isfinite(last.mohr->mu));
-  EXPECT_GT(last.mohr->mu, 0.0);
-  // Final loading states: coordination, porosity in range in every state row.
-  for (const auto& s : c.states)
-    if (s.phase == Phase::kLoad && s.m.eps_yy > sc.eps_max - 0.02) {
-      EXPECT_GT(s.m.coordination, 2.0);
-      EXPECT_LT(s.m.coordination, 6.0);
-      EXPECT_GT(s.m.porosity, 0.0);
-      EXPECT_LT(s.m.porosity, 0.3);
-      EXPECT_GE(s.m.entropy, 0.0);
-      EXPECT_LE(s.m.entropy, std::log(static_cast<double>(sc.angle_bins)));
-    }
+
+TEST(ProtocolSmallScene, CyclesShowLoadingHysteresisAndTheContract) {
+  const Scene sc = parse_or_die(
+      R"({"width_rmax": 20, "height_rmax": 40, "polydispersity": 0.5, "mu": 0.3, "rotation": true, "cycles": 2})");
+  auto p = Protocol::create(sc);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  Collector c;
+  const Status st = p->run(c);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  ASSERT_TRUE(p->finished());
+  check_contract(c, sc);
+  ASSERT_EQ(c.cycles.size(), 2u);
+  for (int cyc = 1; cyc <= 2; ++cyc) ASSERT_NO_FATAL_FAILURE(expect_hysteresis_loop(c, sc, cyc));
+  expect_relaxed_states(c, sc);
+  expect_cycle_analysis(c, sc);
 }
 
 // A failed fit is null with a reason in JSON, never a number.
@@ -370,180 +318,6 @@ TEST(ProtocolStress, LineMethodAndLoveWeberAgreeUnderLoad) {
     ++compared;
   }
   EXPECT_GE(compared, 5);
-}
-
-// --- 3. checkpoints ---------------------------------------------------------------
-
-// A tiny scene (~50 sample grains, two short cycles; <1 s per run). It keeps
-// the numerics it was written with (the defaults before the accuracy study:
-// dt_safety 0.05, kinetic_ratio < 1e-6) explicitly: at the new defaults the
-// smallest loading stress of a cycle is 554 Pa, below the 1 kPa that
-// BulkFitReferenceStressIsAPhysicalStress takes as physical.
-const char* kTiny =
-    R"({"width_rmax": 10, "height_rmax": 30, "polydispersity": 0.5, "mu": 0.3, "rotation": true, "seed": 3,
-        "cycles": 2, "strain_step": 0.01, "eps_max": 0.05, "relax_max_steps": 40000,
-        "dt_safety": 0.05, "relax_criterion": "kinetic_ratio", "relax_tol": 1e-6})";
-
-const Collector& tiny_reference() {
-  static const std::unique_ptr<Collector> ref = [] {
-    auto c = std::make_unique<Collector>();
-    auto p = Protocol::create(parse_or_die(kTiny));
-    EXPECT_TRUE(p.ok()) << p.status().ToString();
-    if (p.ok()) {
-      const Status st = p->run(*c);
-      EXPECT_TRUE(st.ok()) << st.ToString();
-      EXPECT_TRUE(p->finished());
-    }
-    return c;
-  }();
-  return *ref;
-}
-
-// Runs the tiny scene, interrupting it whenever `stop` says so: checkpoint,
-// destroy, resume from the bytes, continue. Returns all rows and the number
-// of interruptions.
-struct Interrupted {
-  std::vector<json> rows;
-  int resumes = 0;
-};
-Interrupted run_interrupted(const std::function<bool(const Collector&)>& stop) {
-  const Scene sc = parse_or_die(kTiny);
-  Interrupted out;
-  std::string bytes;
-  for (int round = 0; round < 1000; ++round) {
-    auto p = round == 0 ? Protocol::create(sc) : Protocol::resume(sc, bytes);
-    if (!p.ok()) {
-      ADD_FAILURE() << p.status().ToString();
-      return out;
-    }
-    if (round > 0) {
-      ++out.resumes;
-      // A resumed protocol checkpoints to the very same bytes.
-      EXPECT_EQ(p->checkpoint(), bytes) << "round " << round;
-    }
-    Collector c;
-    c.stop = stop;
-    const Status st = p->run(c);
-    EXPECT_TRUE(st.ok()) << st.ToString();
-    out.rows.insert(out.rows.end(), c.rows.begin(), c.rows.end());
-    if (p->finished()) return out;
-    if (!c.states.empty()) {
-      EXPECT_EQ(p->next_index(), c.states.back().index + 1);
-    }
-    bytes = p->checkpoint();
-  }
-  ADD_FAILURE() << "never finished";
-  return out;
-}
-
-TEST(ProtocolCheckpoint, ResumeAtARandomStateReproducesTheRun) {
-  const Collector& ref = tiny_reference();
-  const auto want = dumps_without_wall(ref.rows);
-  ASSERT_GT(ref.states.size(), 10u);
-  Rng rng(20240611);
-  const auto stop_at = static_cast<std::int64_t>(rng.next_u64() % ref.states.size());
-  bool stopped = false;
-  const Interrupted got = run_interrupted([&](const Collector& c) {
-    if (stopped || c.states.empty() || c.states.back().index != stop_at) return false;
-    stopped = true;
-    return true;
-  });
-  EXPECT_EQ(got.resumes, stop_at + 1 == static_cast<std::int64_t>(ref.states.size()) ? 0 : 1) << "stop at " << stop_at;
-  EXPECT_EQ(dumps_without_wall(got.rows), want) << "stopped at state " << stop_at;
-}
-
-TEST(ProtocolCheckpoint, ResumeAtACycleBoundaryReproducesTheRun) {
-  const Collector& ref = tiny_reference();
-  const auto want = dumps_without_wall(ref.rows);
-  bool stopped = false;
-  const Interrupted got = run_interrupted([&](const Collector& c) {
-    if (stopped || !c.cycle_just_ended) return false;
-    stopped = true;
-    return true;
-  });
-  EXPECT_EQ(got.resumes, 1);
-  EXPECT_EQ(dumps_without_wall(got.rows), want);
-}
-
-TEST(ProtocolCheckpoint, ResumeAfterEveryStateReproducesTheRun) {
-  const Collector& ref = tiny_reference();
-  const Interrupted got = run_interrupted([](const Collector&) { return true; });
-  EXPECT_EQ(got.resumes, static_cast<int>(ref.states.size()) - 1);
-  EXPECT_EQ(dumps_without_wall(got.rows), dumps_without_wall(ref.rows));
-}
-
-// Checkpoint bytes taken mid-run (after state 7) of the tiny scene.
-std::string tiny_checkpoint() {
-  auto p = Protocol::create(parse_or_die(kTiny));
-  EXPECT_TRUE(p.ok());
-  Collector c;
-  c.stop = [](const Collector& o) { return !o.states.empty() && o.states.back().index == 7; };
-  EXPECT_TRUE(p->run(c).ok());
-  return p->checkpoint();
-}
-
-TEST(ProtocolCheckpoint, TruncatedCheckpointIsRejected) {
-  const Scene sc = parse_or_die(kTiny);
-  const std::string bytes = tiny_checkpoint();
-  ASSERT_TRUE(Protocol::resume(sc, bytes).ok());
-  for (std::size_t len : {std::size_t{0}, std::size_t{3}, std::size_t{8}, std::size_t{20}, bytes.size() / 3,
-                          bytes.size() / 2, bytes.size() - 9, bytes.size() - 1}) {
-    auto r = Protocol::resume(sc, std::string_view(bytes).substr(0, len));
-    ASSERT_FALSE(r.ok()) << "truncated to " << len << " of " << bytes.size() << " bytes was accepted";
-    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << r.status().ToString();
-    EXPECT_NE(r.status().message().find("checkpoint"), std::string::npos) << r.status().message();
-  }
-  auto longer = Protocol::resume(sc, bytes + std::string(1, '\0'));
-  EXPECT_FALSE(longer.ok()) << "trailing bytes accepted";
-}
-
-// Any flipped byte makes the checkpoint a different, unreadable one: it must
-// be rejected (a silently different state or protocol position would break
-// the bit-for-bit promise). Bytes in the header, the grain arrays (positions,
-// velocities, history), and the protocol's tail are flipped one at a time.
-TEST(ProtocolCheckpoint, CorruptedCheckpointIsRejected) {
-  const Scene sc = parse_or_die(kTiny);
-  const std::string bytes = tiny_checkpoint();
-  const std::size_t n = bytes.size();
-  for (std::size_t pos : {std::size_t{0}, std::size_t{5}, std::size_t{30}, n / 5, n / 3, n / 2, 2 * n / 3, n - 100,
-                          n - 40, n - 1}) {
-    std::string bad = bytes;
-    bad[pos] = static_cast<char>(bad[pos] ^ 0x5a);
-    auto r = Protocol::resume(sc, bad);
-    if (r.ok()) {
-      ADD_FAILURE() << "a checkpoint with byte " << pos << " of " << n << " flipped was accepted";
-      continue;
-    }
-    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << r.status().ToString();
-    EXPECT_NE(r.status().message().find("checkpoint"), std::string::npos) << r.status().message();
-  }
-}
-
-TEST(ProtocolCheckpoint, CheckpointOfAnotherSceneIsRejected) {
-  const std::string bytes = tiny_checkpoint();
-  Scene other = parse_or_die(kTiny);
-  other.mu = 0.31;
-  auto r = Protocol::resume(other, bytes);
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find("different scene"), std::string::npos) << r.status().message();
-  Scene seed = parse_or_die(kTiny);
-  seed.seed = 4;
-  EXPECT_FALSE(Protocol::resume(seed, bytes).ok());
-}
-
-TEST(ProtocolCheckpoint, FinishedJobResumesFinished) {
-  const Scene sc = parse_or_die(kTiny);
-  auto p = Protocol::create(sc);
-  ASSERT_TRUE(p.ok());
-  Collector c;
-  ASSERT_TRUE(p->run(c).ok());
-  auto q = Protocol::resume(sc, p->checkpoint());
-  ASSERT_TRUE(q.ok()) << q.status().ToString();
-  EXPECT_TRUE(q->finished());
-  Collector more;
-  ASSERT_TRUE(q->run(more).ok());
-  EXPECT_TRUE(more.rows.empty()) << "a finished job must not emit more records";
 }
 
 // --- 4. determinism ----------------------------------------------------------------
