@@ -74,6 +74,14 @@ std::vector<double> angle_probs(const json& s) {
   return p;
 }
 
+Figure titled(std::string title, std::string xlabel, std::string ylabel) {
+  Figure f;
+  f.title = std::move(title);
+  f.xlabel = std::move(xlabel);
+  f.ylabel = std::move(ylabel);
+  return f;
+}
+
 Status need_states(const JobRows& rows) {
   if (rows.states.empty()) return Status::FailedPrecondition("the job has no stored states yet");
   return Status::Ok();
@@ -97,7 +105,7 @@ template <class Point>
 Result<Figure> per_cycle_figure(const JobRows& rows, const char* title, const char* xlabel, const char* ylabel,
                                 const char* key, Point point) {
   if (Status st = need_states(rows); !st.ok()) return st;
-  Figure f{title, xlabel, ylabel};
+  Figure f = titled(title, xlabel, ylabel);
   const int n = n_cycles(rows);
   for (int c = 1; c <= n; ++c) {
     Series s{cycle_title(c, n), line_style("linespoints pt 7 ps 0.4 lw 1.5", c, n), "1:2", {}};
@@ -117,7 +125,7 @@ Result<Figure> loops_figure(const JobRows& rows) {
 
 Result<Figure> bulk_figure(const JobRows& rows) {
   if (rows.cycles.empty()) return Status::FailedPrecondition("the job has no finished cycle yet (K comes per cycle)");
-  Figure f{"Bulk modulus along the loading branch", "{/Symbol s}_{yy} [MPa]", "K [MPa]"};
+  Figure f = titled("Bulk modulus along the loading branch", "{/Symbol s}_{yy} [MPa]", "K [MPa]");
   const int n = rows.cycles.back().value("cycle", 1);
   for (const auto& cyc : rows.cycles) {
     const int c = cyc.value("cycle", 1);
@@ -157,7 +165,8 @@ Result<Figure> mohr_figure(const JobRows& rows) {
   const int first = rows.cycles.front().value("cycle", 1), last = rows.cycles.back().value("cycle", 1);
   std::set<int> pick = {first, (first + last) / 2, last};
   const int n = last;
-  Figure f{"Mohr circles of loading states and Mohr-Coulomb envelopes", "{/Symbol s} [MPa]", "{/Symbol t} [MPa]"};
+  Figure f =
+      titled("Mohr circles of loading states and Mohr-Coulomb envelopes", "{/Symbol s} [MPa]", "{/Symbol t} [MPa]");
   double smax = 0;
   for (int c : pick) {
     // The carried state (the previous cycle's last) is this cycle's first
@@ -252,7 +261,7 @@ Result<std::vector<const json*>> pick_states(const JobRows& rows, const std::vec
 Result<Figure> angle_histogram_figure(const JobRows& rows, const std::vector<long long>& states) {
   auto picked = pick_states(rows, states);
   if (!picked.ok()) return picked.status();
-  Figure f{"Contact-angle distribution", "{/Symbol f} (normal from vertical) [deg]", "P({/Symbol f}) [1/deg]"};
+  Figure f = titled("Contact-angle distribution", "{/Symbol f} (normal from vertical) [deg]", "P({/Symbol f}) [1/deg]");
   const int n = static_cast<int>(picked->size());
   for (int k = 0; k < n; ++k) {
     const json& s = *(*picked)[k];
@@ -276,7 +285,7 @@ Result<Figure> angle_histogram_figure(const JobRows& rows, const std::vector<lon
 Result<Figure> angle_rose_figure(const JobRows& rows, const std::vector<long long>& states) {
   auto picked = pick_states(rows, states);
   if (!picked.ok()) return picked.status();
-  Figure f{"Contact-normal rose (y = loading axis)", "x", "y"};
+  Figure f = titled("Contact-normal rose (y = loading axis)", "x", "y");
   const int n = static_cast<int>(picked->size());
   double rmax = 0;
   for (int k = 0; k < n; ++k) {

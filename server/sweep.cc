@@ -47,10 +47,12 @@ Status check_axis(const google::protobuf::RepeatedField<double>& axis, const cha
   return Status::Ok();
 }
 
-}  // namespace
+// 0 in a count or seed field means 1.
+std::int64_t or_one(std::int64_t v) { return v == 0 ? 1 : v; }
 
-Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, const SweepLimits& lim) {
-  // --- scalar fields and sizes first: cheap, and they bound the work below.
+// The name, the base scene's size, seeds, first_seed and cycles: cheap, and
+// they bound the work below.
+Status check_scalars(const granlab::v1::SweepSpec& spec, const SweepLimits& lim) {
   if (utf8_chars(spec.name()) > lim.max_name_chars)
     return bad("name", "(" + std::to_string(utf8_chars(spec.name())) + " characters)",
                "at most " + std::to_string(lim.max_name_chars) + " characters");
@@ -60,9 +62,9 @@ Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, con
   if (spec.seeds() < 0 || spec.seeds() > lim.max_seeds)
     return bad("seeds", std::to_string(spec.seeds()),
                "must be in [1, " + std::to_string(lim.max_seeds) + "] (0 means 1)");
-  const std::int64_t seeds = spec.seeds() == 0 ? 1 : spec.seeds();
+  const std::int64_t seeds = or_one(spec.seeds());
   if (spec.first_seed() < 0) return bad("first_seed", std::to_string(spec.first_seed()), "must be >= 1 (0 means 1)");
-  const std::int64_t first_seed = spec.first_seed() == 0 ? 1 : spec.first_seed();
+  const std::int64_t first_seed = or_one(spec.first_seed());
   constexpr std::int64_t kMaxSeed = 9007199254740991;  // the scene's seed range: exact in a double
   if (first_seed > kMaxSeed - seeds + 1)
     return bad("first_seed", std::to_string(first_seed),
@@ -71,8 +73,11 @@ Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, con
     return bad("cycles", std::to_string(spec.cycles()), "must be >= 1 (0 means the base scene's cycles)");
   if (spec.until_stationary() && spec.cycles() != 0)
     return bad("cycles", std::to_string(spec.cycles()), "must be 0 with until_stationary (max_cycles caps it)");
+  return Status::Ok();
+}
 
-  // --- sweep size, before any per-job work.
+// The number of jobs, before any per-job work: over lim.max_jobs is an error.
+Result<std::int64_t> sweep_size(const granlab::v1::SweepSpec& spec, std::int64_t seeds, const SweepLimits& lim) {
   const std::int64_t axes[] = {std::max(1, spec.mu_size()), std::max(1, spec.polydispersity_size()),
                                std::max(1, spec.angularity_size()), std::max(1, spec.rotation_size()), seeds};
   std::int64_t total = 1;
@@ -88,8 +93,12 @@ Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, con
                                    shape + "), over the server's --max-jobs-per-sweep limit of " +
                                    std::to_string(lim.max_jobs));
   }
+  return total;
+}
 
-  // --- the base scene: valid JSON, an object, and a valid scene by itself.
+// The base scene: valid JSON, an object, and a valid scene by itself (with
+// the sweep's cycles).
+Result<json> base_scene(const granlab::v1::SweepSpec& spec) {
   json base = json::object();
   if (!spec.base_scene_json().empty()) {
     if (Status g = Scene::check_json_text(spec.base_scene_json()); !g.ok())
@@ -114,8 +123,11 @@ Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, con
       return bad("base_scene_json", "(text)", sc.status().message());
     }
   }
+  return base;
+}
 
-  // --- each axis value on its own.
+// Each axis value on its own.
+Status check_axes(const granlab::v1::SweepSpec& spec, const json& base) {
   if (Status s = check_axis(spec.mu(), "mu", base); !s.ok()) return s;
   if (Status s = check_axis(spec.polydispersity(), "polydispersity", base); !s.ok()) return s;
   if (Status s = check_axis(spec.angularity(), "angularity", base); !s.ok()) return s;
@@ -124,9 +136,65 @@ Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, con
       if (spec.rotation(k) == spec.rotation(i))
         return bad("rotation[" + std::to_string(i) + "]", spec.rotation(i) ? "true" : "false",
                    "duplicate of rotation[" + std::to_string(k) + "]");
+  return Status::Ok();
+}
 
-  // --- the product: every job's scene, built and validated by the core
-  // (cross-field rules such as angularity vs width apply only here).
+// The job at axis indices (im, ip, ia, ir) with this seed, its scene built
+// and validated by the core (cross-field rules such as angularity vs width
+// apply only here).
+Result<NewJob> job_at(const granlab::v1::SweepSpec& spec, const json& base, int im, int ip, int ia, int ir,
+                      std::int64_t seed) {
+  json j = base;
+  std::string where;
+  if (spec.mu_size()) {
+    j["mu"] = spec.mu(im);
+    where += " mu=" + num(spec.mu(im));
+  }
+  if (spec.polydispersity_size()) {
+    j["polydispersity"] = spec.polydispersity(ip);
+    where += " polydispersity=" + num(spec.polydispersity(ip));
+  }
+  if (spec.angularity_size()) {
+    j["angularity"] = spec.angularity(ia);
+    where += " angularity=" + num(spec.angularity(ia));
+  }
+  if (spec.rotation_size()) {
+    j["rotation"] = spec.rotation(ir);
+    where += std::string(" rotation=") + (spec.rotation(ir) ? "true" : "false");
+  }
+  j["seed"] = seed;
+  where += " seed=" + std::to_string(seed);
+  auto sc = Scene::from_json(j);
+  if (!sc.ok())
+    return Status::InvalidArgument("spec: the job with" + where + " is not a valid scene: " +
+                                   sc.status().message());
+  const Scene& s = *sc;
+  NewJob nj;
+  nj.scene_json = s.canonical();
+  nj.scene_hash = s.hash();
+  nj.seed = s.seed;
+  nj.mu = s.mu;
+  nj.polydispersity = s.polydispersity;
+  nj.angularity = s.angularity;
+  nj.rotation = s.rotation;
+  nj.until_stationary = s.until_stationary;
+  nj.cycles_planned = static_cast<int>(s.until_stationary ? s.max_cycles : s.cycles);
+  // Loading to eps_max and unloading about as far back: an estimate
+  // for the ETA only.
+  nj.states_per_cycle = 2.0 * std::ceil(s.eps_max / s.strain_step);
+  return nj;
+}
+
+}  // namespace
+
+Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, const SweepLimits& lim) {
+  if (Status s = check_scalars(spec, lim); !s.ok()) return s;
+  const std::int64_t seeds = or_one(spec.seeds()), first_seed = or_one(spec.first_seed());
+  GL_ASSIGN(const std::int64_t total, sweep_size(spec, seeds, lim));
+  GL_ASSIGN(const json base, base_scene(spec));
+  if (Status s = check_axes(spec, base); !s.ok()) return s;
+
+  // The product, in the order of the axes.
   std::vector<NewJob> jobs;
   jobs.reserve(static_cast<size_t>(total));
   const int nm = std::max(1, spec.mu_size()), np = std::max(1, spec.polydispersity_size()),
@@ -136,45 +204,7 @@ Result<std::vector<NewJob>> expand_sweep(const granlab::v1::SweepSpec& spec, con
       for (int ia = 0; ia < na; ++ia)
         for (int ir = 0; ir < nr; ++ir)
           for (std::int64_t k = 0; k < seeds; ++k) {
-            json j = base;
-            std::string where;
-            if (spec.mu_size()) {
-              j["mu"] = spec.mu(im);
-              where += " mu=" + num(spec.mu(im));
-            }
-            if (spec.polydispersity_size()) {
-              j["polydispersity"] = spec.polydispersity(ip);
-              where += " polydispersity=" + num(spec.polydispersity(ip));
-            }
-            if (spec.angularity_size()) {
-              j["angularity"] = spec.angularity(ia);
-              where += " angularity=" + num(spec.angularity(ia));
-            }
-            if (spec.rotation_size()) {
-              j["rotation"] = spec.rotation(ir);
-              where += std::string(" rotation=") + (spec.rotation(ir) ? "true" : "false");
-            }
-            const std::int64_t seed = first_seed + k;
-            j["seed"] = seed;
-            where += " seed=" + std::to_string(seed);
-            auto sc = Scene::from_json(j);
-            if (!sc.ok())
-              return Status::InvalidArgument("spec: the job with" + where + " is not a valid scene: " +
-                                             sc.status().message());
-            const Scene& s = *sc;
-            NewJob nj;
-            nj.scene_json = s.canonical();
-            nj.scene_hash = s.hash();
-            nj.seed = s.seed;
-            nj.mu = s.mu;
-            nj.polydispersity = s.polydispersity;
-            nj.angularity = s.angularity;
-            nj.rotation = s.rotation;
-            nj.until_stationary = s.until_stationary;
-            nj.cycles_planned = static_cast<int>(s.until_stationary ? s.max_cycles : s.cycles);
-            // Loading to eps_max and unloading about as far back: an estimate
-            // for the ETA only.
-            nj.states_per_cycle = 2.0 * std::ceil(s.eps_max / s.strain_step);
+            GL_ASSIGN(NewJob nj, job_at(spec, base, im, ip, ia, ir, first_seed + k));
             jobs.push_back(std::move(nj));
           }
   return jobs;
