@@ -52,6 +52,69 @@ void security_headers(httplib::Response& res) {
   res.set_header("Cache-Control", "no-store");
 }
 
+// Answers a JSON error under /api/.
+void json_error(const httplib::Request&, httplib::Response& res, const HttpError& e) { send_json_error(res, e); }
+
+// Answers an error page; without a token, the login page instead.
+void page_error(const httplib::Request& req, httplib::Response& res, const HttpError& e) {
+  if (e.status == 401) {
+    res.set_redirect("/login?next=" + httplib::detail::encode_query_param(req.path), 303);
+    return;
+  }
+  res.status = e.status;
+  res.set_content(error_page(e.status, e.what()), "text/html; charset=utf-8");
+}
+
+// h with the security headers; what it throws answered by on_error (anything
+// but an HttpError as a 500, logged).
+httplib::Server::Handler guarded(Handler h, void (*on_error)(const httplib::Request&, httplib::Response&,
+                                                             const HttpError&)) {
+  return [h, on_error](const httplib::Request& req, httplib::Response& res) {
+    security_headers(res);
+    try {
+      h(req, res);
+    } catch (const HttpError& e) {
+      on_error(req, res, e);
+    } catch (const std::exception& e) {
+      spdlog::error("http {}: {}", req.path, e.what());
+      on_error(req, res, HttpError(500, e.what()));
+    }
+  };
+}
+
+// Unrouted paths: a JSON 404 under /api/, a page elsewhere. Answers that a
+// handler already filled in are left alone.
+httplib::Server::HandlerResponse unrouted(const httplib::Request& req, httplib::Response& res) {
+  if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+  security_headers(res);
+  const std::string msg = res.status == 404 ? "no such page: " + req.path : "HTTP " + std::to_string(res.status);
+  if (req.path.starts_with("/api/")) send_json_error(res, HttpError(res.status, msg));
+  else res.set_content(error_page(res.status, msg), "text/html; charset=utf-8");
+  return httplib::Server::HandlerResponse::Handled;
+}
+
+// The HTTP or HTTPS server with the options' threads, timeouts and limits.
+Result<std::unique_ptr<httplib::Server>> make_server(const DashboardOptions& opt, bool tls) {
+  std::unique_ptr<httplib::Server> srv;
+  if (tls) {
+    auto ssl = std::make_unique<httplib::SSLServer>(opt.tls_cert_file.c_str(), opt.tls_key_file.c_str());
+    if (!ssl->is_valid())
+      return Status::FailedPrecondition("--http: cannot load the TLS certificate '" + opt.tls_cert_file +
+                                        "' and key '" + opt.tls_key_file + "'");
+    srv = std::move(ssl);
+  } else {
+    srv = std::make_unique<httplib::Server>();
+  }
+  const int threads = opt.threads;
+  srv->new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  srv->set_read_timeout(opt.timeout_s, 0);
+  srv->set_write_timeout(opt.timeout_s, 0);
+  srv->set_keep_alive_timeout(opt.keep_alive_s);
+  srv->set_keep_alive_max_count(100);
+  srv->set_payload_max_length(16 * 1024);  // only the login form has a body
+  return srv;
+}
+
 }  // namespace
 
 struct Dashboard::Impl {
@@ -86,69 +149,14 @@ Result<std::unique_ptr<Dashboard>> Dashboard::start(Store& store, const Dashboar
 
   auto impl = std::make_unique<Impl>();
   impl->ctx = std::make_unique<Context>(store, opt.db_path, *required, tls);
-  if (tls) {
-    auto ssl = std::make_unique<httplib::SSLServer>(opt.tls_cert_file.c_str(), opt.tls_key_file.c_str());
-    if (!ssl->is_valid())
-      return Status::FailedPrecondition("--http: cannot load the TLS certificate '" + opt.tls_cert_file +
-                                        "' and key '" + opt.tls_key_file + "'");
-    impl->srv = std::move(ssl);
-  } else {
-    impl->srv = std::make_unique<httplib::Server>();
-  }
+  GL_ASSIGN(impl->srv, make_server(opt, tls));
   httplib::Server& srv = *impl->srv;
   const int threads = opt.threads;
-  srv.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
-  srv.set_read_timeout(opt.timeout_s, 0);
-  srv.set_write_timeout(opt.timeout_s, 0);
-  srv.set_keep_alive_timeout(opt.keep_alive_s);
-  srv.set_keep_alive_max_count(100);
-  srv.set_payload_max_length(16 * 1024);  // only the login form has a body
 
   Context& ctx = *impl->ctx;
-  const Wrap api_wrap = [](Handler h) -> httplib::Server::Handler {
-    return [h](const httplib::Request& req, httplib::Response& res) {
-      security_headers(res);
-      try {
-        h(req, res);
-      } catch (const HttpError& e) {
-        send_json_error(res, e);
-      } catch (const std::exception& e) {
-        spdlog::error("http {}: {}", req.path, e.what());
-        send_json_error(res, HttpError(500, e.what()));
-      }
-    };
-  };
-  const Wrap page_wrap = [](Handler h) -> httplib::Server::Handler {
-    return [h](const httplib::Request& req, httplib::Response& res) {
-      security_headers(res);
-      try {
-        h(req, res);
-      } catch (const HttpError& e) {
-        if (e.status == 401) {
-          res.set_redirect("/login?next=" + httplib::detail::encode_query_param(req.path), 303);
-          return;
-        }
-        res.status = e.status;
-        res.set_content(error_page(e.status, e.what()), "text/html; charset=utf-8");
-      } catch (const std::exception& e) {
-        spdlog::error("http {}: {}", req.path, e.what());
-        res.status = 500;
-        res.set_content(error_page(500, e.what()), "text/html; charset=utf-8");
-      }
-    };
-  };
-  add_api_routes(srv, ctx, api_wrap);
-  add_page_routes(srv, ctx, page_wrap);
-  // Unrouted paths: a JSON 404 under /api/, a page elsewhere. Answers that a
-  // handler already filled in are left alone.
-  srv.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
-    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    security_headers(res);
-    const std::string msg = res.status == 404 ? "no such page: " + req.path : "HTTP " + std::to_string(res.status);
-    if (req.path.starts_with("/api/")) send_json_error(res, HttpError(res.status, msg));
-    else res.set_content(error_page(res.status, msg), "text/html; charset=utf-8");
-    return httplib::Server::HandlerResponse::Handled;
-  }));
+  add_api_routes(srv, ctx, [](Handler h) { return guarded(std::move(h), json_error); });
+  add_page_routes(srv, ctx, [](Handler h) { return guarded(std::move(h), page_error); });
+  srv.set_error_handler(httplib::Server::HandlerWithResponse(unrouted));
 
   int bound = port;
   if (port == 0) bound = srv.bind_to_any_port(host);

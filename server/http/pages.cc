@@ -81,46 +81,95 @@ std::string error_page(int status, const std::string& message) {
          "</body></html>\n";
 }
 
+namespace {
+
+void html(httplib::Response& res, const std::string& body) { res.set_content(body, "text/html; charset=utf-8"); }
+
+// The job ids of /compare?jobs=a,b,...: 2 to 8 positive integers.
+std::vector<std::int64_t> compare_ids(const std::string& list) {
+  std::vector<std::int64_t> ids;
+  std::string_view rest = list;
+  while (!rest.empty()) {
+    const auto comma = rest.find(',');
+    const std::string_view part = rest.substr(0, comma);
+    std::int64_t v = 0;
+    auto r = std::from_chars(part.data(), part.data() + part.size(), v);
+    if (r.ec != std::errc() || r.ptr != part.data() + part.size() || v <= 0)
+      throw HttpError(400, "jobs = '" + list.substr(0, 64) + "': a comma-separated list of job ids", "jobs");
+    ids.push_back(v);
+    if (comma == std::string_view::npos) break;
+    rest.remove_prefix(comma + 1);
+  }
+  if (ids.size() < 2 || ids.size() > 8) throw HttpError(400, "jobs: give 2 to 8 job ids, e.g. /compare?jobs=3,7", "jobs");
+  return ids;
+}
+
+// POST /login: a user's token becomes the session cookie.
+void log_in(Context& ctx, const httplib::Request& req, httplib::Response& res) {
+  const std::string token = req.get_param_value("token");
+  const std::string next = safe_next(req.get_param_value("next"));
+  auto id = token.empty() ? std::optional<Identity>() : take(ctx.store.identify(token));
+  if (!id || id->role == Role::kWorker) {
+    res.status = 401;
+    html(res, login_page(next, id ? "a worker token cannot read the dashboard" : "unknown or revoked token"));
+    return;
+  }
+  // HttpOnly: no page script can read it; SameSite=Strict: no other site
+  // can make the browser send it; Secure under TLS.
+  res.set_header("Set-Cookie", std::string(kTokenCookie) + "=" + token +
+                                   "; Path=/; HttpOnly; SameSite=Strict; Max-Age=2592000" +
+                                   (ctx.tls ? "; Secure" : ""));
+  res.set_redirect(next, 303);
+}
+
+// Static files need no token: they are the same for everyone and hold no data.
+void serve_static(const httplib::Request& req, httplib::Response& res) {
+  const Asset* a = find_asset(req.matches[1].str());
+  if (!a) {
+    res.status = 404;
+    return;
+  }
+  // Revalidated on every load (no-cache) against a hash of the content:
+  // after an upgrade of the server no browser runs yesterday's script,
+  // and an unchanged file costs a 304, not its bytes.
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (unsigned char c : a->data) h = (h ^ c) * 1099511628211ull;
+  char etag[24];
+  std::snprintf(etag, sizeof etag, "\"%016llx\"", static_cast<unsigned long long>(h));
+  res.set_header("X-Content-Type-Options", "nosniff");
+  res.set_header("Cache-Control", "no-cache");
+  res.set_header("ETag", etag);
+  if (req.get_header_value("If-None-Match") == etag) {
+    res.status = 304;
+    return;
+  }
+  res.set_content(a->data.data(), a->data.size(), std::string(a->mime).c_str());
+}
+
+}  // namespace
+
 void add_page_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
-  auto html = [](httplib::Response& res, const std::string& body) {
-    res.set_content(body, "text/html; charset=utf-8");
-  };
-  srv.Get("/", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+  srv.Get("/", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
     const Identity who = ctx.identify(req);
     html(res, shell("sweeps", "sweeps.js", {{"page", "sweeps"}}, who.name));
   }));
-  srv.Get(R"(/sweeps/(\d+))", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+  srv.Get(R"(/sweeps/(\d+))", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
     const Identity who = ctx.identify(req);
     const std::int64_t id = page_id(req, "sweep");
     ctx.visible_sweep(who, id);
     html(res, shell("sweep " + std::to_string(id), "sweep.js", {{"page", "sweep"}, {"id", std::to_string(id)}},
                     who.name));
   }));
-  srv.Get(R"(/jobs/(\d+))", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+  srv.Get(R"(/jobs/(\d+))", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
     const Identity who = ctx.identify(req);
     const std::int64_t id = page_id(req, "job");
     ctx.visible_job(who, id);
     html(res, shell("job " + std::to_string(id), "job.js", {{"page", "job"}, {"id", std::to_string(id)}}, who.name));
   }));
-  srv.Get("/compare", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
+  srv.Get("/compare", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
     const Identity who = ctx.identify(req);
     Params p(req, {"jobs"});
-    const std::string list = p.text("jobs").value_or("");
-    std::vector<std::int64_t> ids;
-    std::string_view rest = list;
-    while (!rest.empty()) {
-      const auto comma = rest.find(',');
-      const std::string_view part = rest.substr(0, comma);
-      std::int64_t v = 0;
-      auto r = std::from_chars(part.data(), part.data() + part.size(), v);
-      if (r.ec != std::errc() || r.ptr != part.data() + part.size() || v <= 0)
-        throw HttpError(400, "jobs = '" + list.substr(0, 64) + "': a comma-separated list of job ids", "jobs");
-      ids.push_back(v);
-      if (comma == std::string_view::npos) break;
-      rest.remove_prefix(comma + 1);
-    }
-    if (ids.size() < 2 || ids.size() > 8)
-      throw HttpError(400, "jobs: give 2 to 8 job ids, e.g. /compare?jobs=3,7", "jobs");
+    const std::vector<std::int64_t> ids = compare_ids(p.text("jobs").value_or(""));
     std::string joined;
     for (auto id : ids) {
       ctx.visible_job(who, id);
@@ -129,53 +178,16 @@ void add_page_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
     }
     html(res, shell("compare jobs " + joined, "compare.js", {{"page", "compare"}, {"jobs", joined}}, who.name));
   }));
-  srv.Get("/login", wrap([html](const httplib::Request& req, httplib::Response& res) {
+  srv.Get("/login", wrap([](const httplib::Request& req, httplib::Response& res) {
     html(res, login_page(safe_next(req.get_param_value("next")), ""));
   }));
-  srv.Post("/login", wrap([&ctx, html](const httplib::Request& req, httplib::Response& res) {
-    const std::string token = req.get_param_value("token");
-    const std::string next = safe_next(req.get_param_value("next"));
-    auto id = token.empty() ? std::optional<Identity>() : take(ctx.store.identify(token));
-    if (!id || id->role == Role::kWorker) {
-      res.status = 401;
-      html(res, login_page(next, id ? "a worker token cannot read the dashboard" : "unknown or revoked token"));
-      return;
-    }
-    // HttpOnly: no page script can read it; SameSite=Strict: no other site
-    // can make the browser send it; Secure under TLS.
-    res.set_header("Set-Cookie", std::string(kTokenCookie) + "=" + token +
-                                     "; Path=/; HttpOnly; SameSite=Strict; Max-Age=2592000" +
-                                     (ctx.tls ? "; Secure" : ""));
-    res.set_redirect(next, 303);
-  }));
+  srv.Post("/login", wrap([&ctx](const httplib::Request& req, httplib::Response& res) { log_in(ctx, req, res); }));
   srv.Post("/logout", wrap([&ctx](const httplib::Request&, httplib::Response& res) {
     res.set_header("Set-Cookie", std::string(kTokenCookie) + "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0" +
                                      (ctx.tls ? "; Secure" : ""));
     res.set_redirect("/login", 303);
   }));
-  // Static files need no token: they are the same for everyone and hold no data.
-  srv.Get(R"(/static/([A-Za-z0-9._-]+))", [](const httplib::Request& req, httplib::Response& res) {
-    const Asset* a = find_asset(req.matches[1].str());
-    if (!a) {
-      res.status = 404;
-      return;
-    }
-    // Revalidated on every load (no-cache) against a hash of the content:
-    // after an upgrade of the server no browser runs yesterday's script,
-    // and an unchanged file costs a 304, not its bytes.
-    std::uint64_t h = 1469598103934665603ull;  // FNV-1a
-    for (unsigned char c : a->data) h = (h ^ c) * 1099511628211ull;
-    char etag[24];
-    std::snprintf(etag, sizeof etag, "\"%016llx\"", static_cast<unsigned long long>(h));
-    res.set_header("X-Content-Type-Options", "nosniff");
-    res.set_header("Cache-Control", "no-cache");
-    res.set_header("ETag", etag);
-    if (req.get_header_value("If-None-Match") == etag) {
-      res.status = 304;
-      return;
-    }
-    res.set_content(a->data.data(), a->data.size(), std::string(a->mime).c_str());
-  });
+  srv.Get(R"(/static/([A-Za-z0-9._-]+))", serve_static);
 }
 
 }  // namespace granlab::server::http

@@ -68,7 +68,7 @@ struct Load {
       if (got) ++watches_ok;
       else if (ws.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) ++watches_refused;
       else if (ws.error_code() != grpc::StatusCode::DEADLINE_EXCEEDED) note_error("Watch", ws);
-  }
+    }
   }
 
   // A worker reporting states of the job it leases until stop, as the real
@@ -83,33 +83,33 @@ struct Load {
       lr.set_worker_id("load-" + std::to_string(w));
       grpc::Status s = stub->Lease(LiveServer::ctx().get(), lr, &lease);
       if (!s.ok()) note_error("Lease", s);
-  }
-  for (std::int64_t i = 0; !stop && lease.has_job(); ++i) {
-    v1::ReportRequest r;
-    r.set_job_id(lease.job_id());
-    r.set_lease_id(lease.lease_id());
-    r.set_kind(v1::ReportRequest::STATE);
-    r.set_index(i);
-    r.set_json(state_json(i));
-    v1::ReportResponse resp;
-    for (;;) {  // as the real worker: retry until acknowledged, never skip a row
-      const auto t0 = Clock::now();
-      grpc::Status s = worker->Report(LiveServer::ctx().get(), r, &resp);
-      if (s.ok()) {
-        std::lock_guard lk(mu);
-        acked.insert({lease.job_id(), i});
-        report_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-        break;
-      }
-      if (s.error_code() != grpc::StatusCode::UNAVAILABLE &&
-          s.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED &&
-          s.error_code() != grpc::StatusCode::DEADLINE_EXCEEDED) {
-        note_error("Report", s);
-        return;
-      }
-      if (stop) return;
     }
-  }
+    for (std::int64_t i = 0; !stop && lease.has_job(); ++i) {
+      v1::ReportRequest r;
+      r.set_job_id(lease.job_id());
+      r.set_lease_id(lease.lease_id());
+      r.set_kind(v1::ReportRequest::STATE);
+      r.set_index(i);
+      r.set_json(state_json(i));
+      v1::ReportResponse resp;
+      for (;;) {  // as the real worker: retry until acknowledged, never skip a row
+        const auto t0 = Clock::now();
+        grpc::Status s = stub->Report(LiveServer::ctx().get(), r, &resp);
+        if (s.ok()) {
+          std::lock_guard lk(mu);
+          acked.insert({lease.job_id(), i});
+          report_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+          break;
+        }
+        if (s.error_code() != grpc::StatusCode::UNAVAILABLE &&
+            s.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED &&
+            s.error_code() != grpc::StatusCode::DEADLINE_EXCEEDED) {
+          note_error("Report", s);
+          return;
+        }
+        if (stop) return;
+      }
+    }
   }
 };
 

@@ -243,6 +243,21 @@ void expect_cycle_analysis(const Collector& c, const Scene& sc) {
     EXPECT_EQ(cy.entropy, last_load->m.entropy);
     EXPECT_NEAR(last_load->m.eps_yy, sc.eps_max, 1e-9);
   }
+  const CycleRecord& last = c.cycles.back();
+  ASSERT_TRUE(last.mohr.has_value()) << last.mohr_error;
+  EXPECT_TRUE(std::isfinite(last.mohr->mu));
+  EXPECT_GT(last.mohr->mu, 0.0);
+  // Final loading states: coordination, porosity in range in every state row.
+  for (const auto& s : c.states)
+    if (s.phase == Phase::kLoad && s.m.eps_yy > sc.eps_max - 0.02) {
+      EXPECT_GT(s.m.coordination, 2.0);
+      EXPECT_LT(s.m.coordination, 6.0);
+      EXPECT_GT(s.m.porosity, 0.0);
+      EXPECT_LT(s.m.porosity, 0.3);
+      EXPECT_GE(s.m.entropy, 0.0);
+      EXPECT_LE(s.m.entropy, std::log(static_cast<double>(sc.angle_bins)));
+    }
+}
 
 TEST(ProtocolSmallScene, CyclesShowLoadingHysteresisAndTheContract) {
   const Scene sc = parse_or_die(

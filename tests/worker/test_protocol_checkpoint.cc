@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/rng.h"
 #include "protocol_fixture.h"
 
 namespace granlab {

@@ -56,10 +56,7 @@ void write_layout(const std::string& path, const Layout& l, const System& sys) {
   for (const GrainSpec& g : l.grains) o << g.x << " " << g.y << " " << g.r << " " << g.group << "\n";
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"granlab-bench: particle-steps per second of the DEM core on jammed packings"};
+struct Options {
   std::string size = "both";
   std::int64_t steps_large = 2000, steps_small = 20000;
   int repeats = 5;
@@ -67,136 +64,163 @@ int main(int argc, char** argv) {
   std::vector<std::string> only;
   std::string export_layout;
   std::int64_t seed = 1;
-  app.add_option("--size", size, "large (W=100,H=200 Rmax, ~10,900 grains), small (W=30,H=60, ~1,000) or both")
+  double skin_rmax = Scene{}.skin_rmax;
+  std::string kernel = force_kernel_name(best_force_kernel());
+};
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("--size", o.size, "large (W=100,H=200 Rmax, ~10,900 grains), small (W=30,H=60, ~1,000) or both")
       ->check(CLI::IsMember({"large", "small", "both"}));
-  app.add_option("--steps-large", steps_large, "timed steps per repeat, large size");
-  app.add_option("--steps-small", steps_small, "timed steps per repeat, small size");
-  app.add_option("--repeats", repeats, "timed repeats per case (median printed)")->check(CLI::PositiveNumber);
-  app.add_option("--overlap", target, "mean overlap xi/(R_i+R_j) of the jammed packing");
+  app.add_option("--steps-large", o.steps_large, "timed steps per repeat, large size");
+  app.add_option("--steps-small", o.steps_small, "timed steps per repeat, small size");
+  app.add_option("--repeats", o.repeats, "timed repeats per case (median printed)")->check(CLI::PositiveNumber);
+  app.add_option("--overlap", o.target, "mean overlap xi/(R_i+R_j) of the jammed packing");
   std::vector<std::string> names;
   for (const Case& c : all_cases()) names.push_back(c.name);
-  app.add_option("--case", only, "run only these cases (default: all)")->check(CLI::IsMember(names));
-  app.add_option("--export-layout", export_layout,
+  app.add_option("--case", o.only, "run only these cases (default: all)")->check(CLI::IsMember(names));
+  app.add_option("--export-layout", o.export_layout,
                  "write the jammed layout of the first case run to this file (for the LAMMPS comparison)");
-  app.add_option("--seed", seed, "deposition seed");
-  double skin_rmax = Scene{}.skin_rmax;
-  app.add_option("--skin-rmax", skin_rmax, "Verlet skin / Rmax of the timed runs (the scene default unless set)")
+  app.add_option("--seed", o.seed, "deposition seed");
+  app.add_option("--skin-rmax", o.skin_rmax, "Verlet skin / Rmax of the timed runs (the scene default unless set)")
       ->check(CLI::Range(0.0, 2.0));
-  std::string kernel = force_kernel_name(best_force_kernel());
-  app.add_option("--kernel", kernel, "force kernel of the timed runs (default: the best this CPU runs)")
+  app.add_option("--kernel", o.kernel, "force kernel of the timed runs (default: the best this CPU runs)")
       ->check(CLI::IsMember({"scalar", "avx2", "avx512"}));
-  CLI11_PARSE(app, argc, argv);
-  const ForceKernel fk = kernel == "avx512" ? ForceKernel::kAvx512
-                         : kernel == "avx2" ? ForceKernel::kAvx2
-                                            : ForceKernel::kScalar;
+}
 
-  std::vector<std::pair<std::string, std::pair<double, double>>> sizes;
-  if (size != "small") sizes.push_back({"large", {100.0, 200.0}});
-  if (size != "large") sizes.push_back({"small", {30.0, 60.0}});
+// The timed repeats of one case: particle-steps/s of each, and the last one's
+// profile, contacts and piston forces at its start and end.
+struct Timing {
+  std::vector<double> rate;
+  Profile prof;
+  std::int64_t c0 = 0, c1 = 0;
+  double f0[2] = {0, 0}, f1[2] = {0, 0};
+  std::size_t grains = 0;
+  double dt = 0;
+};
 
-  for (const auto& [sname, wh] : sizes) {
-    Scene base;
-    base.width_rmax = wh.first;
-    base.height_rmax = wh.second;
-    base.polydispersity = 0.5;
-    base.mu = 0.3;
-    base.damping = Damping::kNone;
-    base.seed = seed;
-    const std::int64_t steps = sname == "large" ? steps_large : steps_small;
-    std::map<bool, bench::JamResult> jams;
-    std::map<std::string, double> rates;
-    for (const Case& c : all_cases()) {
-      if (!only.empty() && std::find(only.begin(), only.end(), c.name) == only.end()) continue;
-      if (!jams.count(c.clumps)) {
-        Scene js = base;
-        if (c.clumps) js.angularity = 0.5;
-        auto j = bench::jam(js, target, [](const std::string& m) { std::cerr << m << "\n"; });
-        if (!j.ok()) {
-          std::cerr << "jamming failed: " << j.status().ToString() << "\n";
-          return 1;
-        }
-        std::fprintf(stderr, "# %s %s: jammed %zu grains in %.1f s (%lld steps), mean overlap %.4f, max %.4f\n",
-                     sname.c_str(), c.clumps ? "clumps" : "disks", j->layout.grains.size(), j->seconds,
-                     static_cast<long long>(j->steps), j->mean_overlap, j->max_overlap);
-        jams[c.clumps] = std::move(j).value();
-      }
-      const Layout& layout = jams[c.clumps].layout;
-      Scene sc = base;
-      c.modify(sc);
-      sc.skin_rmax = skin_rmax;
-      auto make = [&]() -> Result<System> {
-        auto r = System::from_layout(sc, layout);
-        if (r.ok()) {
-          if (Status st = r->set_force_kernel(fk); !st.ok()) return st;
-        }
-        return r;
-      };
-      {  // warm-up: caches, page faults, CPU frequency
-        auto w = make();
-        if (!w.ok()) {
-          std::cerr << c.name << ": " << w.status().ToString() << "\n";
-          return 1;
-        }
-        (void)w->run(std::min<std::int64_t>(steps, 500));
-        if (!export_layout.empty()) {
-          write_layout(export_layout, layout, *make());
-          export_layout.clear();
-        }
-      }
-      std::vector<double> rate;
-      Profile prof;
-      std::int64_t c0 = 0, c1 = 0;
-      double f0[2] = {0, 0}, f1[2] = {0, 0};
-      std::size_t grains = 0;
-      double dt = 0;
-      for (int r = 0; r < repeats; ++r) {
-        auto sys = make();
-        c0 = sys->contacts();
-        f0[0] = sys->piston_force(0);
-        f0[1] = sys->piston_force(1);
-        const auto t0 = std::chrono::steady_clock::now();
-        if (Status st = sys->run(steps); !st.ok()) {
-          std::cerr << c.name << ": " << st.ToString() << "\n";
-          return 1;
-        }
-        const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        grains = sc.clumps() ? sys->state().b.size() : sys->state().p.size();
-        rate.push_back(static_cast<double>(grains) * static_cast<double>(steps) / sec);
-        prof = sys->profile();
-        c1 = sys->contacts();
-        f1[0] = sys->piston_force(0);
-        f1[1] = sys->piston_force(1);
-        dt = sys->dt();
-      }
-      const double med = median(rate);
-      rates[c.name] = med;
-      const double tot = prof.forces_s + prof.integrate_s + prof.neighbour_s + prof.guards_s;
-      std::printf(
-          "case=%s size=%s grains=%zu contacts_per_grain=%.3f steps=%lld particle_steps_per_s=%.4g "
-          "min=%.4g max=%.4g repeats=%d dt=%.6g rebuilds=%lld forces=%.0f%% integrate=%.0f%% neighbour=%.0f%% "
-          "guards=%.0f%% contacts_start=%lld contacts_end=%lld fy_bottom_start=%.9g fy_bottom_end=%.9g "
-          "fy_top_start=%.9g fy_top_end=%.9g kernel=%s\n",
-          c.name.c_str(), sname.c_str(), grains, 2.0 * static_cast<double>(c0) / static_cast<double>(grains),
-          static_cast<long long>(steps), med, *std::min_element(rate.begin(), rate.end()),
-          *std::max_element(rate.begin(), rate.end()), repeats, dt, static_cast<long long>(prof.rebuilds),
-          100 * prof.forces_s / tot, 100 * prof.integrate_s / tot, 100 * prof.neighbour_s / tot,
-          100 * prof.guards_s / tot, static_cast<long long>(c0), static_cast<long long>(c1), f0[0], f1[0], f0[1],
-          f1[1], kernel.c_str());
-      std::fflush(stdout);
+// A warm-up run (caches, page faults, CPU frequency; it writes export_layout
+// once, then clears it), then `repeats` timed runs from a fresh system.
+Result<Timing> time_case(const Scene& sc, const Layout& layout, ForceKernel fk, std::int64_t steps, int repeats,
+                         std::string& export_layout) {
+  auto make = [&]() -> Result<System> {
+    auto r = System::from_layout(sc, layout);
+    if (r.ok()) {
+      if (Status st = r->set_force_kernel(fk); !st.ok()) return st;
     }
-    // Per-effect cost relative to the bare scene (time per particle-step).
-    if (rates.count("bare")) {
-      std::printf("# %s: cost per particle-step relative to bare (1.00 = same):", sname.c_str());
-      for (const auto& [name, r] : rates) std::printf(" %s=%.2f", name.c_str(), rates["bare"] / r);
-      std::printf("\n");
-    }
-    // The frictionless bare packing rearranges and rebuilds its list far more
-    // often; against the frictional non-rotating case each effect stands alone.
-    if (rates.count("nonrot")) {
-      std::printf("# %s: cost per particle-step relative to nonrot (1.00 = same):", sname.c_str());
-      for (const auto& [name, r] : rates) std::printf(" %s=%.2f", name.c_str(), rates["nonrot"] / r);
-      std::printf("\n");
+    return r;
+  };
+  {
+    auto w = make();
+    if (!w.ok()) return w.status();
+    (void)w->run(std::min<std::int64_t>(steps, 500));
+    if (!export_layout.empty()) {
+      write_layout(export_layout, layout, *make());
+      export_layout.clear();
     }
   }
+  Timing t;
+  for (int r = 0; r < repeats; ++r) {
+    auto sys = make();
+    t.c0 = sys->contacts();
+    t.f0[0] = sys->piston_force(0);
+    t.f0[1] = sys->piston_force(1);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (Status st = sys->run(steps); !st.ok()) return st;
+    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    t.grains = sc.clumps() ? sys->state().b.size() : sys->state().p.size();
+    t.rate.push_back(static_cast<double>(t.grains) * static_cast<double>(steps) / sec);
+    t.prof = sys->profile();
+    t.c1 = sys->contacts();
+    t.f1[0] = sys->piston_force(0);
+    t.f1[1] = sys->piston_force(1);
+    t.dt = sys->dt();
+  }
+  return t;
+}
+
+void print_case(const std::string& name, const std::string& sname, const Timing& t, std::int64_t steps, int repeats,
+                double med, const std::string& kernel) {
+  const Profile& prof = t.prof;
+  const double tot = prof.forces_s + prof.integrate_s + prof.neighbour_s + prof.guards_s;
+  std::printf(
+      "case=%s size=%s grains=%zu contacts_per_grain=%.3f steps=%lld particle_steps_per_s=%.4g "
+      "min=%.4g max=%.4g repeats=%d dt=%.6g rebuilds=%lld forces=%.0f%% integrate=%.0f%% neighbour=%.0f%% "
+      "guards=%.0f%% contacts_start=%lld contacts_end=%lld fy_bottom_start=%.9g fy_bottom_end=%.9g "
+      "fy_top_start=%.9g fy_top_end=%.9g kernel=%s\n",
+      name.c_str(), sname.c_str(), t.grains, 2.0 * static_cast<double>(t.c0) / static_cast<double>(t.grains),
+      static_cast<long long>(steps), med, *std::min_element(t.rate.begin(), t.rate.end()),
+      *std::max_element(t.rate.begin(), t.rate.end()), repeats, t.dt, static_cast<long long>(prof.rebuilds),
+      100 * prof.forces_s / tot, 100 * prof.integrate_s / tot, 100 * prof.neighbour_s / tot, 100 * prof.guards_s / tot,
+      static_cast<long long>(t.c0), static_cast<long long>(t.c1), t.f0[0], t.f1[0], t.f0[1], t.f1[1], kernel.c_str());
+  std::fflush(stdout);
+}
+
+// Each case's cost per particle-step relative to the case `ref` (if it ran).
+void print_relative(const std::string& sname, std::map<std::string, double>& rates, const char* ref) {
+  if (!rates.count(ref)) return;
+  std::printf("# %s: cost per particle-step relative to %s (1.00 = same):", sname.c_str(), ref);
+  for (const auto& [name, r] : rates) std::printf(" %s=%.2f", name.c_str(), rates[ref] / r);
+  std::printf("\n");
+}
+
+// Every selected case at one size (width x height in Rmax); false on an error (said why).
+// (o.export_layout is cleared once written.)
+bool run_size(Options& o, const std::string& sname, double width, double height, ForceKernel fk) {
+  Scene base;
+  base.width_rmax = width;
+  base.height_rmax = height;
+  base.polydispersity = 0.5;
+  base.mu = 0.3;
+  base.damping = Damping::kNone;
+  base.seed = o.seed;
+  const std::int64_t steps = sname == "large" ? o.steps_large : o.steps_small;
+  std::map<bool, bench::JamResult> jams;
+  std::map<std::string, double> rates;
+  for (const Case& c : all_cases()) {
+    if (!o.only.empty() && std::find(o.only.begin(), o.only.end(), c.name) == o.only.end()) continue;
+    if (!jams.count(c.clumps)) {
+      Scene js = base;
+      if (c.clumps) js.angularity = 0.5;
+      auto j = bench::jam(js, o.target, [](const std::string& m) { std::cerr << m << "\n"; });
+      if (!j.ok()) {
+        std::cerr << "jamming failed: " << j.status().ToString() << "\n";
+        return false;
+      }
+      std::fprintf(stderr, "# %s %s: jammed %zu grains in %.1f s (%lld steps), mean overlap %.4f, max %.4f\n",
+                   sname.c_str(), c.clumps ? "clumps" : "disks", j->layout.grains.size(), j->seconds,
+                   static_cast<long long>(j->steps), j->mean_overlap, j->max_overlap);
+      jams[c.clumps] = std::move(j).value();
+    }
+    Scene sc = base;
+    c.modify(sc);
+    sc.skin_rmax = o.skin_rmax;
+    auto t = time_case(sc, jams[c.clumps].layout, fk, steps, o.repeats, o.export_layout);
+    if (!t.ok()) {
+      std::cerr << c.name << ": " << t.status().ToString() << "\n";
+      return false;
+    }
+    const double med = median(t->rate);
+    rates[c.name] = med;
+    print_case(c.name, sname, *t, steps, o.repeats, med, o.kernel);
+  }
+  print_relative(sname, rates, "bare");
+  // The frictionless bare packing rearranges and rebuilds its list far more
+  // often; against the frictional non-rotating case each effect stands alone.
+  print_relative(sname, rates, "nonrot");
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"granlab-bench: particle-steps per second of the DEM core on jammed packings"};
+  Options o;
+  add_options(app, o);
+  CLI11_PARSE(app, argc, argv);
+  const ForceKernel fk = o.kernel == "avx512" ? ForceKernel::kAvx512
+                         : o.kernel == "avx2" ? ForceKernel::kAvx2
+                                              : ForceKernel::kScalar;
+  if (o.size != "small" && !run_size(o, "large", 100.0, 200.0, fk)) return 1;
+  if (o.size != "large" && !run_size(o, "small", 30.0, 60.0, fk)) return 1;
   return 0;
 }
