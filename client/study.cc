@@ -124,6 +124,63 @@ Tolerances effective_tolerances(const Tolerances& stated, const Values& floor) {
   return t;
 }
 
+namespace {
+
+// Per box size (W, H): (sample grains, core-s per cycle) of each run.
+using BoxCosts = std::map<std::pair<double, double>, std::vector<std::pair<double, double>>>;
+
+// "seeds=n": the expected statistical error of an n-seed mean, the spread
+// over all S seeds divided by √n, at n times the cost of one run. It is
+// what more seeds buy; a deviation of one run from the reference smaller
+// than this is noise.
+void add_seed_rows(StudyResult& r, const std::vector<Values>& seed_q, const std::vector<double>& seed_cost,
+                   const Tolerances& tol) {
+  if (seed_q.size() >= 2) {
+    double mean_cost = 0;
+    for (double c : seed_cost) mean_cost += c;
+    mean_cost /= seed_cost.size();
+    for (std::size_t n = 1; n <= seed_q.size(); ++n) {
+      StudyRow row;
+      row.axis = "seeds";
+      row.label = "n=" + std::to_string(n) + " (spread/√n)";
+      row.m.ok = true;
+      row.core_s = mean_cost * n;
+      for (int q = 0; q < kQuantities; ++q) row.dev[q] = r.spread[q] / std::sqrt(static_cast<double>(n));
+      row.verdict = verdict_of(row.dev, tol);
+      r.rows.push_back(row);
+    }
+    StudyRow sp;
+    sp.axis = "spread";
+    sp.label = "seeds 1.." + std::to_string(seed_q.size()) + " at chosen (std/mean)";
+    sp.dev = r.spread;
+    sp.m.ok = true;
+    r.rows.push_back(sp);
+  }
+}
+
+// The cost law per cycle fitted over the box sizes (mean grains and core-s
+// per cycle of each box), projected to the programme at the chosen settings
+// and, scaled from the reference run, at the reference.
+void project_costs(StudyResult& r, const BoxCosts& by_box, const StudyGrid& g, const RunMetrics* ref) {
+  std::vector<std::pair<double, double>> scaling;  // (sample grains, core-s per cycle)
+  for (const auto& [box, pts] : by_box) {
+    double n = 0, c = 0;
+    for (const auto& [pn, pc] : pts) n += pn, c += pc;
+    scaling.emplace_back(n / pts.size(), c / pts.size());
+  }
+  r.per_cycle = fit_power_law(scaling);
+  Programme p;
+  const double delta = g.reference.value("polydispersity", 0.5);
+  r.at_chosen = project(p, r.per_cycle, delta);
+  if (ref && ref->ok && ref->cycles > 0 && ref->sample_grains > 0) {
+    PowerLaw ref_law = r.per_cycle;
+    ref_law.prefactor = (ref->core_s / ref->cycles) / std::pow(static_cast<double>(ref->sample_grains), ref_law.exponent);
+    r.at_reference = project(p, ref_law, delta);
+  }
+}
+
+}  // namespace
+
 StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1, const std::vector<RunMetrics>& m1,
                      const std::vector<StudySetting>& phase2, const std::vector<RunMetrics>& m2, const json& chosen,
                      const Tolerances& tol, std::vector<std::string> why) {
@@ -150,7 +207,7 @@ StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1
   // Per box size (W, H): mean sample grains and mean core-s per cycle. Seeds
   // of one box differ a little in grain count; fitting them as separate
   // points would turn cost noise into a nonsense exponent.
-  std::map<std::pair<double, double>, std::vector<std::pair<double, double>>> by_box;
+  BoxCosts by_box;
   for (std::size_t i = 0; i < phase2.size(); ++i) {
     const StudySetting& s = phase2[i];
     const RunMetrics& m = m2[i];
@@ -171,50 +228,76 @@ StudyResult assemble(const StudyGrid& g, const std::vector<StudySetting>& phase1
     if (s.axis != "seed") r.rows.push_back(row_for(s, m));
   }
   r.spread = relative_spread(seed_q);
-  // "seeds=n": the expected statistical error of an n-seed mean, the spread
-  // over all S seeds divided by √n, at n times the cost of one run. It is
-  // what more seeds buy; a deviation of one run from the reference smaller
-  // than this is noise.
-  if (seed_q.size() >= 2) {
-    double mean_cost = 0;
-    for (double c : seed_cost) mean_cost += c;
-    mean_cost /= seed_cost.size();
-    for (std::size_t n = 1; n <= seed_q.size(); ++n) {
-      StudyRow row;
-      row.axis = "seeds";
-      row.label = "n=" + std::to_string(n) + " (spread/√n)";
-      row.m.ok = true;
-      row.core_s = mean_cost * n;
-      for (int q = 0; q < kQuantities; ++q) row.dev[q] = r.spread[q] / std::sqrt(static_cast<double>(n));
-      row.verdict = verdict_of(row.dev, tol);
-      r.rows.push_back(row);
-    }
-    StudyRow sp;
-    sp.axis = "spread";
-    sp.label = "seeds 1.." + std::to_string(seed_q.size()) + " at chosen (std/mean)";
-    sp.dev = r.spread;
-    sp.m.ok = true;
-    r.rows.push_back(sp);
-  }
+  add_seed_rows(r, seed_q, seed_cost, tol);
 
-  // Projection.
-  std::vector<std::pair<double, double>> scaling;  // (sample grains, core-s per cycle)
-  for (const auto& [box, pts] : by_box) {
-    double n = 0, c = 0;
-    for (const auto& [pn, pc] : pts) n += pn, c += pc;
-    scaling.emplace_back(n / pts.size(), c / pts.size());
-  }
-  r.per_cycle = fit_power_law(scaling);
-  Programme p;
-  const double delta = g.reference.value("polydispersity", 0.5);
-  r.at_chosen = project(p, r.per_cycle, delta);
-  if (ref && ref->ok && ref->cycles > 0 && ref->sample_grains > 0) {
-    PowerLaw ref_law = r.per_cycle;
-    ref_law.prefactor = (ref->core_s / ref->cycles) / std::pow(static_cast<double>(ref->sample_grains), ref_law.exponent);
-    r.at_reference = project(p, ref_law, delta);
-  }
+  project_costs(r, by_box, g, ref);
   return r;
 }
+
+namespace {
+
+std::string verdict_of_chosen(const StudyResult& r) {
+  for (const StudyRow& row : r.rows)
+    if (row.axis == "chosen") return row.m.ok ? row.verdict : "failed: " + row.m.error;
+  return std::string("not run");
+}
+
+// The text under the table: tolerances and floor, the choice and its
+// verdict, the cost law and the programme's projected cost.
+std::string study_summary(const StudyResult& r, const Tolerances& tol, const Values& floor, const Tolerances& eff,
+                          const json& chosen_ov, const std::string& chosen_verdict) {
+  std::string summary;
+  summary += "Tolerances (relative deviation from the reference): " + describe(tol) + "\n";
+  {
+    std::string f;
+    for (int q = 0; q < kQuantities; ++q)
+      if (std::isfinite(floor[q])) f += (f.empty() ? "" : ", ") + std::string(kQuantityTitles[q]) + " " + fmt("%.2g%%", floor[q] * 100);
+    summary += "Numerical noise floor (largest deviation of the 'tighter' settings): " + (f.empty() ? "(none)" : f) + "\n";
+    summary += "Verdicts use max(tolerance, floor): " + describe(eff) + "\n";
+  }
+  summary += "Chosen (cheapest within those, per axis):\n";
+  for (const std::string& w : r.why) summary += "  " + w + "\n";
+  summary += "Chosen combination: " + label_of(chosen_ov) + " -> " + chosen_verdict + "\n";
+  Programme prog;
+  summary += "Cost per cycle at the chosen settings: " + fmt("%.3g", r.per_cycle.prefactor) + " * N^" +
+             fmt("%.2f", r.per_cycle.exponent) + " core-s (N = grains between the pistons; fitted to " +
+             std::to_string(r.per_cycle.points) + " box sizes" +
+             (r.per_cycle.points < 2 ? ", so the exponent is assumed 1: a lower bound" : "") + ")\n";
+  summary += "Projection, " + describe(prog) + " (" + fmt("%.0f", r.at_chosen.jobs) + " jobs):\n";
+  auto proj_line = [&](const char* what, const Projection& p) {
+    return std::string("  ") + what + ": " + fmt("%.3g", p.core_s_per_cycle) + " core-s per cycle at " +
+           fmt("%.0f", p.sample_grains) + " grains; " + fmt("%.3g", p.core_hours) + " core-hours; on " +
+           std::to_string(prog.cores) + " cores " + fmt("%.3g", p.wall_hours) + " h wall (longest job " +
+           fmt("%.3g", p.longest_job_hours) + " h)\n";
+  };
+  summary += proj_line("chosen   ", r.at_chosen);
+  if (r.at_reference.core_hours > 0) {
+    summary += proj_line("reference", r.at_reference);
+    summary += "  (the reference is scaled with the chosen settings' exponent: a lower bound, since relaxations\n"
+               "   to a tight tolerance lengthen with the box)\n";
+  }
+  return summary;
+}
+
+json projection_json(const Projection& p) {
+  return json{{"sample_grains", p.sample_grains}, {"core_s_per_cycle", p.core_s_per_cycle}, {"jobs", p.jobs},
+              {"core_hours", p.core_hours}, {"wall_hours", p.wall_hours}, {"longest_job_hours", p.longest_job_hours}};
+}
+
+json study_json(const StudyGrid& g, const StudyResult& r, const Tolerances& tol, const Tolerances& eff,
+                const json& chosen_ov, const std::string& chosen_verdict) {
+  return json{{"grid", grid_to_json(g)},
+              {"tolerances", describe(tol)},
+              {"effective_tolerances", describe(eff)},
+              {"chosen", chosen_ov},
+              {"chosen_verdict", chosen_verdict},
+              {"cost_law",
+               {{"prefactor", r.per_cycle.prefactor}, {"exponent", r.per_cycle.exponent}, {"points", r.per_cycle.points}}},
+              {"projection_chosen", projection_json(r.at_chosen)},
+              {"projection_reference", projection_json(r.at_reference)}};
+}
+
+}  // namespace
 
 int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& out, std::ostream& err) {
   const StudyGrid g = build_grid(o);
@@ -259,61 +342,12 @@ int run_study(const StudyOptions& o, const StudyRunner& runner, std::ostream& ou
   fs::create_directories(dir);
   const TextTable human = study_table(r.rows, true);
   const std::string text = format_text(human);
-  std::string summary;
-  summary += "Tolerances (relative deviation from the reference): " + describe(tol) + "\n";
-  {
-    std::string f;
-    for (int q = 0; q < kQuantities; ++q)
-      if (std::isfinite(floor[q])) f += (f.empty() ? "" : ", ") + std::string(kQuantityTitles[q]) + " " + fmt("%.2g%%", floor[q] * 100);
-    summary += "Numerical noise floor (largest deviation of the 'tighter' settings): " + (f.empty() ? "(none)" : f) + "\n";
-    summary += "Verdicts use max(tolerance, floor): " + describe(eff) + "\n";
-  }
-  summary += "Chosen (cheapest within those, per axis):\n";
-  for (const std::string& w : r.why) summary += "  " + w + "\n";
-  const std::string chosen_verdict = [&] {
-    for (const StudyRow& row : r.rows)
-      if (row.axis == "chosen") return row.m.ok ? row.verdict : "failed: " + row.m.error;
-    return std::string("not run");
-  }();
-  summary += "Chosen combination: " + label_of(chosen_ov) + " -> " + chosen_verdict + "\n";
-  Programme prog;
-  summary += "Cost per cycle at the chosen settings: " + fmt("%.3g", r.per_cycle.prefactor) + " * N^" +
-             fmt("%.2f", r.per_cycle.exponent) + " core-s (N = grains between the pistons; fitted to " +
-             std::to_string(r.per_cycle.points) + " box sizes" +
-             (r.per_cycle.points < 2 ? ", so the exponent is assumed 1: a lower bound" : "") + ")\n";
-  summary += "Projection, " + describe(prog) + " (" + fmt("%.0f", r.at_chosen.jobs) + " jobs):\n";
-  auto proj_line = [&](const char* what, const Projection& p) {
-    return std::string("  ") + what + ": " + fmt("%.3g", p.core_s_per_cycle) + " core-s per cycle at " +
-           fmt("%.0f", p.sample_grains) + " grains; " + fmt("%.3g", p.core_hours) + " core-hours; on " +
-           std::to_string(prog.cores) + " cores " + fmt("%.3g", p.wall_hours) + " h wall (longest job " +
-           fmt("%.3g", p.longest_job_hours) + " h)\n";
-  };
-  summary += proj_line("chosen   ", r.at_chosen);
-  if (r.at_reference.core_hours > 0) {
-    summary += proj_line("reference", r.at_reference);
-    summary += "  (the reference is scaled with the chosen settings' exponent: a lower bound, since relaxations\n"
-               "   to a tight tolerance lengthen with the box)\n";
-  }
-
+  const std::string chosen_verdict = verdict_of_chosen(r);
+  const std::string summary = study_summary(r, tol, floor, eff, chosen_ov, chosen_verdict);
   out << text << "\n" << summary;
   std::ofstream(dir / "study.txt") << text << "\n" << summary;
   std::ofstream(dir / "study.csv") << format_csv(study_table(r.rows, false));
-  auto proj_json = [](const Projection& p) {
-    return json{{"sample_grains", p.sample_grains}, {"core_s_per_cycle", p.core_s_per_cycle}, {"jobs", p.jobs},
-                {"core_hours", p.core_hours}, {"wall_hours", p.wall_hours}, {"longest_job_hours", p.longest_job_hours}};
-  };
-  std::ofstream(dir / "study.json") << json{{"grid", grid_to_json(g)},
-                                            {"tolerances", describe(tol)},
-                                            {"effective_tolerances", describe(eff)},
-                                            {"chosen", chosen_ov},
-                                            {"chosen_verdict", chosen_verdict},
-                                            {"cost_law", {{"prefactor", r.per_cycle.prefactor},
-                                                          {"exponent", r.per_cycle.exponent},
-                                                          {"points", r.per_cycle.points}}},
-                                            {"projection_chosen", proj_json(r.at_chosen)},
-                                            {"projection_reference", proj_json(r.at_reference)}}
-                                           .dump(2)
-                                    << "\n";
+  std::ofstream(dir / "study.json") << study_json(g, r, tol, eff, chosen_ov, chosen_verdict).dump(2) << "\n";
   const Status st = write_plots(r.rows, tol, r.spread, floor, dir);
   if (!st.ok()) {
     err << "study: plots: " << st.message() << "\n";

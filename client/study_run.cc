@@ -99,12 +99,15 @@ fs::path default_worker_path() {
   return "granlab-worker";
 }
 
-std::vector<RunMetrics> run_local(const std::vector<StudySetting>& settings, const LocalRunOptions& o,
-                                  std::ostream& progress) {
-  const fs::path runs = o.dir / "runs";
-  fs::create_directories(runs);
-  std::vector<RunMetrics> out(settings.size());
-  std::vector<Paths> paths(settings.size());
+namespace {
+
+using Running = std::map<pid_t, std::pair<std::size_t, std::chrono::steady_clock::time_point>>;
+
+// Each setting's paths under runs; the cached results reused (o.reuse), the
+// others' scene files written. The indices of the settings still to run.
+std::vector<std::size_t> prepare_runs(const std::vector<StudySetting>& settings, const LocalRunOptions& o,
+                                      const fs::path& runs, std::vector<RunMetrics>& out, std::vector<Paths>& paths,
+                                      std::ostream& progress) {
   std::vector<std::size_t> todo;
   for (std::size_t i = 0; i < settings.size(); ++i) {
     auto sc = Scene::from_json(settings[i].scene);
@@ -118,9 +121,53 @@ std::vector<RunMetrics> run_local(const std::vector<StudySetting>& settings, con
     std::ofstream(paths[i].scene) << settings[i].scene.dump(1) << "\n";
     todo.push_back(i);
   }
+  return todo;
+}
+
+// SIGTERM to the runs past max_run_s (0: no limit), once each.
+void stop_overdue(const Running& running, double max_run_s, std::set<pid_t>& timed_out) {
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& [p, info] : running)
+    if (max_run_s > 0 && std::chrono::duration<double>(now - info.second).count() > max_run_s && !timed_out.count(p)) {
+      kill(p, SIGTERM);
+      timed_out.insert(p);
+    }
+}
+
+// A finished worker's metrics from its rows, its exit status and its CPU
+// time; the cost file written when it succeeded.
+RunMetrics finished_run(const Paths& paths, int status, const rusage& ru, double wall, bool timed_out,
+                        double max_run_s) {
+  // CPU time of the child itself: on a shared machine wall time counts the
+  // other users' load, CPU time much less so.
+  const double core = ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec + ru.ru_stime.tv_usec * 1e-6;
+  RunMetrics m = metrics_from_jsonl(read_file(paths.out));
+  m.core_s = core;
+  if (timed_out) {
+    m.ok = false;
+    m.error = "stopped after the --max-run-s limit of " + fmt("%.0f s", max_run_s);
+  } else if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0)) {
+    m.ok = false;
+    m.error = "granlab-worker exited with " +
+              (WIFEXITED(status) ? "status " + std::to_string(WEXITSTATUS(status)) : std::string("a signal")) +
+              ": " + last_line(read_file(paths.err));
+  }
+  if (m.ok) std::ofstream(paths.cost) << json{{"core_s", core}, {"wall_s", wall}}.dump() << "\n";
+  return m;
+}
+
+}  // namespace
+
+std::vector<RunMetrics> run_local(const std::vector<StudySetting>& settings, const LocalRunOptions& o,
+                                  std::ostream& progress) {
+  const fs::path runs = o.dir / "runs";
+  fs::create_directories(runs);
+  std::vector<RunMetrics> out(settings.size());
+  std::vector<Paths> paths(settings.size());
+  const std::vector<std::size_t> todo = prepare_runs(settings, o, runs, out, paths, progress);
 
   const auto t0 = std::chrono::steady_clock::now();
-  std::map<pid_t, std::pair<std::size_t, std::chrono::steady_clock::time_point>> running;
+  Running running;
   std::set<pid_t> timed_out;
   std::size_t next = 0, done = 0;
   const int jobs = o.jobs < 1 ? 1 : o.jobs;
@@ -140,13 +187,7 @@ std::vector<RunMetrics> run_local(const std::vector<StudySetting>& settings, con
     if (pid < 0) break;
     if (pid == 0) {
       // Nothing finished: enforce the per-run time limit, then look again.
-      const auto now = std::chrono::steady_clock::now();
-      for (auto& [p, info] : running)
-        if (o.max_run_s > 0 && std::chrono::duration<double>(now - info.second).count() > o.max_run_s &&
-            !timed_out.count(p)) {
-          kill(p, SIGTERM);
-          timed_out.insert(p);
-        }
+      stop_overdue(running, o.max_run_s, timed_out);
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       continue;
     }
@@ -156,25 +197,11 @@ std::vector<RunMetrics> run_local(const std::vector<StudySetting>& settings, con
     running.erase(it);
     ++done;
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    // CPU time of the child itself: on a shared machine wall time counts the
-    // other users' load, CPU time much less so.
-    const double core = ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec + ru.ru_stime.tv_usec * 1e-6;
-    RunMetrics m = metrics_from_jsonl(read_file(paths[i].out));
-    m.core_s = core;
-    if (timed_out.count(pid)) {
-      m.ok = false;
-      m.error = "stopped after the --max-run-s limit of " + fmt("%.0f s", o.max_run_s);
-    } else if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0)) {
-      m.ok = false;
-      m.error = "granlab-worker exited with " +
-                (WIFEXITED(status) ? "status " + std::to_string(WEXITSTATUS(status)) : std::string("a signal")) +
-                ": " + last_line(read_file(paths[i].err));
-    }
-    if (m.ok) std::ofstream(paths[i].cost) << json{{"core_s", core}, {"wall_s", wall}}.dump() << "\n";
+    RunMetrics m = finished_run(paths[i], status, ru, wall, timed_out.count(pid) > 0, o.max_run_s);
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     progress << "study: " << (m.ok ? "done " : "FAILED") << " [" << done << "/" << todo.size() << "] "
              << settings[i].axis << " " << settings[i].label << ": "
-             << (m.ok ? fmt("%.1f core-s", core) + ", " + fmt("%.3g steps", static_cast<double>(m.steps)) +
+             << (m.ok ? fmt("%.1f core-s", m.core_s) + ", " + fmt("%.3g steps", static_cast<double>(m.steps)) +
                             (m.unconverged ? ", " + std::to_string(m.unconverged) + " states not static" : "")
                       : m.error)
              << "  (elapsed " << fmt("%.0f s", el) << ")\n"
