@@ -53,6 +53,69 @@ std::vector<std::string> pool_tokens(pid_t server) {
   return out;
 }
 
+// No token, a forged one, garbage, a worker's token for a user call, a
+// user's for worker calls: each refused.
+void expect_bad_credentials_refused(v1::Granlab::Stub& user, v1::Worker::Stub& worker,
+                                    const v1::SubmitSweepRequest& req, const std::string& alice,
+                                    const std::string& forged, const std::string& worker_tok) {
+  const auto ctx = [](const std::string& t) { return LiveServer::ctx(t); };
+  v1::SubmitSweepResponse sweep;
+  EXPECT_EQ(user.SubmitSweep(ctx("").get(), req, &sweep).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(user.SubmitSweep(ctx(forged).get(), req, &sweep).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(user.SubmitSweep(ctx("not-even-a-token").get(), req, &sweep).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(user.SubmitSweep(ctx(worker_tok).get(), req, &sweep).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  v1::LeaseResponse lease;
+  EXPECT_EQ(worker.Lease(ctx(alice).get(), {}, &lease).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(worker.Lease(ctx("").get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(worker.Lease(ctx(forged).get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  // Nor may a user hand back (requeue) a job: Release is a worker call.
+  v1::ReleaseRequest rel;
+  rel.set_job_id(1);
+  rel.set_lease_id(1);
+  v1::ReportResponse rr;
+  EXPECT_EQ(worker.Release(ctx(alice).get(), rel, &rr).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(worker.Release(ctx("").get(), rel, &rr).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+}
+
+// Bob may not read, watch or cancel alice's sweep.
+void expect_others_sweep_refused(v1::Granlab::Stub& user, std::int64_t sweep_id, const std::string& bob) {
+  const auto ctx = [](const std::string& t) { return LiveServer::ctx(t); };
+  v1::GetSweepRequest gs;
+  gs.set_sweep_id(sweep_id);
+  v1::Sweep sw;
+  EXPECT_EQ(user.GetSweep(ctx(bob).get(), gs, &sw).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  v1::CancelRequest c;
+  c.set_sweep_id(sweep_id);
+  v1::CancelResponse cr;
+  EXPECT_EQ(user.Cancel(ctx(bob).get(), c, &cr).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  {
+    v1::WatchRequest w;
+    w.set_sweep_id(sweep_id);
+    auto wctx = ctx(bob);
+    auto reader = user.Watch(wctx.get(), w);
+    v1::WatchEvent ev;
+    EXPECT_FALSE(reader->Read(&ev));
+    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  }
+}
+
+// The trace-level server log shows its RPCs; no log holds a token or a
+// recognisable part of one. logs[0] is the server's.
+void expect_no_token_in_logs(const std::vector<std::pair<std::string, std::string>>& logs,
+                             const std::vector<std::string>& secrets) {
+  const std::string& slog = logs[0].second;
+  EXPECT_NE(slog.find("[trace] rpc from"), std::string::npos) << "no trace lines: was the level applied?";
+  EXPECT_NE(slog.find("[debug] rpc from"), std::string::npos) << "no debug lines: was the level applied?";
+  EXPECT_NE(slog.find("authorization("), std::string::npos) << "the trace lines should show the header's size";
+  for (const auto& [what, log] : logs) {
+    EXPECT_FALSE(log.empty()) << what;
+    for (const auto& t : secrets) EXPECT_EQ(log.find(t), std::string::npos) << "a token reached the " << what << " log";
+    // Not even a recognisable part of one (the first 12 characters after the prefix).
+    for (const auto& t : secrets) EXPECT_EQ(log.find(t.substr(4, 12)), std::string::npos) << what;
+  }
+}
+
 TEST(FaultsSecurity, RealServerRefusesBadCredentialsAndNoTokenReachesAnyLogAtTraceLevel) {
   if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
@@ -71,44 +134,15 @@ TEST(FaultsSecurity, RealServerRefusesBadCredentialsAndNoTokenReachesAnyLogAtTra
   auto worker = v1::Worker::NewStub(grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
   const auto ctx = [](const std::string& t) { return LiveServer::ctx(t); };
 
-  v1::SubmitSweepResponse sweep;
   auto req = tiny_sweep("secure", 1, 1);
-  EXPECT_EQ(user->SubmitSweep(ctx("").get(), req, &sweep).error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(user->SubmitSweep(ctx(forged).get(), req, &sweep).error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(user->SubmitSweep(ctx("not-even-a-token").get(), req, &sweep).error_code(),
-            grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(user->SubmitSweep(ctx(worker_tok).get(), req, &sweep).error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  v1::LeaseResponse lease;
-  EXPECT_EQ(worker->Lease(ctx(alice).get(), {}, &lease).error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  EXPECT_EQ(worker->Lease(ctx("").get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(worker->Lease(ctx(forged).get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  // Nor may a user hand back (requeue) a job: Release is a worker call.
-  v1::ReleaseRequest rel;
-  rel.set_job_id(1);
-  rel.set_lease_id(1);
-  v1::ReportResponse rr;
-  EXPECT_EQ(worker->Release(ctx(alice).get(), rel, &rr).error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  EXPECT_EQ(worker->Release(ctx("").get(), rel, &rr).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  expect_bad_credentials_refused(*user, *worker, req, alice, forged, worker_tok);
+  v1::SubmitSweepResponse sweep;
   ASSERT_TRUE(user->SubmitSweep(ctx(alice).get(), req, &sweep).ok());
 
-  // Bob may not read, watch or cancel alice's sweep.
+  expect_others_sweep_refused(*user, sweep.sweep_id(), bob);
   v1::GetSweepRequest gs;
   gs.set_sweep_id(sweep.sweep_id());
   v1::Sweep sw;
-  EXPECT_EQ(user->GetSweep(ctx(bob).get(), gs, &sw).error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  v1::CancelRequest c;
-  c.set_sweep_id(sweep.sweep_id());
-  v1::CancelResponse cr;
-  EXPECT_EQ(user->Cancel(ctx(bob).get(), c, &cr).error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  {
-    v1::WatchRequest w;
-    w.set_sweep_id(sweep.sweep_id());
-    auto wctx = ctx(bob);
-    auto reader = user->Watch(wctx.get(), w);
-    v1::WatchEvent ev;
-    EXPECT_FALSE(reader->Read(&ev));
-    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  }
 
   // A worker of our own with a worker token, next to the server's pool.
   Proc own = start_worker(dir, server.address(), "own", 0.2, worker_tok);
@@ -133,20 +167,11 @@ TEST(FaultsSecurity, RealServerRefusesBadCredentialsAndNoTokenReachesAnyLogAtTra
   const int rc = server.proc().stop();
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << server.log();
 
-  std::vector<std::pair<std::string, std::string>> logs = {
-      {"server (trace)", server.log()}, {"own worker", own.log()}, {"watch", watch.log()}};
-  const std::string slog = server.log();
-  EXPECT_NE(slog.find("[trace] rpc from"), std::string::npos) << "no trace lines: was the level applied?";
-  EXPECT_NE(slog.find("[debug] rpc from"), std::string::npos) << "no debug lines: was the level applied?";
-  EXPECT_NE(slog.find("authorization("), std::string::npos) << "the trace lines should show the header's size";
   std::vector<std::string> secrets = {alice, bob, admin, worker_tok, forged};
   for (const auto& p : pool) secrets.push_back(p);
-  for (const auto& [what, log] : logs) {
-    EXPECT_FALSE(log.empty()) << what;
-    for (const auto& t : secrets) EXPECT_EQ(log.find(t), std::string::npos) << "a token reached the " << what << " log";
-    // Not even a recognisable part of one (the first 12 characters after the prefix).
-    for (const auto& t : secrets) EXPECT_EQ(log.find(t.substr(4, 12)), std::string::npos) << what;
-  }
+  const std::vector<std::pair<std::string, std::string>> logs = {
+      {"server (trace)", server.log()}, {"own worker", own.log()}, {"watch", watch.log()}};
+  expect_no_token_in_logs(logs, secrets);
   std::printf("[faults] security: %zu tokens, %zu logs (server at trace), 0 leaks\n", secrets.size(), logs.size());
 }
 
