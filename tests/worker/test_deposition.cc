@@ -57,21 +57,25 @@ double area_below(double r, double d) {
   return r * r * std::acos(-d / r) + d * std::sqrt(r * r - d * d);
 }
 
-// Checks the packing (tolerances relative to the radii involved) and measures
-// the window [ylo, yhi]: z counts contacts of disks whose centre is in it,
-// with any disk or the floor; phi is the exact area of disk slices in it.
-Measured check_packing(const Deposit& d, double w, double h, double ylo, double yhi) {
-  const std::size_t n = d.x.size();
-  EXPECT_EQ(d.y.size(), n);
-  EXPECT_EQ(d.r.size(), n);
-  EXPECT_EQ(d.support_a.size(), n);
-  EXPECT_EQ(d.support_b.size(), n);
+// The first ten failures of a check, reported; the rest counted only.
+struct Failures {
   int reported = 0;
-  auto fail = [&](const std::string& m) {
+  void operator()(const std::string& m) {
     if (++reported <= 10) ADD_FAILURE() << m;
-  };
+  }
+};
+
+bool on_floor(const Deposit& d, std::size_t i) { return std::abs(d.y[i] - d.r[i]) < kTol * d.r[i]; }
+
+bool touching(const Deposit& d, double w, std::size_t i, std::int32_t j) {
+  const double dx = periodic_dx(d.x[i] - d.x[j], w), dy = d.y[i] - d.y[j];
+  return std::abs(std::hypot(dx, dy) - (d.r[i] + d.r[j])) < kTol * (d.r[i] + d.r[j]);
+}
+
+// Finite disks inside the box, none through the floor; the largest radius.
+double check_disks(const Deposit& d, double w, double h, Failures& fail) {
   double rmax = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < d.x.size(); ++i) {
     if (!std::isfinite(d.x[i]) || !std::isfinite(d.y[i]) || !(d.r[i] > 0.0))
       fail("disk " + std::to_string(i) + " has a non-finite position or bad radius");
     if (!(d.x[i] >= 0.0 && d.x[i] < w)) fail("disk " + std::to_string(i) + " x outside [0, width)");
@@ -79,8 +83,13 @@ Measured check_packing(const Deposit& d, double w, double h, double ylo, double 
     if (d.y[i] + d.r[i] > h) fail("disk " + std::to_string(i) + " is above height");
     rmax = std::max(rmax, d.r[i]);
   }
+  return rmax;
+}
 
-  // Pairs within 2 Rmax in y, by a sweep over y-sorted disks.
+// No two disks overlap; the contacts of each (pairs within 2 Rmax in y, by a
+// sweep over y-sorted disks).
+std::vector<int> pair_contacts(const Deposit& d, double w, double rmax, Failures& fail) {
+  const std::size_t n = d.x.size();
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return d.y[a] < d.y[b]; });
@@ -101,24 +110,22 @@ Measured check_packing(const Deposit& d, double w, double h, double ylo, double 
       }
     }
   }
+  return contacts;
+}
 
-  // Every disk rests on supports that exist, touch it and hold it.
-  auto touching = [&](std::size_t i, std::int32_t j) {
-    const double dx = periodic_dx(d.x[i] - d.x[j], w), dy = d.y[i] - d.y[j];
-    return std::abs(std::hypot(dx, dy) - (d.r[i] + d.r[j])) < kTol * (d.r[i] + d.r[j]);
-  };
-  auto on_floor = [&](std::size_t i) { return std::abs(d.y[i] - d.r[i]) < kTol * d.r[i]; };
-  for (std::size_t i = 0; i < n; ++i) {
+// Every disk rests on supports that exist, touch it and hold it.
+void check_supports(const Deposit& d, double w, Failures& fail) {
+  for (std::size_t i = 0; i < d.x.size(); ++i) {
     const std::int32_t a = d.support_a[i], b = d.support_b[i];
     const std::string who = "disk " + std::to_string(i) + " (supports " + std::to_string(a) + ", " +
                             std::to_string(b) + ")";
     const auto ii = static_cast<std::int32_t>(i);
     if (a == -1 && b == -2) {
-      if (!on_floor(i)) fail(who + ": floor support but not on the floor");
+      if (!on_floor(d, i)) fail(who + ": floor support but not on the floor");
     } else if (a >= 0 && a < ii && b == -1) {
-      if (!on_floor(i) || !touching(i, a)) fail(who + ": disk+floor support not touching both");
+      if (!on_floor(d, i) || !touching(d, w, i, a)) fail(who + ": disk+floor support not touching both");
     } else if (a >= 0 && b >= 0 && a < ii && b < ii && a != b) {
-      if (!touching(i, a) || !touching(i, b)) fail(who + ": a support does not touch it");
+      if (!touching(d, w, i, a) || !touching(d, w, i, b)) fail(who + ": a support does not touch it");
       const double dxa = periodic_dx(d.x[i] - d.x[a], w), dxb = periodic_dx(d.x[i] - d.x[b], w);
       if (!(dxa * dxb < 0.0)) fail(who + ": x is not strictly between its supports");
       if (!(d.y[a] < d.y[i] || d.y[b] < d.y[i])) fail(who + ": both supports above it");
@@ -126,6 +133,21 @@ Measured check_packing(const Deposit& d, double w, double h, double ylo, double 
       fail(who + ": supports are not a valid resting combination of earlier disks / floor");
     }
   }
+}
+
+// Checks the packing (tolerances relative to the radii involved) and measures
+// the window [ylo, yhi]: z counts contacts of disks whose centre is in it,
+// with any disk or the floor; phi is the exact area of disk slices in it.
+Measured check_packing(const Deposit& d, double w, double h, double ylo, double yhi) {
+  const std::size_t n = d.x.size();
+  EXPECT_EQ(d.y.size(), n);
+  EXPECT_EQ(d.r.size(), n);
+  EXPECT_EQ(d.support_a.size(), n);
+  EXPECT_EQ(d.support_b.size(), n);
+  Failures fail;
+  const double rmax = check_disks(d, w, h, fail);
+  const std::vector<int> contacts = pair_contacts(d, w, rmax, fail);
+  check_supports(d, w, fail);
 
   Measured m;
   double area = 0.0;
@@ -135,8 +157,8 @@ Measured check_packing(const Deposit& d, double w, double h, double ylo, double 
     if (d.y[i] >= ylo && d.y[i] < yhi) {
       ++m.n_window;
       total += contacts[i];
-      if (on_floor(i)) ++m.floor_contacts_in_window;
-      total += on_floor(i) ? 1 : 0;  // floor contacts count (none occur above 10 Rmax)
+      if (on_floor(d, i)) ++m.floor_contacts_in_window;
+      total += on_floor(d, i) ? 1 : 0;  // floor contacts count (none occur above 10 Rmax)
     }
   }
   m.z = m.n_window ? static_cast<double>(total) / m.n_window : 0.0;
