@@ -91,12 +91,14 @@ json to_json(const SnapshotRecord& s) {
               {"ft", forces(s.ft)}};
 }
 
-Result<SnapshotRecord> snapshot_from_json(const json& j) {
-  if (!j.is_object()) return Status::InvalidArgument("snapshot: must be a JSON object");
+namespace {
+
+// The scalar fields: cycle, index, particles per body, phase, label, the
+// units (into L and F) and the box in metres.
+Status read_snapshot_header(const json& j, SnapshotRecord& s, double& L, double& F) {
   auto t = j.find("type");
   if (t == j.end() || !t->is_string() || t->get<std::string>() != "snapshot")
     return bad("type", "must be \"snapshot\"");
-  SnapshotRecord s;
   auto ints = [&](const char* key, std::int64_t& out) -> Status {
     auto it = j.find(key);
     if (it == j.end()) return bad(key, "is missing");
@@ -122,7 +124,6 @@ Result<SnapshotRecord> snapshot_from_json(const json& j) {
   s.label = lb->get<std::string>();
   if (s.label != "start" && s.label != "final_load" && s.label != "end")
     return bad("label", "= '" + s.label.substr(0, 32) + "': must be start, final_load or end");
-  double L = 0, F = 0;
   if (Status st = get_number(j, "length_unit_m", L); !st.ok()) return st;
   if (!(L > 0)) return bad("length_unit_m", "must be > 0");
   if (Status st = get_number(j, "force_unit_n", F); !st.ok()) return st;
@@ -135,6 +136,11 @@ Result<SnapshotRecord> snapshot_from_json(const json& j) {
   s.width *= L;
   s.face_bottom *= L;
   s.face_top *= L;
+  return Status::Ok();
+}
+
+// x, y, r (metres) and group: one entry per particle, whole bodies.
+Status read_snapshot_particles(const json& j, SnapshotRecord& s, double L) {
   std::vector<std::int64_t> group;
   for (auto [key, vec] : {std::pair{"x", &s.x}, std::pair{"y", &s.y}, std::pair{"r", &s.r}})
     if (Status st = get_array(j, key, *vec, L); !st.ok()) return st;
@@ -150,6 +156,12 @@ Result<SnapshotRecord> snapshot_from_json(const json& j) {
     s.group[i] = static_cast<std::uint8_t>(group[i]);
     if (!(s.r[i] > 0)) return bad("r[" + std::to_string(i) + "]", "must be > 0");
   }
+  return Status::Ok();
+}
+
+// ci, cj (particle indices), fn and ft (newtons): one entry per contact.
+Status read_snapshot_contacts(const json& j, SnapshotRecord& s, double F) {
+  const std::size_t n = s.x.size();
   std::vector<std::int64_t> ci, cj;
   if (Status st = get_array(j, "ci", ci); !st.ok()) return st;
   if (Status st = get_array(j, "cj", cj); !st.ok()) return st;
@@ -167,6 +179,18 @@ Result<SnapshotRecord> snapshot_from_json(const json& j) {
     s.ci[k] = static_cast<std::int32_t>(ci[k]);
     s.cj[k] = static_cast<std::int32_t>(cj[k]);
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<SnapshotRecord> snapshot_from_json(const json& j) {
+  if (!j.is_object()) return Status::InvalidArgument("snapshot: must be a JSON object");
+  SnapshotRecord s;
+  double L = 0, F = 0;
+  if (Status st = read_snapshot_header(j, s, L, F); !st.ok()) return st;
+  if (Status st = read_snapshot_particles(j, s, L); !st.ok()) return st;
+  if (Status st = read_snapshot_contacts(j, s, F); !st.ok()) return st;
   for (double v : s.x) if (!std::isfinite(v)) return bad("x", "holds a non-finite number");
   for (double v : s.y) if (!std::isfinite(v)) return bad("y", "holds a non-finite number");
   for (double v : s.fn) if (!std::isfinite(v)) return bad("fn", "holds a non-finite number");
