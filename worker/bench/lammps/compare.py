@@ -255,7 +255,7 @@ def perturbed_layout(src, dst, hdr, grains):
             o.write("%.17g %.17g %.17g %d\n" % (x, y, r, g))
 
 
-def main():
+def parse_args():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--size", default="large", choices=["large", "small", "both"])
     ap.add_argument("--case", default="nonrot,rot", help="comma list of granlab-bench cases: nonrot, rot")
@@ -280,8 +280,11 @@ def main():
     ap.add_argument("--lmp", default=shutil.which("lmp") or "/usr/bin/lmp")
     ap.add_argument("--keep", default=None, help="keep layouts, data files and LAMMPS inputs in this directory")
     ap.add_argument("--bench-arg", action="append", default=[], help="extra argument for granlab-bench (repeatable)")
-    a = ap.parse_args()
+    return ap.parse_args()
 
+
+def check_setup(a):
+    """The cases, styles and sizes to run, checked; granlab-bench built unless --no-build."""
     cases = [c.strip() for c in a.case.split(",") if c.strip()]
     for c in cases:
         if c not in ("nonrot", "rot"):
@@ -305,7 +308,156 @@ def main():
     sizes = ["large", "small"] if a.size == "both" else [a.size]
     if a.layout is not None:
         sizes = ["layout"]
+    return cases, styles, sizes
 
+
+class CaseRun:
+    """One size and case: granlab's side once, then each LAMMPS style against it."""
+
+    def __init__(self, a, tmp, infile, replay, size, case, steps):
+        self.a, self.tmp, self.infile, self.replay = a, tmp, infile, replay
+        self.size, self.case, self.steps = size, case, steps
+        self.rot = 1 if case == "rot" else 0
+        self.rp = None  # granlab trace, once per case
+        self.ctl = None  # control trace (granlab vs perturbed granlab), computed once per case
+
+    def granlab(self):
+        """granlab-bench's run (layout_replay's with --layout) and the LAMMPS data file of its layout."""
+        a = self.a
+        if a.layout is None:
+            self.layout = os.path.join(self.tmp, "%s_%s.layout" % (self.size, self.case))
+            self.gl = run_bench(a.bench, self.size, self.case, self.steps, a.repeats, self.layout, a.bench_arg)
+            self.hdr, self.grains = read_layout(self.layout)
+            if int(self.hdr["rotation"]) != self.rot:
+                die("%s: header rotation %d but case %s" % (self.layout, int(self.hdr["rotation"]), self.case))
+            if rel(float(self.gl["dt"]), self.hdr["dt"]) > 1e-5:
+                die("bench dt %s differs from the layout header's %r" % (self.gl["dt"], self.hdr["dt"]))
+            if int(self.gl["grains"]) != len(self.grains):
+                die("bench grains %s but layout has %d" % (self.gl["grains"], len(self.grains)))
+            gl = self.gl
+            self.gl_start = (float(gl["contacts_start"]), float(gl["fy_bottom_start"]), float(gl["fy_top_start"]))
+            self.gl_end = (float(gl["contacts_end"]), float(gl["fy_bottom_end"]), float(gl["fy_top_end"]))
+            self.gl_rate = float(self.gl["particle_steps_per_s"])
+            self.gl_note = "granlab-bench median of %d (min %s, max %s)" % (a.repeats, self.gl["min"], self.gl["max"])
+        else:
+            self.layout = a.layout
+            self.hdr, self.grains = read_layout(self.layout)
+            rp = run_replay(self.replay, self.layout, self.rot, [self.steps])
+            self.hdr = dict(self.hdr, dt=rp["dt"])  # granlab's own dt for this layout and case
+            self.gl_start, self.gl_end = rp["trace"][0], rp["trace"][self.steps]
+            self.gl_rate = rp["rate"]
+            self.gl_note = "layout_replay, one run (diagnostic only)"
+        self.data = os.path.join(self.tmp, "%s_%s.data" % (self.size, self.case))
+        rmax = write_data(self.data, self.hdr, self.grains)
+        self.skin = self.hdr.get("skin_rmax", SKIN_RMAX) * rmax  # the skin granlab ran with (--skin-rmax)
+        self.m1_expect = 4.0 / 3.0 * math.pi * self.grains[0][2] ** 3 * self.hdr["rho"]
+        print("  %d grains (%d sample, %d bottom, %d top), dt=%.6g s, kn=%g ks=%g mu=%g rho=%g, skin=%.4g m"
+              % (len(self.grains), sum(g[3] == 0 for g in self.grains), sum(g[3] == 1 for g in self.grains),
+                 sum(g[3] == 2 for g in self.grains), self.hdr["dt"], self.hdr["kn"], self.hdr["ks"], self.hdr["mu"],
+                 self.hdr["rho"], self.skin))
+        print("  granlab: %.4g particle-steps/s (%s)" % (self.gl_rate, self.gl_note))
+        if a.layout is None:
+            print("    granlab time breakdown: forces=%s integrate=%s neighbour=%s guards=%s, %s rebuilds"
+                  % (self.gl["forces"], self.gl["integrate"], self.gl["neighbour"], self.gl["guards"],
+                     self.gl["rebuilds"]))
+
+    def style(self, style, failures, summary, lever_build):
+        """LAMMPS with this pair style on the same layout: consistency checks and the throughput ratio."""
+        a = self.a
+        cmd = lmp_cmd(a.lmp, self.infile, self.data, self.hdr, self.skin, style, self.rot, self.steps, self.steps)
+        if a.keep:
+            with open(os.path.join(self.tmp, "%s_%s_%s.cmd" % (self.size, self.case, style)), "w") as f:
+                f.write(" ".join(cmd) + "\n")
+        runs = [run_lmp(cmd, self.tmp) for _ in range(a.lmp_repeats)]
+        r0 = runs[0]
+        if any(r["thermo"] != r0["thermo"] for r in runs[1:]):
+            print("  NOTE: LAMMPS repeats are not bitwise reproducible")
+        if rel(r0["mass1"], self.m1_expect) > 1e-12:
+            failures.append("%s %s %s mass" % (self.size, self.case, style))
+            print("  FAIL mass of atom 1: LAMMPS %.17g vs 4/3 pi r^3 rho = %.17g" % (r0["mass1"], self.m1_expect))
+        loops = [r["loop"] for r in runs]
+        lm_rate = r0["atoms"] * self.steps / statistics.median(loops)
+        print("  LAMMPS %s: %.4g particle-steps/s (median loop time %.4g s of %s; %d atoms x %d steps)"
+              % (STYLE_NAMES[style], lm_rate, statistics.median(loops),
+                 ", ".join("%.4g" % t for t in loops), r0["atoms"], self.steps))
+        bd = r0.get("breakdown", {})
+        if bd:
+            print("    LAMMPS time breakdown (first run): " + " ".join(
+                "%s=%.0f%%" % (k.lower(), v) for k, v in bd.items())
+                + ", %s neighbour list builds" % r0.get("builds", "?"))
+        for w in sorted(set(r0["warnings"])):
+            print("    lmp " + w.strip())
+        known = known_difference(style, self.rot)
+        gating = a.strict or known is None
+        print("  consistency (tolerance %.3g, rel = |a-b|/max(|a|,|b|)%s):"
+              % (a.tol, "" if gating else "; NOT GATING: " + known))
+        tag = "%s/%s/%s " % (self.size, self.case, style)
+        check("start (step 0)", self.gl_start, r0["thermo"][0], a.tol, failures, gating, tag)
+        check("end (step %d)" % self.steps, self.gl_end, r0["thermo"][self.steps], a.tol, failures, gating, tag)
+        ratio = self.gl_rate / lm_rate
+        print("  ratio granlab / LAMMPS %s = %.2f" % (STYLE_NAMES[style], ratio))
+        summary.append((self.size, self.case, style, len(self.grains), self.gl_rate, lm_rate, ratio))
+        if a.trace and self.replay is not None:
+            self.trace(style, lever_build)
+
+    def trace(self, style, lever_build):
+        """Both codes at steps 10, 100, 1000, ... against a round-off control."""
+        a = self.a
+        marks = trace_marks(self.steps)
+        if self.rp is None:
+            self.rp = run_replay(self.replay, self.layout, self.rot, marks)
+        if rel(self.rp["dt"], self.hdr["dt"]) > 1e-15:
+            print("    (trace skipped: layout_replay dt %r != %r)" % (self.rp["dt"], self.hdr["dt"]))
+            return
+        if self.ctl is None:
+            pl = os.path.join(self.tmp, "%s_%s_perturbed.layout" % (self.size, self.case))
+            perturbed_layout(self.layout, pl, self.hdr, self.grains)
+            self.ctl = run_replay(self.replay, pl, self.rot, marks)["trace"]
+        every = math.gcd(*([self.steps] + marks))
+        lt = run_lmp(lmp_cmd(a.lmp, self.infile, self.data, self.hdr, self.skin, style, self.rot, self.steps, every),
+                     self.tmp)
+        print_trace(self.rp["trace"], lt["thermo"], self.ctl, marks)
+        d_lm = max(rel(x, y) for x, y in zip(self.rp["trace"][self.steps], lt["thermo"][self.steps]))
+        d_ctl = max(rel(x, y) for x, y in zip(self.rp["trace"][self.steps], self.ctl[self.steps]))
+        print("    at step %d: max rel. difference vs LAMMPS %.1e, round-off control %.1e -> %s"
+              % (self.steps, d_lm, d_ctl,
+                 "limited by chaotic divergence (the control is as large)" if d_ctl >= 0.1 * d_lm
+                 else "round-off level" if d_lm < 1e-6
+                 else "a model difference (the control is >10x smaller)"))
+        if known_difference(style, self.rot):
+            if "build" not in lever_build:
+                lever_build["build"] = build_lever_replay(self.tmp)
+            lever, err = lever_build["build"]
+            if lever is None:
+                print("    (lever-arm control skipped: %s)" % err)
+            else:
+                lv = run_replay(lever, self.layout, self.rot, marks)["trace"]
+                print("    lever-arm control: granlab rebuilt with torque lever R - xi/2 "
+                      "(pair granular's) vs LAMMPS:")
+                print_trace(lv, lt["thermo"], None, marks, header=False)
+        if a.layout is None and any(rel(x, y) > 1e-8 for x, y in zip(self.rp["trace"][self.steps], self.gl_end)):
+            print("    NOTE: layout_replay's end state differs from granlab-bench's "
+                  "(%s vs %s): the trace is not the bench's run" % (self.rp["trace"][self.steps], self.gl_end))
+
+
+def print_summary(a, summary, failures):
+    print("\n# load average at end: %.2f %.2f %.2f" % os.getloadavg())
+    print("\n=== summary (particle-steps/s, one core) ===")
+    print("%-6s %-7s %-24s %7s %11s %11s %7s" % ("size", "case", "LAMMPS style", "grains", "granlab", "LAMMPS", "ratio"))
+    for size, case, style, n, g, l, r in summary:
+        print("%-6s %-7s %-24s %7d %11.4g %11.4g %7.2f" % (size, case, STYLE_NAMES[style], n, g, l, r))
+    if a.layout is not None:
+        print("(granlab numbers from layout_replay: diagnostic, not the benchmark's)")
+    if failures:
+        print("\nFAILED consistency checks: " + "; ".join(failures))
+        return 1
+    print("\nall consistency checks PASS")
+    return 0
+
+
+def main():
+    a = parse_args()
+    cases, styles, sizes = check_setup(a)
     tmp = a.keep or tempfile.mkdtemp(prefix="granlab-lammps-")
     os.makedirs(tmp, exist_ok=True)
     if not a.keep:
@@ -323,130 +475,16 @@ def main():
 
     failures = []
     summary = []
-    lever_build = None  # (exe, error) of the lever-arm variant, built on first use
+    lever_build = {}  # "build": (exe, error) of the lever-arm variant, built on first use
     for size in sizes:
         steps = a.steps if a.steps is not None else (2000 if size in ("large", "layout") else 20000)
         for case in cases:
-            rot = 1 if case == "rot" else 0
             print("\n=== size=%s case=%s steps=%d ===" % (size, case, steps), flush=True)
-            if a.layout is None:
-                layout = os.path.join(tmp, "%s_%s.layout" % (size, case))
-                gl = run_bench(a.bench, size, case, steps, a.repeats, layout, a.bench_arg)
-                hdr, grains = read_layout(layout)
-                if int(hdr["rotation"]) != rot:
-                    die("%s: header rotation %d but case %s" % (layout, int(hdr["rotation"]), case))
-                if rel(float(gl["dt"]), hdr["dt"]) > 1e-5:
-                    die("bench dt %s differs from the layout header's %r" % (gl["dt"], hdr["dt"]))
-                if int(gl["grains"]) != len(grains):
-                    die("bench grains %s but layout has %d" % (gl["grains"], len(grains)))
-                gl_start = (float(gl["contacts_start"]), float(gl["fy_bottom_start"]), float(gl["fy_top_start"]))
-                gl_end = (float(gl["contacts_end"]), float(gl["fy_bottom_end"]), float(gl["fy_top_end"]))
-                gl_rate = float(gl["particle_steps_per_s"])
-                gl_note = "granlab-bench median of %d (min %s, max %s)" % (a.repeats, gl["min"], gl["max"])
-            else:
-                layout = a.layout
-                hdr, grains = read_layout(layout)
-                rp = run_replay(replay, layout, rot, [steps])
-                hdr = dict(hdr, dt=rp["dt"])  # granlab's own dt for this layout and case
-                gl_start, gl_end = rp["trace"][0], rp["trace"][steps]
-                gl_rate = rp["rate"]
-                gl_note = "layout_replay, one run (diagnostic only)"
-            data = os.path.join(tmp, "%s_%s.data" % (size, case))
-            rmax = write_data(data, hdr, grains)
-            skin = hdr.get("skin_rmax", SKIN_RMAX) * rmax  # the skin granlab ran with (--skin-rmax)
-            m1_expect = 4.0 / 3.0 * math.pi * grains[0][2] ** 3 * hdr["rho"]
-            print("  %d grains (%d sample, %d bottom, %d top), dt=%.6g s, kn=%g ks=%g mu=%g rho=%g, skin=%.4g m"
-                  % (len(grains), sum(g[3] == 0 for g in grains), sum(g[3] == 1 for g in grains),
-                     sum(g[3] == 2 for g in grains), hdr["dt"], hdr["kn"], hdr["ks"], hdr["mu"], hdr["rho"], skin))
-            print("  granlab: %.4g particle-steps/s (%s)" % (gl_rate, gl_note))
-            if a.layout is None:
-                print("    granlab time breakdown: forces=%s integrate=%s neighbour=%s guards=%s, %s rebuilds"
-                      % (gl["forces"], gl["integrate"], gl["neighbour"], gl["guards"], gl["rebuilds"]))
-
-            rp = None  # granlab trace, once per case
-            ctl = None  # control trace (granlab vs perturbed granlab), computed once per case
+            run = CaseRun(a, tmp, infile, replay, size, case, steps)
+            run.granlab()
             for style in styles:
-                cmd = lmp_cmd(a.lmp, infile, data, hdr, skin, style, rot, steps, steps)
-                if a.keep:
-                    with open(os.path.join(tmp, "%s_%s_%s.cmd" % (size, case, style)), "w") as f:
-                        f.write(" ".join(cmd) + "\n")
-                runs = [run_lmp(cmd, tmp) for _ in range(a.lmp_repeats)]
-                r0 = runs[0]
-                if any(r["thermo"] != r0["thermo"] for r in runs[1:]):
-                    print("  NOTE: LAMMPS repeats are not bitwise reproducible")
-                if rel(r0["mass1"], m1_expect) > 1e-12:
-                    failures.append("%s %s %s mass" % (size, case, style))
-                    print("  FAIL mass of atom 1: LAMMPS %.17g vs 4/3 pi r^3 rho = %.17g" % (r0["mass1"], m1_expect))
-                loops = [r["loop"] for r in runs]
-                lm_rate = r0["atoms"] * steps / statistics.median(loops)
-                print("  LAMMPS %s: %.4g particle-steps/s (median loop time %.4g s of %s; %d atoms x %d steps)"
-                      % (STYLE_NAMES[style], lm_rate, statistics.median(loops),
-                         ", ".join("%.4g" % t for t in loops), r0["atoms"], steps))
-                bd = r0.get("breakdown", {})
-                if bd:
-                    print("    LAMMPS time breakdown (first run): " + " ".join(
-                        "%s=%.0f%%" % (k.lower(), v) for k, v in bd.items())
-                        + ", %s neighbour list builds" % r0.get("builds", "?"))
-                for w in sorted(set(r0["warnings"])):
-                    print("    lmp " + w.strip())
-                known = known_difference(style, rot)
-                gating = a.strict or known is None
-                print("  consistency (tolerance %.3g, rel = |a-b|/max(|a|,|b|)%s):"
-                      % (a.tol, "" if gating else "; NOT GATING: " + known))
-                tag = "%s/%s/%s " % (size, case, style)
-                check("start (step 0)", gl_start, r0["thermo"][0], a.tol, failures, gating, tag)
-                check("end (step %d)" % steps, gl_end, r0["thermo"][steps], a.tol, failures, gating, tag)
-                ratio = gl_rate / lm_rate
-                print("  ratio granlab / LAMMPS %s = %.2f" % (STYLE_NAMES[style], ratio))
-                summary.append((size, case, style, len(grains), gl_rate, lm_rate, ratio))
-                if a.trace and replay is not None:
-                    marks = trace_marks(steps)
-                    if rp is None:
-                        rp = run_replay(replay, layout, rot, marks)
-                    if rel(rp["dt"], hdr["dt"]) > 1e-15:
-                        print("    (trace skipped: layout_replay dt %r != %r)" % (rp["dt"], hdr["dt"]))
-                        continue
-                    if ctl is None:
-                        pl = os.path.join(tmp, "%s_%s_perturbed.layout" % (size, case))
-                        perturbed_layout(layout, pl, hdr, grains)
-                        ctl = run_replay(replay, pl, rot, marks)["trace"]
-                    every = math.gcd(*([steps] + marks))
-                    lt = run_lmp(lmp_cmd(a.lmp, infile, data, hdr, skin, style, rot, steps, every), tmp)
-                    print_trace(rp["trace"], lt["thermo"], ctl, marks)
-                    d_lm = max(rel(x, y) for x, y in zip(rp["trace"][steps], lt["thermo"][steps]))
-                    d_ctl = max(rel(x, y) for x, y in zip(rp["trace"][steps], ctl[steps]))
-                    print("    at step %d: max rel. difference vs LAMMPS %.1e, round-off control %.1e -> %s"
-                          % (steps, d_lm, d_ctl,
-                             "limited by chaotic divergence (the control is as large)" if d_ctl >= 0.1 * d_lm
-                             else "round-off level" if d_lm < 1e-6
-                             else "a model difference (the control is >10x smaller)"))
-                    if known_difference(style, rot):
-                        if lever_build is None:
-                            lever_build = build_lever_replay(tmp)
-                        lever, err = lever_build
-                        if lever is None:
-                            print("    (lever-arm control skipped: %s)" % err)
-                        else:
-                            lv = run_replay(lever, layout, rot, marks)["trace"]
-                            print("    lever-arm control: granlab rebuilt with torque lever R - xi/2 "
-                                  "(pair granular's) vs LAMMPS:")
-                            print_trace(lv, lt["thermo"], None, marks, header=False)
-                    if a.layout is None and any(rel(x, y) > 1e-8 for x, y in zip(rp["trace"][steps], gl_end)):
-                        print("    NOTE: layout_replay's end state differs from granlab-bench's "
-                              "(%s vs %s): the trace is not the bench's run" % (rp["trace"][steps], gl_end))
-
-    print("\n# load average at end: %.2f %.2f %.2f" % os.getloadavg())
-    print("\n=== summary (particle-steps/s, one core) ===")
-    print("%-6s %-7s %-24s %7s %11s %11s %7s" % ("size", "case", "LAMMPS style", "grains", "granlab", "LAMMPS", "ratio"))
-    for size, case, style, n, g, l, r in summary:
-        print("%-6s %-7s %-24s %7d %11.4g %11.4g %7.2f" % (size, case, STYLE_NAMES[style], n, g, l, r))
-    if a.layout is not None:
-        print("(granlab numbers from layout_replay: diagnostic, not the benchmark's)")
-    if failures:
-        print("\nFAILED consistency checks: " + "; ".join(failures))
-        return 1
-    print("\nall consistency checks PASS")
-    return 0
+                run.style(style, failures, summary, lever_build)
+    return print_summary(a, summary, failures)
 
 
 if __name__ == "__main__":
