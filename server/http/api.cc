@@ -87,6 +87,25 @@ JobQuery job_filters(const Params& p) {
   return q;
 }
 
+// A listing: with format=csv every row as CSV, fetched in chunks, else one
+// JSON page (limit, page_token). list(db, q) is the store's query.
+template <class Query, class List>
+void send_list(Context& ctx, const Params& p, httplib::Response& res, Query q, const std::string& csv_name, List list) {
+  if (p.csv()) {
+    csv_takes_no_paging(p);
+    q.limit = kCsvChunk;
+    send_csv(ctx, res, csv_name, [q, list](Db& db, const std::string& token) mutable {
+      q.after = token.empty() ? Cursor{0} : *parse_cursor(token, false);
+      return take(list(db, q));
+    });
+    return;
+  }
+  q.limit = p.limit(kListDefault, kListMax);
+  q.after = p.page_token(false);
+  auto lease = ctx.db();
+  send_json(res, page_json(take(list(lease.db(), q))));
+}
+
 #define GL_JOB_PARAMS "mu", "polydispersity", "delta", "angularity", "beta", "rotation", "status", \
                       "limit", "page_token", "format"
 
@@ -102,20 +121,8 @@ void jobs(Context& ctx, const httplib::Request& req, httplib::Response& res, std
   }
   if (q.sweep_id > 0) ctx.visible_sweep(who, q.sweep_id);
   else if (!who.is_admin()) q.owner_id = who.user_id;
-  if (p.csv()) {
-    csv_takes_no_paging(p);
-    q.limit = kCsvChunk;
-    send_csv(ctx, res, q.sweep_id ? "sweep-" + std::to_string(q.sweep_id) + "-jobs.csv" : "jobs.csv",
-             [q](Db& db, const std::string& token) mutable {
-               q.after = token.empty() ? Cursor{0} : *parse_cursor(token, false);
-               return take(list_jobs(db, q));
-             });
-    return;
-  }
-  q.limit = p.limit(kListDefault, kListMax);
-  q.after = p.page_token(false);
-  auto lease = ctx.db();
-  send_json(res, page_json(take(list_jobs(lease.db(), q))));
+  send_list(ctx, p, res, q, q.sweep_id ? "sweep-" + std::to_string(q.sweep_id) + "-jobs.csv" : "jobs.csv",
+            [](Db& db, const JobQuery& q) { return list_jobs(db, q); });
 }
 
 // A row query's position from its page token. Within one job the token is
@@ -220,20 +227,7 @@ void add_api_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
     Params p(req, {"limit", "page_token", "format"});
     SweepQuery q;
     if (!who.is_admin()) q.owner_id = who.user_id;
-    if (p.csv()) {
-      csv_takes_no_paging(p);
-      q.limit = kCsvChunk;
-      send_csv(ctx, res, "sweeps.csv",
-               [q](Db& db, const std::string& token) mutable {
-                 q.after = token.empty() ? Cursor{0} : *parse_cursor(token, false);
-                 return take(list_sweeps(db, q));
-               });
-      return;
-    }
-    q.limit = p.limit(kListDefault, kListMax);
-    q.after = p.page_token(false);
-    auto lease = ctx.db();
-    send_json(res, page_json(take(list_sweeps(lease.db(), q))));
+    send_list(ctx, p, res, q, "sweeps.csv", [](Db& db, const SweepQuery& q) { return list_sweeps(db, q); });
   }));
   srv.Get(R"(/api/v1/sweeps/(\d+))", wrap([&](const httplib::Request& req, httplib::Response& res) {
     const Identity who = ctx.identify(req);

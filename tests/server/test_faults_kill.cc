@@ -17,6 +17,8 @@
 // GRANLAB_LONG=1 runs the FaultsLong.* variants (more trials; label `long`).
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "fault_util.h"
 
 namespace granlab::server {
@@ -146,18 +148,21 @@ TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
   EXPECT_EQ(sql_one(db, "SELECT attempts FROM jobs WHERE id = " + id), "0");
 }
 
-TEST(FaultsKill, WorkersSigkilledMidJobResumeFromCheckpointsWithIdenticalRows) {
-  if (!worker_can_serve()) GTEST_SKIP();
+// Runs run(seed) with a seed from the clock, named in every failure message.
+void with_clock_seed(const std::function<void(std::uint64_t)>& run) {
   const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
   SCOPED_TRACE("rng seed " + std::to_string(seed));
-  worker_kill_trials(trials(20), seed);
+  run(seed);
+}
+
+TEST(FaultsKill, WorkersSigkilledMidJobResumeFromCheckpointsWithIdenticalRows) {
+  if (!worker_can_serve()) GTEST_SKIP();
+  with_clock_seed([](std::uint64_t seed) { worker_kill_trials(trials(20), seed); });
 }
 
 TEST(FaultsLong, DISABLED_WorkersSigkilledMidJob100Trials) {
   if (!std::getenv("GRANLAB_LONG")) GTEST_SKIP() << "set GRANLAB_LONG=1 (ctest -L long)";
-  const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
-  SCOPED_TRACE("rng seed " + std::to_string(seed));
-  worker_kill_trials(trials(100), seed);
+  with_clock_seed([](std::uint64_t seed) { worker_kill_trials(trials(100), seed); });
 }
 
 // SIGKILLs the server `want` times during a sweep; restarts it on the same
@@ -243,16 +248,12 @@ void server_kill_trials(int want, std::uint64_t seed) {
 
 TEST(FaultsKill, ServerSigkilledMidSweepRestartsWithNothingLost) {
   if (!worker_can_serve()) GTEST_SKIP();
-  const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
-  SCOPED_TRACE("rng seed " + std::to_string(seed));
-  server_kill_trials(trials(5), seed);
+  with_clock_seed([](std::uint64_t seed) { server_kill_trials(trials(5), seed); });
 }
 
 TEST(FaultsLong, DISABLED_ServerSigkilledMidSweep25Trials) {
   if (!std::getenv("GRANLAB_LONG")) GTEST_SKIP() << "set GRANLAB_LONG=1 (ctest -L long)";
-  const auto seed = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
-  SCOPED_TRACE("rng seed " + std::to_string(seed));
-  server_kill_trials(25, seed);
+  with_clock_seed([](std::uint64_t seed) { server_kill_trials(25, seed); });
 }
 
 }  // namespace

@@ -41,6 +41,15 @@ bool wait_done(const std::string& db, double s) {
   return false;
 }
 
+// A sweep of two seeds submitted, a worker of our own on it, three states stored.
+void start_sweep(const TempDir& dir, ServerProc& server, const std::string& db, const char* name,
+                 v1::SubmitSweepResponse& sweep, Proc& worker) {
+  auto user = user_stub(server.address());
+  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep(name, 1, 2), &sweep).ok());
+  worker = start_worker(dir, server.address(), "w", 0.2);
+  ASSERT_TRUE(wait_states(db, 3, 60)) << worker.log();
+}
+
 TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
@@ -49,9 +58,8 @@ TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   ASSERT_GT(server.port(), 0) << server.log();
   auto user = user_stub(server.address());
   v1::SubmitSweepResponse sweep;
-  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("locked", 1, 2), &sweep).ok());
-  Proc worker = start_worker(dir, server.address(), "w", 0.2);
-  ASSERT_TRUE(wait_states(db, 3, 60)) << worker.log();
+  Proc worker;
+  ASSERT_NO_FATAL_FAILURE(start_sweep(dir, server, db, "locked", sweep, worker));
 
   // The long write transaction, from this process (not the server's).
   sqlite3* h = nullptr;
@@ -147,9 +155,8 @@ TEST(FaultsStore, AFullDiskIsRefusedCleanlyAndTheWorkerWaitsWithItsRows) {
   ASSERT_GT(server.port(), 0) << server.log();
   auto user = user_stub(server.address());
   v1::SubmitSweepResponse sweep;
-  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("full", 1, 2), &sweep).ok());
-  Proc worker = start_worker(dir, server.address(), "w", 0.2);
-  ASSERT_TRUE(wait_states(db, 3, 60)) << worker.log();
+  Proc worker;
+  ASSERT_NO_FATAL_FAILURE(start_sweep(dir, server, db, "full", sweep, worker));
 
   const std::string filler = dir.file("small") + "/filler";
   const std::int64_t filled = fill(filler);
