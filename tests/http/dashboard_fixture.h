@@ -163,11 +163,11 @@ inline std::int64_t run_bobs_job(const std::string& path, int states, bool finis
 }
 
 // granlab-server serve --workers 0 --http ADDR with the given extra flags.
-class DashboardProcess {
+class DashboardProcess : public OwnedChild {
  public:
   DashboardProcess(const TempDir& dir, const std::string& db, const std::string& http,
                    std::vector<std::string> extra = {})
-      : port_file_(dir.file("http-port")), log_(dir.file("server.log")) {
+      : OwnedChild(SIGTERM), port_file_(dir.file("http-port")), log_(dir.file("server.log")) {
     std::filesystem::remove(port_file_);
     std::vector<std::string> args = {GRANLAB_SERVER_BIN, "serve",  "--listen", "127.0.0.1:0", "--db",
                                      db,                 "--workers", "0",     "--http",      http,
@@ -186,15 +186,6 @@ class DashboardProcess {
     }
     port_ = std::atoi(slurp(port_file_).c_str());
   }
-  ~DashboardProcess() {
-    if (pid_ > 0) {
-      kill(pid_, SIGTERM);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  DashboardProcess(const DashboardProcess&) = delete;
-  DashboardProcess& operator=(const DashboardProcess&) = delete;
-
   int port() const { return port_; }
   // The exit code if the server stopped during start-up, else -1.
   int exit_code() const { return exit_code_; }
@@ -202,7 +193,6 @@ class DashboardProcess {
 
  private:
   std::string port_file_, log_;
-  pid_t pid_ = 0;
   int port_ = 0;
   int exit_code_ = -1;
 };

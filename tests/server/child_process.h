@@ -4,7 +4,9 @@
 #pragma once
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/types.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <fstream>
@@ -42,5 +44,25 @@ inline pid_t spawn_logged(const std::vector<std::string>& argv, const std::strin
   ::close(fd);
   return pid;
 }
+
+// Owns the child pid_: on destruction it is sent `signal` and reaped.
+class OwnedChild {
+ public:
+  explicit OwnedChild(int signal) : signal_(signal) {}
+  ~OwnedChild() {
+    if (pid_ > 0) {
+      kill(pid_, signal_);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  OwnedChild(const OwnedChild&) = delete;
+  OwnedChild& operator=(const OwnedChild&) = delete;
+
+ protected:
+  pid_t pid_ = 0;
+
+ private:
+  int signal_;
+};
 
 }  // namespace granlab::server::testing

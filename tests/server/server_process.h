@@ -52,10 +52,13 @@ inline CliResult run_cli(const TempDir& dir, int port, const std::string& args) 
   return r;
 }
 
-class ServerProcess {
+class ServerProcess : public OwnedChild {
  public:
   ServerProcess(const TempDir& dir, int workers, const std::string& tag = "", const std::string& db_name = "e2e.db")
-      : port_file_(dir.file("port" + tag)), db_(dir.file(db_name)), log_(dir.file("server" + tag + ".log")) {
+      : OwnedChild(SIGKILL),
+        port_file_(dir.file("port" + tag)),
+        db_(dir.file(db_name)),
+        log_(dir.file("server" + tag + ".log")) {
     pid_ = spawn_logged({GRANLAB_SERVER_BIN, "serve", "--listen", "127.0.0.1:0", "--db", db_, "--workers",
                          std::to_string(workers), "--port-file", port_file_, "--lease-seconds", "10"},
                         log_, false);
@@ -64,15 +67,6 @@ class ServerProcess {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     port_ = std::atoi(slurp(port_file_).c_str());
   }
-  ~ServerProcess() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  ServerProcess(const ServerProcess&) = delete;
-  ServerProcess& operator=(const ServerProcess&) = delete;
-
   int port() const { return port_; }
   const std::string& db() const { return db_; }
   std::string log() const { return slurp(log_); }
@@ -87,7 +81,6 @@ class ServerProcess {
 
  private:
   std::string port_file_, db_, log_;
-  pid_t pid_ = 0;
   int port_ = 0;
 };
 

@@ -224,21 +224,12 @@ Result<std::vector<BulkModulusPoint>> bulk_modulus_curve(std::span<const BulkLoa
   return out;
 }
 
-Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::span<const double> k,
-                                           double sigma0) {
-  const char* what = "bulk modulus power-law fit";
-  if (sigma.size() != k.size()) {
-    return Status::InvalidArgument(std::string(what) + ": " + std::to_string(sigma.size()) +
-                                   " stresses but " + std::to_string(k.size()) + " K values");
-  }
+namespace {
+
+// The data of the fit: ln x = ln(sigma/sigma0 - 1) and K per point, ln x_max;
+// every point finite and at or above sigma0, at least 3 distinct stresses.
+Result<Data> fit_data(std::span<const double> sigma, std::span<const double> k, double sigma0, const char* what) {
   const std::size_t n = k.size();
-  if (n < 4) {
-    return Status::InvalidArgument(std::string(what) + ": need at least 4 points for 3 parameters, got " +
-                                   std::to_string(n));
-  }
-  if (!std::isfinite(sigma0) || !(sigma0 > 0.0)) {
-    return Status::InvalidArgument(std::string(what) + ": sigma0 must be finite and > 0, got " + num(sigma0));
-  }
   Data d;
   d.lx.resize(n);
   d.k.assign(k.begin(), k.end());
@@ -263,7 +254,12 @@ Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::s
                                       " distinct stresses; 3 parameters need at least 3");
   }
   d.lx_max = std::log(sorted.back());  // > 0 since distinct >= 3 and x >= 0
+  return d;
+}
 
+// sum K^2; an error when K is constant within rounding.
+Result<double> k_sum_of_squares(const Data& d, const char* what) {
+  const std::size_t n = d.k.size();
   double k_mean = 0.0, k_sq = 0.0;
   for (double v : d.k) {
     k_mean += v;
@@ -276,7 +272,11 @@ Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::s
     return Status::FailedPrecondition(std::string(what) +
                                       ": K is constant within rounding, so a = 0 and alpha is not identifiable");
   }
+  return k_sq;
+}
 
+// The minimum of the profile in alpha: a log grid brackets it, Brent finds it.
+Result<Minimum> alpha_minimum(const Data& d, const char* what) {
   // Log grid: the profile in alpha is smooth, and a grid this fine (ratio
   // ~1.02 between nodes) brackets the global minimum of any realistic curve.
   std::vector<double> grid(kAlphaGrid), fgrid(kAlphaGrid);
@@ -299,7 +299,17 @@ Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::s
     return Status::Numerical(std::string(what) + ": Brent search in alpha did not converge in " +
                              std::to_string(m.iterations) + " iterations");
   }
+  return m;
+}
 
+// (k0, an, alpha) and the sum of squared residuals after the Gauss–Newton
+// polish from alpha = m.x; iterations counts Brent's and these.
+struct Polished {
+  double k0, an, alpha, ssr;
+  int iterations;
+};
+
+Polished gauss_newton_polish(const Data& d, const Minimum& m, double k_norm) {
   // Gauss–Newton polish on (k0, an, alpha): Brent on function values alone
   // locates alpha only to ~sqrt(eps); the derivative information of the full
   // problem takes it to rounding.
@@ -307,7 +317,6 @@ Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::s
   Profile p = profile(d, alpha);
   double k0 = p.k0, an = p.an, ssr = p.ssr;
   int iters = m.iterations;
-  const double k_norm = std::sqrt(k_sq);
   for (int it = 0; it < 50; ++it) {
     ++iters;
     const Eigen::MatrixXd j = jacobian(d, an, alpha);
@@ -335,18 +344,14 @@ Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::s
     }
     if (!accepted) break;
   }
+  return {k0, an, alpha, ssr, iters};
+}
 
-  BulkPowerLawFit f;
-  f.sigma0 = sigma0;
-  f.k0 = k0;
-  f.alpha = alpha;
-  f.a = an * std::exp(-alpha * d.lx_max);  // an (x/x_max)^alpha = a x^alpha
-  f.n_points = static_cast<int>(n);
-  f.iterations = iters;
-  f.residual_rms = std::sqrt(ssr / static_cast<double>(n));
-  const Eigen::MatrixXd jn = jacobian(d, an, alpha);
-  f.converged = first_order_ok(jn, residual(d, k0, an, alpha), k_norm);
-
+// The standard errors of (k0, a, alpha) into f, when the problem is well
+// conditioned there.
+void set_standard_errors(BulkPowerLawFit& f, const Data& d, double ssr) {
+  const std::size_t n = d.k.size();
+  const double alpha = f.alpha;
   // Covariance in the reported parameters (k0, a, alpha): Jacobian columns
   // 1, x^alpha, a x^alpha ln x; column-scaled so the 3x3 inverse is well
   // conditioned whatever the units of K.
@@ -373,6 +378,45 @@ Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::s
       f.alpha_stderr = std::sqrt(s2 * cov(2, 2)) / scale(2);
     }
   }
+}
+
+}  // namespace
+
+Result<BulkPowerLawFit> fit_bulk_power_law(std::span<const double> sigma, std::span<const double> k,
+                                           double sigma0) {
+  const char* what = "bulk modulus power-law fit";
+  if (sigma.size() != k.size()) {
+    return Status::InvalidArgument(std::string(what) + ": " + std::to_string(sigma.size()) +
+                                   " stresses but " + std::to_string(k.size()) + " K values");
+  }
+  const std::size_t n = k.size();
+  if (n < 4) {
+    return Status::InvalidArgument(std::string(what) + ": need at least 4 points for 3 parameters, got " +
+                                   std::to_string(n));
+  }
+  if (!std::isfinite(sigma0) || !(sigma0 > 0.0)) {
+    return Status::InvalidArgument(std::string(what) + ": sigma0 must be finite and > 0, got " + num(sigma0));
+  }
+  GL_ASSIGN(const Data d, fit_data(sigma, k, sigma0, what));
+  GL_ASSIGN(const double k_sq, k_sum_of_squares(d, what));
+  GL_ASSIGN(const Minimum m, alpha_minimum(d, what));
+  const double k_norm = std::sqrt(k_sq);
+  const Polished g = gauss_newton_polish(d, m, k_norm);
+  const double k0 = g.k0, an = g.an, alpha = g.alpha, ssr = g.ssr;
+  const int iters = g.iterations;
+
+  BulkPowerLawFit f;
+  f.sigma0 = sigma0;
+  f.k0 = k0;
+  f.alpha = alpha;
+  f.a = an * std::exp(-alpha * d.lx_max);  // an (x/x_max)^alpha = a x^alpha
+  f.n_points = static_cast<int>(n);
+  f.iterations = iters;
+  f.residual_rms = std::sqrt(ssr / static_cast<double>(n));
+  const Eigen::MatrixXd jn = jacobian(d, an, alpha);
+  f.converged = first_order_ok(jn, residual(d, k0, an, alpha), k_norm);
+
+  set_standard_errors(f, d, ssr);
   return f;
 }
 
