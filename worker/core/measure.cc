@@ -123,6 +123,89 @@ double sample_height(const System& sys, double* face_bottom, double* face_top) {
   return ft - fb;
 }
 
+namespace {
+
+// The study's line estimate of sigma_xx: the mean over the cuts of the x
+// force across them, and its standard error.
+void set_line_stress(StateMeasure& m, const std::vector<double>& cut_force, double t) {
+  const auto cuts = static_cast<std::int64_t>(cut_force.size());
+  double mean = 0, var = 0;
+  for (double f : cut_force) mean += f;
+  mean /= static_cast<double>(cuts);
+  for (double f : cut_force) var += (f - mean) * (f - mean);
+  m.line_cuts = cuts;
+  m.sigma_xx_line = mean / (m.height * t);
+  m.sigma_xx_line_err =
+      cuts > 1 ? std::sqrt(var / static_cast<double>(cuts - 1) / static_cast<double>(cuts)) / (m.height * t) : 0.0;
+}
+
+// Adds Fx, the x force on the grain right of it, to each cut x_m = (m + 1/2) W / M
+// between grains centred at xa and xb (xb + shift: its image next to xa).
+void add_cut_force(std::vector<double>& cut_force, double W, double xa, double xb, double shift, double Fx) {
+  const auto cuts = static_cast<std::int64_t>(cut_force.size());
+  const double xi_w = xa - std::floor(xa / W) * W;
+  const double dxp = xb - xa + shift;
+  const double lo = dxp > 0 ? xi_w : xi_w + dxp, hi = dxp > 0 ? xi_w + dxp : xi_w;
+  const double per = static_cast<double>(cuts) / W;
+  const auto k0 = static_cast<std::int64_t>(std::floor(lo * per - 0.5)) + 1;
+  const auto k1 = static_cast<std::int64_t>(std::floor(hi * per - 0.5));
+  for (std::int64_t q = k0; q <= k1; ++q) cut_force[static_cast<std::size_t>(((q % cuts) + cuts) % cuts)] += dxp > 0 ? Fx : -Fx;
+}
+
+// A contact's overlap ratio xi / (R_i + R_j) into the maximum and the histogram.
+void count_overlap(StateMeasure& m, const MeasureParams& prm, double ratio) {
+  m.overlap_max = std::max(m.overlap_max, ratio);
+  const int ob = static_cast<int>(ratio / prm.overlap_hist_max * prm.overlap_bins);
+  if (ob < prm.overlap_bins) ++m.overlap_counts[ob];
+  else ++m.overlap_overflow;
+}
+
+// Z from the contacts per sample grain, and Z without rattlers from the
+// links (sample grain, other grain or -1 for a piston).
+void set_coordination(StateMeasure& m, const std::vector<std::int32_t>& count,
+                      const std::vector<std::pair<std::int32_t, std::int32_t>>& links) {
+  // Z with piston contacts, pistons not counted as grains.
+  const std::size_t n_grains = count.size();
+  std::int64_t zsum = 0;
+  for (auto c : count) zsum += c;
+  m.coordination = n_grains ? static_cast<double>(zsum) / static_cast<double>(n_grains) : 0.0;
+  // Rattlers: fewer than 2 contacts, removed iteratively.
+  {
+    std::vector<std::vector<std::int32_t>> adj(n_grains);
+    for (auto [a, b] : links) {
+      adj[a].push_back(b);
+      if (b >= 0) adj[b].push_back(a);
+    }
+    std::vector<std::int32_t> deg = count;
+    std::vector<char> gone(n_grains, 0);
+    std::vector<std::int32_t> queue;
+    for (std::size_t g = 0; g < n_grains; ++g)
+      if (deg[g] < 2) {
+        gone[g] = 1;
+        queue.push_back(static_cast<std::int32_t>(g));
+      }
+    while (!queue.empty()) {
+      const std::int32_t g = queue.back();
+      queue.pop_back();
+      for (std::int32_t o : adj[g])
+        if (o >= 0 && !gone[o] && --deg[o] < 2) {
+          gone[o] = 1;
+          queue.push_back(o);
+        }
+    }
+    std::int64_t kept = 0, ksum = 0;
+    for (std::size_t g = 0; g < n_grains; ++g)
+      if (!gone[g]) {
+        ++kept;
+        ksum += deg[g];
+      }
+    m.rattlers = static_cast<std::int64_t>(n_grains) - kept;
+    m.coordination_no_rattlers = kept ? static_cast<double>(ksum) / static_cast<double>(kept) : 0.0;
+  }
+}
+
+}  // namespace
+
 Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
   const State& s = sys.state();
   const ParticleArrays& p = s.p;
@@ -175,10 +258,7 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
       ++m.contacts;
       const double ratio = c.xi / pr.sumr;
       ov_sum += ratio;
-      m.overlap_max = std::max(m.overlap_max, ratio);
-      const int ob = static_cast<int>(ratio / prm.overlap_hist_max * prm.overlap_bins);
-      if (ob < prm.overlap_bins) ++m.overlap_counts[ob];
-      else ++m.overlap_overflow;
+      count_overlap(m, prm, ratio);
       if (Status st = hist.add_normal(c.nx, c.ny); !st.ok()) return st;
       const std::int32_t gi = grain_of(pr.i), gj = grain_of(pr.j);
       if (i_s) ++count[gi];
@@ -196,13 +276,7 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     // the force a rigid clump carries across the cut inside itself is lost:
     // 20-35% of sigma_xx at beta 0.25-0.9.) Body and members share one image.
     const double xa = clumps ? s.b.x[pr.i / 3] : p.x[pr.i], xb = clumps ? s.b.x[pr.j / 3] : p.x[pr.j];
-    const double xi_w = xa - std::floor(xa / W) * W;
-    const double dxp = xb - xa + pr.shift;
-    const double lo = dxp > 0 ? xi_w : xi_w + dxp, hi = dxp > 0 ? xi_w + dxp : xi_w;
-    const double per = static_cast<double>(cuts) / W;
-    const auto k0 = static_cast<std::int64_t>(std::floor(lo * per - 0.5)) + 1;
-    const auto k1 = static_cast<std::int64_t>(std::floor(hi * per - 0.5));
-    for (std::int64_t q = k0; q <= k1; ++q) cut_force[static_cast<std::size_t>(((q % cuts) + cuts) % cuts)] += dxp > 0 ? Fx : -Fx;
+    add_cut_force(cut_force, W, xa, xb, pr.shift, Fx);
     // Love–Weber from the sample grains' own contacts: sum over sample grains
     // of -f (x_c - x_g), x_c at the middle of the overlap.
     const double xcx = p.x[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.nx, xcy = p.y[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.ny;
@@ -233,16 +307,7 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     }
   }
   const double area = W * m.height;
-  {
-    double mean = 0, var = 0;
-    for (double f : cut_force) mean += f;
-    mean /= static_cast<double>(cuts);
-    for (double f : cut_force) var += (f - mean) * (f - mean);
-    m.line_cuts = cuts;
-    m.sigma_xx_line = mean / (m.height * t);
-    m.sigma_xx_line_err =
-        cuts > 1 ? std::sqrt(var / static_cast<double>(cuts - 1) / static_cast<double>(cuts)) / (m.height * t) : 0.0;
-  }
+  set_line_stress(m, cut_force, t);
   m.lw_xx = lxx / (area * t);
   m.lw_yy = lyy / (area * t);
   m.lw_xy = lxy / (area * t);
@@ -254,43 +319,7 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     m.entropy = e.value();
   }
 
-  // Z with piston contacts, pistons not counted as grains.
-  std::int64_t zsum = 0;
-  for (auto c : count) zsum += c;
-  m.coordination = n_grains ? static_cast<double>(zsum) / static_cast<double>(n_grains) : 0.0;
-  // Rattlers: fewer than 2 contacts, removed iteratively.
-  {
-    std::vector<std::vector<std::int32_t>> adj(n_grains);
-    for (auto [a, b] : links) {
-      adj[a].push_back(b);
-      if (b >= 0) adj[b].push_back(a);
-    }
-    std::vector<std::int32_t> deg = count;
-    std::vector<char> gone(n_grains, 0);
-    std::vector<std::int32_t> queue;
-    for (std::size_t g = 0; g < n_grains; ++g)
-      if (deg[g] < 2) {
-        gone[g] = 1;
-        queue.push_back(static_cast<std::int32_t>(g));
-      }
-    while (!queue.empty()) {
-      const std::int32_t g = queue.back();
-      queue.pop_back();
-      for (std::int32_t o : adj[g])
-        if (o >= 0 && !gone[o] && --deg[o] < 2) {
-          gone[o] = 1;
-          queue.push_back(o);
-        }
-    }
-    std::int64_t kept = 0, ksum = 0;
-    for (std::size_t g = 0; g < n_grains; ++g)
-      if (!gone[g]) {
-        ++kept;
-        ksum += deg[g];
-      }
-    m.rattlers = static_cast<std::int64_t>(n_grains) - kept;
-    m.coordination_no_rattlers = kept ? static_cast<double>(ksum) / static_cast<double>(kept) : 0.0;
-  }
+  set_coordination(m, count, links);
 
   // Porosity between the faces.
   double solid = 0;
