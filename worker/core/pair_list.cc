@@ -65,13 +65,11 @@ void pair_columns(State& s) {
   }
 }
 
-void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
-  ParticleArrays& p = s.p;
-  const std::size_t n = p.size();
-  const double W = prm.width;
+namespace {
 
-  // 1. Contacts whose history must survive, by current index (mapped through
-  // the re-sorting below).
+// 1. Contacts whose history must survive, by current index (mapped through
+// the re-sorting below).
+void keep_history(const State& s, const PairListParams& prm, PairListScratch& w) {
   w.old.clear();
   if (prm.tangential) {
     for (std::size_t k = 0; k < s.pairs.size(); ++k) {
@@ -79,8 +77,13 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
       w.old.push_back({s.pairs[k].i, s.pairs[k].j, s.history[k]});
     }
   }
+}
 
-  // 2. Wrap x into [0, W). Clumps wrap the body and shift its disks with it.
+// 2. Wrap x into [0, W). Clumps wrap the body and shift its disks with it.
+void wrap_x(State& s, const PairListParams& prm) {
+  ParticleArrays& p = s.p;
+  const std::size_t n = p.size();
+  const double W = prm.width;
   if (prm.clumps) {
     for (std::size_t b = 0; b < s.b.size(); ++b) {
       const double k = std::floor(s.b.x[b] / W);
@@ -91,35 +94,49 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
   } else {
     for (std::size_t i = 0; i < n; ++i) p.x[i] -= std::floor(p.x[i] / W) * W;
   }
+}
 
-  // 3. Cell grid: cells at least one cutoff wide, so a 3x3 stencil suffices.
-  const double cs = 2.0 * prm.max_radius + prm.skin;
-  const int nx = std::max(1, static_cast<int>(std::floor(W / cs)));
-  const double cw = W / nx;
+// 3. Cell grid: cells at least one cutoff wide, so a 3x3 stencil suffices.
+struct CellGrid {
+  double W, cs, cw, ymin;
+  int nx, ny;
+  int cells() const { return nx * ny; }
+  int cell_of(double x, double y) const {
+    int cx = static_cast<int>((x - std::floor(x / W) * W) / cw);
+    cx = std::clamp(cx, 0, nx - 1);
+    const int cy = std::clamp(static_cast<int>((y - ymin) / cs), 0, ny - 1);
+    return cy * nx + cx;
+  }
+};
+
+CellGrid cell_grid(const ParticleArrays& p, const PairListParams& prm) {
+  CellGrid g;
+  g.W = prm.width;
+  g.cs = 2.0 * prm.max_radius + prm.skin;
+  g.nx = std::max(1, static_cast<int>(std::floor(g.W / g.cs)));
+  g.cw = g.W / g.nx;
   double ymin = p.y.empty() ? 0.0 : p.y[0], ymax = ymin;
   for (double y : p.y) {
     ymin = std::min(ymin, y);
     ymax = std::max(ymax, y);
   }
-  const int ny = std::max(1, static_cast<int>(std::floor((ymax - ymin) / cs)) + 1);
-  const int ncell = nx * ny;
-  auto cell_of = [&](double x, double y) {
-    int cx = static_cast<int>((x - std::floor(x / W) * W) / cw);
-    cx = std::clamp(cx, 0, nx - 1);
-    const int cy = std::clamp(static_cast<int>((y - ymin) / cs), 0, ny - 1);
-    return cy * nx + cx;
-  };
+  g.ymin = ymin;
+  g.ny = std::max(1, static_cast<int>(std::floor((ymax - ymin) / g.cs)) + 1);
+  return g;
+}
 
-  // 4. Re-sort the sample range along the cell order: neighbours end up
-  // close in memory, which is what the force loop's gathers need.
-  const std::size_t stride = prm.clumps ? 3 : 1;
-  const std::size_t units = prm.clumps ? s.nb_sample : s.n_sample;
+// 4. Re-sort the sample range along the cell order: neighbours end up
+// close in memory, which is what the force loop's gathers need. Whether
+// anything moved.
+bool reorder_sample(State& s, const PairListParams& prm, PairListScratch& w, const CellGrid& g, std::size_t units,
+                    std::size_t stride) {
+  ParticleArrays& p = s.p;
   bool moved = false;
   if (prm.reorder) {
     w.key.resize(units);
     for (std::size_t u = 0; u < units; ++u)
-      w.key[u] = prm.clumps ? cell_of(s.b.x[u], s.b.y[u]) : cell_of(p.x[u], p.y[u]);
-    counting_order(w.key, ncell, w.start, w.order);
+      w.key[u] = prm.clumps ? g.cell_of(s.b.x[u], s.b.y[u]) : g.cell_of(p.x[u], p.y[u]);
+    counting_order(w.key, g.cells(), w.start, w.order);
     for (std::size_t u = 0; u < units && !moved; ++u) moved = w.order[u] != static_cast<std::int32_t>(u);
     if (moved) {
       if (prm.clumps) {
@@ -133,42 +150,50 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
       for (std::size_t u = 0; u < units; ++u) w.inverse[w.order[u]] = static_cast<std::int32_t>(u);
     }
   }
+  return moved;
+}
 
-  // 5. Bin particles into cells (counting sort; items ascend within a cell).
+// 5. Bin particles into cells (counting sort; items ascend within a cell).
+void bin_particles(const ParticleArrays& p, const CellGrid& g, PairListScratch& w) {
+  const std::size_t n = p.size();
   w.cell.resize(n);
-  w.start.assign(static_cast<std::size_t>(ncell) + 1, 0);
+  w.start.assign(static_cast<std::size_t>(g.cells()) + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    w.cell[i] = cell_of(p.x[i], p.y[i]);
+    w.cell[i] = g.cell_of(p.x[i], p.y[i]);
     ++w.start[w.cell[i] + 1];
   }
   for (std::size_t c = 1; c < w.start.size(); ++c) w.start[c] += w.start[c - 1];
   w.items.resize(n);
   w.fill.assign(w.start.begin(), w.start.end() - 1);
   for (std::size_t i = 0; i < n; ++i) w.items[w.fill[w.cell[i]]++] = static_cast<std::int32_t>(i);
+}
+
+// 6. Half list: each pair once with i < j, rows sorted by j.
+void half_list(State& s, const PairListParams& prm, PairListScratch& w, const CellGrid& g) {
+  const ParticleArrays& p = s.p;
+  const std::size_t n = p.size();
   const int* start = w.start.data();
   const std::int32_t* items = w.items.data();
   // Unique x-neighbour columns (a box only 1 or 2 cells wide must not visit a
   // column twice, or pairs would be duplicated).
   int xcols[3];
-  const double half_w = 0.5 * W;
-
-  // 6. Half list: each pair once with i < j, rows sorted by j.
+  const double half_w = 0.5 * g.W;
   s.pairs.clear();
   s.row_start.assign(n + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const int cx = w.cell[i] % nx, cy = w.cell[i] / nx;
+    const int cx = w.cell[i] % g.nx, cy = w.cell[i] / g.nx;
     int ncols = 0;
     for (int d = -1; d <= 1; ++d) {
-      const int c = ((cx + d) % nx + nx) % nx;
+      const int c = ((cx + d) % g.nx + g.nx) % g.nx;
       if (std::find(xcols, xcols + ncols, c) == xcols + ncols) xcols[ncols++] = c;
     }
     const bool i_fixed = i >= s.n_sample;
     const auto ii = static_cast<std::int32_t>(i);
     const double xi = p.x[i], yi = p.y[i], ri = p.r[i];
     w.row.clear();
-    for (int yy = std::max(0, cy - 1); yy <= std::min(ny - 1, cy + 1); ++yy) {
+    for (int yy = std::max(0, cy - 1); yy <= std::min(g.ny - 1, cy + 1); ++yy) {
       for (int q = 0; q < ncols; ++q) {
-        const int cc = yy * nx + xcols[q];
+        const int cc = yy * g.nx + xcols[q];
         const int e = start[cc + 1];
         if (e == start[cc] || items[e - 1] <= ii) continue;  // every item of the cell is <= i
         for (int k = start[cc]; k < e; ++k) {
@@ -180,8 +205,8 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
           // The nearest image: -W round(dx/W), without a division in the
           // common case |dx| <= 1.5 W (only clump members in the narrowest
           // boxes reach further).
-          double shift = dx > half_w ? -W : (dx < -half_w ? W : 0.0);
-          if (dx > 3.0 * half_w || dx < -3.0 * half_w) shift = -W * std::nearbyint(dx / W);
+          double shift = dx > half_w ? -g.W : (dx < -half_w ? g.W : 0.0);
+          if (dx > 3.0 * half_w || dx < -3.0 * half_w) shift = -g.W * std::nearbyint(dx / g.W);
           dx += shift;
           const double dy = p.y[j] - yi;
           const double cut = ri + p.r[j] + prm.skin;
@@ -195,8 +220,11 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
     s.pairs.insert(s.pairs.end(), w.row.begin(), w.row.end());
     s.row_start[i + 1] = static_cast<std::int32_t>(s.pairs.size());
   }
+}
 
-  // 7. Carry history: each old contact, at its new indices, found in its row.
+// 7. Carry history: each old contact, at its new indices, found in its row.
+void carry_history(State& s, const PairListParams& prm, const PairListScratch& w, bool moved, std::size_t units,
+                   std::size_t stride) {
   if (prm.tangential) {
     s.history.assign(s.pairs.size(), 0.0);
     auto now = [&](std::int32_t q) -> std::int32_t {
@@ -219,8 +247,13 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
   } else {
     s.history.clear();
   }
-  // Reference positions for the displacement test of the next rebuild.
-  if (prm.clumps) {
+}
+
+// Reference positions (and the piston positions) for the displacement test
+// of the next rebuild.
+void set_references(State& s, bool clumps) {
+  const ParticleArrays& p = s.p;
+  if (clumps) {
     s.x_ref.assign(s.b.x.begin(), s.b.x.begin() + s.nb_sample);
     s.y_ref.assign(s.b.y.begin(), s.b.y.begin() + s.nb_sample);
     s.theta_ref.assign(s.b.theta.begin(), s.b.theta.begin() + s.nb_sample);
@@ -231,6 +264,21 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
   s.piston_ref[0] = s.piston_y[0];
   s.piston_ref[1] = s.piston_y[1];
   s.disp_since_build = 0.0;
+}
+
+}  // namespace
+
+void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& w) {
+  keep_history(s, prm, w);
+  wrap_x(s, prm);
+  const CellGrid g = cell_grid(s.p, prm);
+  const std::size_t stride = prm.clumps ? 3 : 1;
+  const std::size_t units = prm.clumps ? s.nb_sample : s.n_sample;
+  const bool moved = reorder_sample(s, prm, w, g, units, stride);
+  bin_particles(s.p, g, w);
+  half_list(s, prm, w, g);
+  carry_history(s, prm, w, moved, units, stride);
+  set_references(s, prm.clumps);
   ++s.rebuilds;
 }
 
