@@ -160,6 +160,66 @@ void count_overlap(StateMeasure& m, const MeasureParams& prm, double ratio) {
   else ++m.overlap_overflow;
 }
 
+// Love–Weber from the sample grains' own contacts: sum over sample grains
+// of -f (x_c - x_g), x_c at the middle of the overlap.
+struct LoveWeber {
+  double xx = 0, yy = 0, xy = 0;
+
+  // The contact of pair pr with force F on j from i; i_s, j_s: which of the
+  // two are sample grains.
+  void add_contact(const State& s, bool clumps, const Pair& pr, const ContactForce& c, double Fx, double Fy, bool i_s,
+                   bool j_s) {
+    const ParticleArrays& p = s.p;
+    const double xcx = p.x[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.nx, xcy = p.y[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.ny;
+    auto centre = [&](std::int32_t q, double& gx, double& gy) {
+      if (clumps) {  // disks and their body share one image (wrapped together)
+        gx = s.b.x[q / 3];
+        gy = s.b.y[q / 3];
+      } else {
+        gx = p.x[q];
+        gy = p.y[q];
+      }
+    };
+    if (i_s) {  // force on i is -F
+      double gx, gy;
+      centre(pr.i, gx, gy);
+      const double ax = xcx - gx, ay = xcy - gy;
+      xx += Fx * ax;
+      yy += Fy * ay;
+      xy += 0.5 * (Fx * ay + Fy * ax);
+    }
+    if (j_s) {  // force on j is +F; its image of the contact point is shifted by -shift
+      double gx, gy;
+      centre(pr.j, gx, gy);
+      const double ax = xcx - pr.shift - gx, ay = xcy - gy;
+      xx -= Fx * ax;
+      yy -= Fy * ay;
+      xy -= 0.5 * (Fx * ay + Fy * ax);
+    }
+  }
+};
+
+// The contact-angle counts and their entropy (none without contacts).
+Status set_angles(StateMeasure& m, const AngleHistogram& hist) {
+  m.angle_counts = hist.counts();
+  if (hist.total() > 0) {
+    auto e = shannon_entropy(hist);
+    if (!e.ok()) return e.status();
+    m.entropy = e.value();
+  }
+  return Status::Ok();
+}
+
+// Porosity between the faces; union_ratio: a grain's area over the sum of
+// its member disks' (1 for disks).
+double porosity(const State& s, const StateMeasure& m, double union_ratio, double area) {
+  const ParticleArrays& p = s.p;
+  double solid = 0;
+  for (std::size_t i = 0; i < s.n_sample; ++i)
+    solid += disk_area_below(p.y[i], p.r[i], m.face_top) - disk_area_below(p.y[i], p.r[i], m.face_bottom);
+  return 1.0 - solid * union_ratio / area;
+}
+
 // Z from the contacts per sample grain, and Z without rattlers from the
 // links (sample grain, other grain or -1 for a piston).
 void set_coordination(StateMeasure& m, const std::vector<std::int32_t>& count,
@@ -231,7 +291,8 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
   if (!ah.ok()) return ah.status();
   AngleHistogram hist = std::move(ah).value();
   m.overlap_counts.assign(prm.overlap_bins, 0);
-  double lxx = 0, lyy = 0, lxy = 0, ov_sum = 0;
+  LoveWeber lw;
+  double ov_sum = 0;
   // Cuts one Rmax-diameter apart (at least one, the study's x = W/2): their
   // mean is the study's estimator with the noise of a single force-chain
   // crossing averaged out, their scatter its error.
@@ -277,57 +338,19 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     // 20-35% of sigma_xx at beta 0.25-0.9.) Body and members share one image.
     const double xa = clumps ? s.b.x[pr.i / 3] : p.x[pr.i], xb = clumps ? s.b.x[pr.j / 3] : p.x[pr.j];
     add_cut_force(cut_force, W, xa, xb, pr.shift, Fx);
-    // Love–Weber from the sample grains' own contacts: sum over sample grains
-    // of -f (x_c - x_g), x_c at the middle of the overlap.
-    const double xcx = p.x[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.nx, xcy = p.y[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.ny;
-    auto centre = [&](std::int32_t q, double& gx, double& gy) {
-      if (clumps) {  // disks and their body share one image (wrapped together)
-        gx = s.b.x[q / 3];
-        gy = s.b.y[q / 3];
-      } else {
-        gx = p.x[q];
-        gy = p.y[q];
-      }
-    };
-    if (i_s) {  // force on i is -F
-      double gx, gy;
-      centre(pr.i, gx, gy);
-      const double ax = xcx - gx, ay = xcy - gy;
-      lxx += Fx * ax;
-      lyy += Fy * ay;
-      lxy += 0.5 * (Fx * ay + Fy * ax);
-    }
-    if (j_s) {  // force on j is +F; its image of the contact point is shifted by -shift
-      double gx, gy;
-      centre(pr.j, gx, gy);
-      const double ax = xcx - pr.shift - gx, ay = xcy - gy;
-      lxx -= Fx * ax;
-      lyy -= Fy * ay;
-      lxy -= 0.5 * (Fx * ay + Fy * ax);
-    }
+    lw.add_contact(s, clumps, pr, c, Fx, Fy, i_s, j_s);
   }
   const double area = W * m.height;
   set_line_stress(m, cut_force, t);
-  m.lw_xx = lxx / (area * t);
-  m.lw_yy = lyy / (area * t);
-  m.lw_xy = lxy / (area * t);
+  m.lw_xx = lw.xx / (area * t);
+  m.lw_yy = lw.yy / (area * t);
+  m.lw_xy = lw.xy / (area * t);
   m.overlap_mean = m.contacts ? ov_sum / static_cast<double>(m.contacts) : 0.0;
-  m.angle_counts = hist.counts();
-  if (hist.total() > 0) {
-    auto e = shannon_entropy(hist);
-    if (!e.ok()) return e.status();
-    m.entropy = e.value();
-  }
+  if (Status st = set_angles(m, hist); !st.ok()) return st;
 
   set_coordination(m, count, links);
 
-  // Porosity between the faces.
-  double solid = 0;
-  const double union_ratio =
-      clumps ? clump_union_area(sc.angularity) / (3.0 * kPi) : 1.0;  // union / sum of member areas
-  for (std::size_t i = 0; i < s.n_sample; ++i)
-    solid += disk_area_below(p.y[i], p.r[i], m.face_top) - disk_area_below(p.y[i], p.r[i], m.face_bottom);
-  m.porosity = 1.0 - solid * union_ratio / area;
+  m.porosity = porosity(s, m, clumps ? clump_union_area(sc.angularity) / (3.0 * kPi) : 1.0, area);
 
   m.kinetic = sys.kinetic_energy();
   m.elastic = sys.elastic_energy();
