@@ -123,88 +123,53 @@ double sample_height(const System& sys, double* face_bottom, double* face_top) {
   return ft - fb;
 }
 
-Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
-  const State& s = sys.state();
-  const ParticleArrays& p = s.p;
-  const Scene& sc = sys.scene();
-  const bool clumps = sc.clumps();
-  const double W = sys.width();
-  const double t = 2.0 * sc.r_av;
-  StateMeasure m;
-  m.height = sample_height(sys, &m.face_bottom, &m.face_top);
-  if (!(m.height > 0)) return Status::Numerical("sample height is not positive: the pistons crossed");
-  m.eps_yy = prm.h0 > 0 ? (prm.h0 - m.height) / prm.h0 : 0.0;
-  // The sample above the bottom piston pushes it down, the top one up.
-  m.sigma_yy_bottom = -sys.piston_force(0) / (W * t);
-  m.sigma_yy_top = sys.piston_force(1) / (W * t);
-  m.sigma_yy = 0.5 * (m.sigma_yy_bottom + m.sigma_yy_top);
+namespace {
 
-  const std::size_t n_grains = clumps ? s.nb_sample : s.n_sample;
-  m.n_grains = static_cast<std::int64_t>(n_grains);
-  auto grain_of = [clumps](std::int32_t particle) { return clumps ? particle / 3 : particle; };
-  std::vector<std::int32_t> count(n_grains, 0);
-  std::vector<std::pair<std::int32_t, std::int32_t>> links;  // sample grain, other grain (or -1 for a piston)
-  auto ah = AngleHistogram::make(prm.angle_bins);
-  if (!ah.ok()) return ah.status();
-  AngleHistogram hist = std::move(ah).value();
-  m.overlap_counts.assign(prm.overlap_bins, 0);
-  double lxx = 0, lyy = 0, lxy = 0, ov_sum = 0;
-  // Cuts one Rmax-diameter apart (at least one, the study's x = W/2): their
-  // mean is the study's estimator with the noise of a single force-chain
-  // crossing averaged out, their scatter its error.
-  const std::int64_t cuts = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(W / (2.0 * sc.r_max()))));
-  std::vector<double> cut_force(static_cast<std::size_t>(cuts), 0.0);
+// The study's line estimate of sigma_xx: the mean over the cuts of the x
+// force across them, and its standard error.
+void set_line_stress(StateMeasure& m, const std::vector<double>& cut_force, double t) {
+  const auto cuts = static_cast<std::int64_t>(cut_force.size());
+  double mean = 0, var = 0;
+  for (double f : cut_force) mean += f;
+  mean /= static_cast<double>(cuts);
+  for (double f : cut_force) var += (f - mean) * (f - mean);
+  m.line_cuts = cuts;
+  m.sigma_xx_line = mean / (m.height * t);
+  m.sigma_xx_line_err =
+      cuts > 1 ? std::sqrt(var / static_cast<double>(cuts - 1) / static_cast<double>(cuts)) / (m.height * t) : 0.0;
+}
 
-  // Clumps: member contacts carry their weights (forces, stresses) and are
-  // counted once per physical contact (Z, angles, overlaps); see clump_contacts.h.
-  std::vector<double> weight;
-  std::vector<char> counted;
-  if (clumps) clump_contact_weights(s, W, weight, &counted);
+// Adds Fx, the x force on the grain right of it, to each cut x_m = (m + 1/2) W / M
+// between grains centred at xa and xb (xb + shift: its image next to xa).
+void add_cut_force(std::vector<double>& cut_force, double W, double xa, double xb, double shift, double Fx) {
+  const auto cuts = static_cast<std::int64_t>(cut_force.size());
+  const double xi_w = xa - std::floor(xa / W) * W;
+  const double dxp = xb - xa + shift;
+  const double lo = dxp > 0 ? xi_w : xi_w + dxp, hi = dxp > 0 ? xi_w + dxp : xi_w;
+  const double per = static_cast<double>(cuts) / W;
+  const auto k0 = static_cast<std::int64_t>(std::floor(lo * per - 0.5)) + 1;
+  const auto k1 = static_cast<std::int64_t>(std::floor(hi * per - 0.5));
+  for (std::int64_t q = k0; q <= k1; ++q) cut_force[static_cast<std::size_t>(((q % cuts) + cuts) % cuts)] += dxp > 0 ? Fx : -Fx;
+}
 
-  for (std::size_t k = 0; k < s.pairs.size(); ++k) {
-    const Pair& pr = s.pairs[k];
-    const bool i_s = static_cast<std::size_t>(pr.i) < s.n_sample, j_s = static_cast<std::size_t>(pr.j) < s.n_sample;
-    if (!i_s && !j_s) continue;
-    ContactForce c = contact_force(sys, k);
-    if (!c.touching) continue;
-    if (clumps) {
-      c.fn *= weight[k];
-      c.f *= weight[k];
-    }
-    if (!clumps || counted[k]) {
-      ++m.contacts;
-      const double ratio = c.xi / pr.sumr;
-      ov_sum += ratio;
-      m.overlap_max = std::max(m.overlap_max, ratio);
-      const int ob = static_cast<int>(ratio / prm.overlap_hist_max * prm.overlap_bins);
-      if (ob < prm.overlap_bins) ++m.overlap_counts[ob];
-      else ++m.overlap_overflow;
-      if (Status st = hist.add_normal(c.nx, c.ny); !st.ok()) return st;
-      const std::int32_t gi = grain_of(pr.i), gj = grain_of(pr.j);
-      if (i_s) ++count[gi];
-      if (j_s) ++count[gj];
-      links.emplace_back(i_s ? gi : gj, i_s && j_s ? gj : -1);
-    }
+// A contact's overlap ratio xi / (R_i + R_j) into the maximum and the histogram.
+void count_overlap(StateMeasure& m, const MeasureParams& prm, double ratio) {
+  m.overlap_max = std::max(m.overlap_max, ratio);
+  const int ob = static_cast<int>(ratio / prm.overlap_hist_max * prm.overlap_bins);
+  if (ob < prm.overlap_bins) ++m.overlap_counts[ob];
+  else ++m.overlap_overflow;
+}
 
-    if (c.xi <= 0.0) continue;  // touching only: no force
-    // Force on j from i: F = fn n - f t, t = (-ny, nx).
-    const double Fx = c.fn * c.nx + c.f * c.ny, Fy = c.fn * c.ny - c.f * c.nx;
-    // Study's line at each cut x_m = (m + 1/2) W / M: x components that grains
-    // left of it exert on grains right of it (on j if i is left, else on i).
-    // A grain is on the side of its centre: for a clump, its body's centre,
-    // so a clump across a cut is wholly on one side. (Sided by member disks,
-    // the force a rigid clump carries across the cut inside itself is lost:
-    // 20-35% of sigma_xx at beta 0.25-0.9.) Body and members share one image.
-    const double xa = clumps ? s.b.x[pr.i / 3] : p.x[pr.i], xb = clumps ? s.b.x[pr.j / 3] : p.x[pr.j];
-    const double xi_w = xa - std::floor(xa / W) * W;
-    const double dxp = xb - xa + pr.shift;
-    const double lo = dxp > 0 ? xi_w : xi_w + dxp, hi = dxp > 0 ? xi_w + dxp : xi_w;
-    const double per = static_cast<double>(cuts) / W;
-    const auto k0 = static_cast<std::int64_t>(std::floor(lo * per - 0.5)) + 1;
-    const auto k1 = static_cast<std::int64_t>(std::floor(hi * per - 0.5));
-    for (std::int64_t q = k0; q <= k1; ++q) cut_force[static_cast<std::size_t>(((q % cuts) + cuts) % cuts)] += dxp > 0 ? Fx : -Fx;
-    // Love–Weber from the sample grains' own contacts: sum over sample grains
-    // of -f (x_c - x_g), x_c at the middle of the overlap.
+// Love–Weber from the sample grains' own contacts: sum over sample grains
+// of -f (x_c - x_g), x_c at the middle of the overlap.
+struct LoveWeber {
+  double xx = 0, yy = 0, xy = 0;
+
+  // The contact of pair pr with force F on j from i; i_s, j_s: which of the
+  // two are sample grains.
+  void add_contact(const State& s, bool clumps, const Pair& pr, const ContactForce& c, double Fx, double Fy, bool i_s,
+                   bool j_s) {
+    const ParticleArrays& p = s.p;
     const double xcx = p.x[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.nx, xcy = p.y[pr.i] + (p.r[pr.i] - 0.5 * c.xi) * c.ny;
     auto centre = [&](std::int32_t q, double& gx, double& gy) {
       if (clumps) {  // disks and their body share one image (wrapped together)
@@ -219,42 +184,48 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
       double gx, gy;
       centre(pr.i, gx, gy);
       const double ax = xcx - gx, ay = xcy - gy;
-      lxx += Fx * ax;
-      lyy += Fy * ay;
-      lxy += 0.5 * (Fx * ay + Fy * ax);
+      xx += Fx * ax;
+      yy += Fy * ay;
+      xy += 0.5 * (Fx * ay + Fy * ax);
     }
     if (j_s) {  // force on j is +F; its image of the contact point is shifted by -shift
       double gx, gy;
       centre(pr.j, gx, gy);
       const double ax = xcx - pr.shift - gx, ay = xcy - gy;
-      lxx -= Fx * ax;
-      lyy -= Fy * ay;
-      lxy -= 0.5 * (Fx * ay + Fy * ax);
+      xx -= Fx * ax;
+      yy -= Fy * ay;
+      xy -= 0.5 * (Fx * ay + Fy * ax);
     }
   }
-  const double area = W * m.height;
-  {
-    double mean = 0, var = 0;
-    for (double f : cut_force) mean += f;
-    mean /= static_cast<double>(cuts);
-    for (double f : cut_force) var += (f - mean) * (f - mean);
-    m.line_cuts = cuts;
-    m.sigma_xx_line = mean / (m.height * t);
-    m.sigma_xx_line_err =
-        cuts > 1 ? std::sqrt(var / static_cast<double>(cuts - 1) / static_cast<double>(cuts)) / (m.height * t) : 0.0;
-  }
-  m.lw_xx = lxx / (area * t);
-  m.lw_yy = lyy / (area * t);
-  m.lw_xy = lxy / (area * t);
-  m.overlap_mean = m.contacts ? ov_sum / static_cast<double>(m.contacts) : 0.0;
+};
+
+// The contact-angle counts and their entropy (none without contacts).
+Status set_angles(StateMeasure& m, const AngleHistogram& hist) {
   m.angle_counts = hist.counts();
   if (hist.total() > 0) {
     auto e = shannon_entropy(hist);
     if (!e.ok()) return e.status();
     m.entropy = e.value();
   }
+  return Status::Ok();
+}
 
+// Porosity between the faces; union_ratio: a grain's area over the sum of
+// its member disks' (1 for disks).
+double porosity(const State& s, const StateMeasure& m, double union_ratio, double area) {
+  const ParticleArrays& p = s.p;
+  double solid = 0;
+  for (std::size_t i = 0; i < s.n_sample; ++i)
+    solid += disk_area_below(p.y[i], p.r[i], m.face_top) - disk_area_below(p.y[i], p.r[i], m.face_bottom);
+  return 1.0 - solid * union_ratio / area;
+}
+
+// Z from the contacts per sample grain, and Z without rattlers from the
+// links (sample grain, other grain or -1 for a piston).
+void set_coordination(StateMeasure& m, const std::vector<std::int32_t>& count,
+                      const std::vector<std::pair<std::int32_t, std::int32_t>>& links) {
   // Z with piston contacts, pistons not counted as grains.
+  const std::size_t n_grains = count.size();
   std::int64_t zsum = 0;
   for (auto c : count) zsum += c;
   m.coordination = n_grains ? static_cast<double>(zsum) / static_cast<double>(n_grains) : 0.0;
@@ -291,14 +262,95 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     m.rattlers = static_cast<std::int64_t>(n_grains) - kept;
     m.coordination_no_rattlers = kept ? static_cast<double>(ksum) / static_cast<double>(kept) : 0.0;
   }
+}
 
-  // Porosity between the faces.
-  double solid = 0;
-  const double union_ratio =
-      clumps ? clump_union_area(sc.angularity) / (3.0 * kPi) : 1.0;  // union / sum of member areas
-  for (std::size_t i = 0; i < s.n_sample; ++i)
-    solid += disk_area_below(p.y[i], p.r[i], m.face_top) - disk_area_below(p.y[i], p.r[i], m.face_bottom);
-  m.porosity = 1.0 - solid * union_ratio / area;
+}  // namespace
+
+Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
+  const State& s = sys.state();
+  const ParticleArrays& p = s.p;
+  const Scene& sc = sys.scene();
+  const bool clumps = sc.clumps();
+  const double W = sys.width();
+  const double t = 2.0 * sc.r_av;
+  StateMeasure m;
+  m.height = sample_height(sys, &m.face_bottom, &m.face_top);
+  if (!(m.height > 0)) return Status::Numerical("sample height is not positive: the pistons crossed");
+  m.eps_yy = prm.h0 > 0 ? (prm.h0 - m.height) / prm.h0 : 0.0;
+  // The sample above the bottom piston pushes it down, the top one up.
+  m.sigma_yy_bottom = -sys.piston_force(0) / (W * t);
+  m.sigma_yy_top = sys.piston_force(1) / (W * t);
+  m.sigma_yy = 0.5 * (m.sigma_yy_bottom + m.sigma_yy_top);
+
+  const std::size_t n_grains = clumps ? s.nb_sample : s.n_sample;
+  m.n_grains = static_cast<std::int64_t>(n_grains);
+  auto grain_of = [clumps](std::int32_t particle) { return clumps ? particle / 3 : particle; };
+  std::vector<std::int32_t> count(n_grains, 0);
+  std::vector<std::pair<std::int32_t, std::int32_t>> links;  // sample grain, other grain (or -1 for a piston)
+  auto ah = AngleHistogram::make(prm.angle_bins);
+  if (!ah.ok()) return ah.status();
+  AngleHistogram hist = std::move(ah).value();
+  m.overlap_counts.assign(prm.overlap_bins, 0);
+  LoveWeber lw;
+  double ov_sum = 0;
+  // Cuts one Rmax-diameter apart (at least one, the study's x = W/2): their
+  // mean is the study's estimator with the noise of a single force-chain
+  // crossing averaged out, their scatter its error.
+  const std::int64_t cuts = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(W / (2.0 * sc.r_max()))));
+  std::vector<double> cut_force(static_cast<std::size_t>(cuts), 0.0);
+
+  // Clumps: member contacts carry their weights (forces, stresses) and are
+  // counted once per physical contact (Z, angles, overlaps); see clump_contacts.h.
+  std::vector<double> weight;
+  std::vector<char> counted;
+  if (clumps) clump_contact_weights(s, W, weight, &counted);
+
+  for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+    const Pair& pr = s.pairs[k];
+    const bool i_s = static_cast<std::size_t>(pr.i) < s.n_sample, j_s = static_cast<std::size_t>(pr.j) < s.n_sample;
+    if (!i_s && !j_s) continue;
+    ContactForce c = contact_force(sys, k);
+    if (!c.touching) continue;
+    if (clumps) {
+      c.fn *= weight[k];
+      c.f *= weight[k];
+    }
+    if (!clumps || counted[k]) {
+      ++m.contacts;
+      const double ratio = c.xi / pr.sumr;
+      ov_sum += ratio;
+      count_overlap(m, prm, ratio);
+      if (Status st = hist.add_normal(c.nx, c.ny); !st.ok()) return st;
+      const std::int32_t gi = grain_of(pr.i), gj = grain_of(pr.j);
+      if (i_s) ++count[gi];
+      if (j_s) ++count[gj];
+      links.emplace_back(i_s ? gi : gj, i_s && j_s ? gj : -1);
+    }
+
+    if (c.xi <= 0.0) continue;  // touching only: no force
+    // Force on j from i: F = fn n - f t, t = (-ny, nx).
+    const double Fx = c.fn * c.nx + c.f * c.ny, Fy = c.fn * c.ny - c.f * c.nx;
+    // Study's line at each cut x_m = (m + 1/2) W / M: x components that grains
+    // left of it exert on grains right of it (on j if i is left, else on i).
+    // A grain is on the side of its centre: for a clump, its body's centre,
+    // so a clump across a cut is wholly on one side. (Sided by member disks,
+    // the force a rigid clump carries across the cut inside itself is lost:
+    // 20-35% of sigma_xx at beta 0.25-0.9.) Body and members share one image.
+    const double xa = clumps ? s.b.x[pr.i / 3] : p.x[pr.i], xb = clumps ? s.b.x[pr.j / 3] : p.x[pr.j];
+    add_cut_force(cut_force, W, xa, xb, pr.shift, Fx);
+    lw.add_contact(s, clumps, pr, c, Fx, Fy, i_s, j_s);
+  }
+  const double area = W * m.height;
+  set_line_stress(m, cut_force, t);
+  m.lw_xx = lw.xx / (area * t);
+  m.lw_yy = lw.yy / (area * t);
+  m.lw_xy = lw.xy / (area * t);
+  m.overlap_mean = m.contacts ? ov_sum / static_cast<double>(m.contacts) : 0.0;
+  if (Status st = set_angles(m, hist); !st.ok()) return st;
+
+  set_coordination(m, count, links);
+
+  m.porosity = porosity(s, m, clumps ? clump_union_area(sc.angularity) / (3.0 * kPi) : 1.0, area);
 
   m.kinetic = sys.kinetic_energy();
   m.elastic = sys.elastic_energy();
