@@ -76,6 +76,9 @@ class Queue {
   Status fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error);
   // The worker stopped after a checkpoint: queued again now, no attempt counted.
   Status release(std::int64_t job_id, std::int64_t lease_id) { return store_.release(job_id, lease_id); }
+  Status drop_checkpoint(std::int64_t job_id, std::int64_t lease_id, const std::string& reason) {
+    return store_.drop_checkpoint(job_id, lease_id, "restarted from the start: " + reason);
+  }
   // One expiry pass now (the reaper's work; tests call it with a moved clock).
   Result<ExpiryResult> expire_now();
 

@@ -208,6 +208,11 @@ class Store {
   // (Release RPC), without counting an attempt; rows past the checkpoint are
   // deleted as on expiry. A lease that is not the job's: FAILED_PRECONDITION.
   Status release(std::int64_t job_id, std::int64_t lease_id);
+  // Deletes the running job's checkpoint and every row (its worker could not
+  // resume and starts again under the same lease) and keeps `why` as the
+  // job's error until it completes. A lease that is not the job's:
+  // FAILED_PRECONDITION.
+  Status drop_checkpoint(std::int64_t job_id, std::int64_t lease_id, const std::string& why);
   // Moves every running job's lease expiry to at least `until`. At start the
   // server gives workers that outlived its restart one lease period to get
   // their heartbeats through, instead of requeueing their jobs at once.

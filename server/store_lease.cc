@@ -211,6 +211,21 @@ Status Store::release(std::int64_t job_id, std::int64_t lease_id) {
   return txn->commit();
 }
 
+Status Store::drop_checkpoint(std::int64_t job_id, std::int64_t lease_id, const std::string& why) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  GL_ASSIGN(auto txn, Txn::begin(*writer_));
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "it has no checkpoint to drop");
+  {
+    GL_ASSIGN(Stmt st, writer_->prepare("DELETE FROM checkpoints WHERE job_id = ?"));
+    GL_TRY(st.bind(1, job_id).run());
+  }
+  GL_TRY(rewind_to_checkpoint(job_id));
+  GL_ASSIGN(Stmt st, writer_->prepare("UPDATE jobs SET error = ?, changed_seq = ? WHERE id = ?"));
+  GL_TRY(st.bind(1, why).bind(2, next_seq()).bind(3, job_id).run());
+  return txn->commit();
+}
+
 Result<int> Store::extend_running_leases(double until) {
   std::lock_guard<std::mutex> lk(write_mu_);
   GL_ASSIGN(Stmt st, writer_->prepare(

@@ -3,6 +3,7 @@
 // the queue checks the lease of every call.
 #include <spdlog/spdlog.h>
 
+#include "core/protocol.h"
 #include "server/log_text.h"
 #include "server/rpc_core.h"
 
@@ -59,6 +60,7 @@ class WorkerService final : public v1::Worker::Service {
   grpc::Status UploadCheckpoint(ServerContext* ctx, const v1::CheckpointRequest* req, v1::ReportResponse*) override {
     Identity who;
     if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    if (auto s = valid_checkpoint(req->job_id(), req->data()); !s.ok()) return s;
     return to_grpc(c_.queue.checkpoint(req->job_id(), req->lease_id(), req->next_index(), req->data()));
   }
 
@@ -82,6 +84,7 @@ class WorkerService final : public v1::Worker::Service {
     if (data.size() != total)
       return invalid("checkpoint: " + std::to_string(data.size()) + (data.size() > total ? "+" : "") +
                      " bytes received, total_bytes said " + std::to_string(total));
+    if (auto s = valid_checkpoint(first.job_id(), data); !s.ok()) return s;
     return to_grpc(c_.queue.checkpoint(first.job_id(), first.lease_id(), first.next_index(), data));
   }
 
@@ -112,7 +115,33 @@ class WorkerService final : public v1::Worker::Service {
     return to_grpc(st);
   }
 
+  grpc::Status DropCheckpoint(ServerContext* ctx, const v1::DropCheckpointRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    if (req->reason().empty()) return to_grpc(Status::InvalidArgument("reason: say why the resume failed"));
+    if (req->reason().size() > 500) return to_grpc(Status::InvalidArgument("reason: more than 500 bytes"));
+    Status st = c_.queue.drop_checkpoint(req->job_id(), req->lease_id(), req->reason());
+    if (st.ok())
+      spdlog::warn("job {}: its worker could not resume the checkpoint ({}); checkpoint and rows dropped, the job "
+                   "runs again from the start",
+                   req->job_id(), log_text(req->reason()));
+    return to_grpc(st);
+  }
+
  private:
+  // A checkpoint is stored only if the job's scene could resume from it: a
+  // bad one would otherwise fail every later attempt at the job.
+  grpc::Status valid_checkpoint(std::int64_t job_id, const std::string& data) {
+    auto job = c_.store.get_job(job_id);
+    if (!job.ok()) return to_grpc(job.status());
+    if (!*job) return not_found("job " + std::to_string(job_id) + " does not exist");
+    if (Status st = Protocol::check_checkpoint(data, (*job)->scene_hash); !st.ok()) {
+      spdlog::warn("job {}: refused a checkpoint of {} bytes: {}", job_id, data.size(), st.message());
+      return invalid(st.message() + "; nothing was stored");
+    }
+    return grpc::Status::OK;
+  }
+
   grpc::Status check(ServerContext* ctx, Identity& who, std::int64_t job_id) {
     if (auto s = c_.worker(ctx, who); !s.ok()) return s;
     return positive_id("job_id", job_id);

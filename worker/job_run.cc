@@ -212,8 +212,9 @@ class JobRun {
     return {
         {"wall_s", secs_since(t0_)},  // this attempt: lease to complete
         {"setup_s", setup_s_},        // deposition, or deposition + restore when resumed
-        {"resumed", !lease_.checkpoint().empty()},
-        {"resumed_from_index", lease_.next_index()},
+        {"resumed", !lease_.checkpoint().empty() && restarted_because_.empty()},
+        {"resumed_from_index", restarted_because_.empty() ? lease_.next_index() : 0},
+        {"restarted_because", restarted_because_},  // empty unless the checkpoint could not be resumed
         {"neighbour_s", p.neighbour_s},
         {"forces_s", p.forces_s},
         {"integrate_s", p.integrate_s},
@@ -233,6 +234,7 @@ class JobRun {
   }
 
   JobEnd run_job();
+  Result<Protocol> start_run(const Scene& scene);
 
   WorkerClient& client_;
   const ServeOptions& opt_;
@@ -242,6 +244,7 @@ class JobRun {
   double setup_s_ = 0;
   std::atomic<bool> cancelled_{false}, lost_{false}, auth_{false};
   std::int64_t rows_reported_ = 0, call_retries_ = 0, checkpoints_ = 0;
+  std::string restarted_because_;
   // Heartbeat thread.
   std::mutex hb_m_;
   std::condition_variable hb_cv_;
@@ -332,25 +335,51 @@ class JobRun::Observer : public ProtocolObserver {
   Clock::time_point last_ckpt_;
 };
 
+// The run to continue: the lease's checkpoint resumed, or a new run when
+// there is none. A checkpoint that cannot be resumed would fail every later
+// attempt too, so the worker has the server drop it (and the rows the new run
+// reproduces) and starts from the first state under the same lease.
+Result<Protocol> JobRun::start_run(const Scene& scene) {
+  const std::int64_t at = lease_.next_index();
+  if (lease_.checkpoint().empty()) {
+    if (at != 0)
+      return Status::FailedPrecondition("no checkpoint, but the lease says next_index " + std::to_string(at));
+    return Protocol::create(scene);
+  }
+  auto resumed = Protocol::resume(scene, lease_.checkpoint());
+  std::string why;
+  if (!resumed.ok()) why = resumed.status().message();
+  else if (resumed->next_index() != at)
+    why = "it resumes at state " + std::to_string(resumed->next_index()) + " but the lease says " + std::to_string(at);
+  else if (resumed->finished()) why = "it is of a finished run";
+  if (why.empty()) return resumed;
+
+  why = "the checkpoint at state " + std::to_string(at) + " could not be resumed (" + why + ")";
+  logf("job %lld: %s; dropping it and starting again from the first state", job(), why.c_str());
+  v1::DropCheckpointRequest req;
+  req.set_job_id(lease_.job_id());
+  req.set_lease_id(lease_.lease_id());
+  req.set_reason(why.substr(0, 500));
+  std::string detail;
+  const Call c = until_ack("drop checkpoint", [&] { return client_.drop_checkpoint(req, kCallTimeout); }, &detail);
+  if (c == Call::kRejected) return Status::FailedPrecondition(why + "; the server refused to drop it: " + detail);
+  // kGaveUp: the worker is stopping; the lease expires and the job is queued again.
+  if (c != Call::kOk) return Status::Unavailable(why + "; the drop did not get through");
+  restarted_because_ = why;
+  return Protocol::create(scene);
+}
+
 JobEnd JobRun::run_job() {
   auto scene = Scene::parse(lease_.scene_json());
   if (!scene.ok()) return fail("scene: " + scene.status().ToString());
   const auto ts = Clock::now();
-  Result<Protocol> made = Status::Internal("unset");
-  if (lease_.checkpoint().empty()) {
-    made = Protocol::create(*scene);
-  } else {
-    made = Protocol::resume(*scene, lease_.checkpoint());
-  }
-  if (!made.ok())
-    return fail((lease_.checkpoint().empty() ? "setup: " : "resume from checkpoint: ") + made.status().ToString());
+  Result<Protocol> made = start_run(*scene);
+  if (auth_) return JobEnd::kAuth;
+  if (lost_) return JobEnd::kLost;
+  if (!made.ok() && made.status().code() == StatusCode::kUnavailable) return JobEnd::kStopFailed;
+  if (!made.ok()) return fail("setup: " + made.status().ToString());
   Protocol& pr = made.value();
   setup_s_ = secs_since(ts);
-  if (pr.next_index() != lease_.next_index())
-    return fail(std::string(lease_.checkpoint().empty() ? "no checkpoint: the run starts" : "the checkpoint resumes") +
-                " at state " + std::to_string(pr.next_index()) + " but the lease says next_index " +
-                std::to_string(lease_.next_index()));
-  if (pr.finished()) return fail("the checkpoint is of a finished run: nothing left to compute");
   if (auth_) return JobEnd::kAuth;
   if (lost_) return JobEnd::kLost;
   if (cancelled_) return JobEnd::kCancelled;

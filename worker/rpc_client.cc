@@ -175,6 +175,13 @@ grpc::Status WorkerClient::release(const v1::ReleaseRequest& req, double timeout
   return stub_->Release(&ctx, req, &resp);
 }
 
+grpc::Status WorkerClient::drop_checkpoint(const v1::DropCheckpointRequest& req, double timeout_s) {
+  grpc::ClientContext ctx;
+  prepare(ctx, timeout_s);
+  v1::ReportResponse resp;
+  return stub_->DropCheckpoint(&ctx, req, &resp);
+}
+
 Backoff::Backoff(double initial_s, double max_s)
     : initial_(initial_s),
       max_(max_s),

@@ -46,6 +46,7 @@ class WorkerClient {
   grpc::Status complete(const v1::CompleteRequest& req, double timeout_s);
   grpc::Status fail(const v1::FailRequest& req, double timeout_s);
   grpc::Status release(const v1::ReleaseRequest& req, double timeout_s);
+  grpc::Status drop_checkpoint(const v1::DropCheckpointRequest& req, double timeout_s);
 
  private:
   WorkerClient(std::shared_ptr<grpc::Channel> ch, std::string token);

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <thread>
 
+#include "core/protocol.h"
 #include "granlab.grpc.pb.h"
 
 namespace granlab::bench {
@@ -106,7 +107,8 @@ grpc::Status with_retry(Fn fn, Lat* lat, WorkerStats& st) {
 class LeasedJob {
  public:
   LeasedJob(pb::Worker::Stub& stub, const pb::LeaseResponse& lr, const Rows& rows, Shared& sh, WorkerStats& st)
-      : stub_(stub), job_(lr.job_id()), lease_(lr.lease_id()), rows_(rows), sh_(sh), st_(st) {}
+      : stub_(stub), job_(lr.job_id()), lease_(lr.lease_id()), scene_json_(lr.scene_json()), rows_(rows), sh_(sh),
+        st_(st) {}
 
   void run(int first_index) {
     const int n = static_cast<int>(rows_.states.size());
@@ -152,7 +154,17 @@ class LeasedJob {
   void checkpoint(int next_index) {
     auto q = leased<pb::CheckpointRequest>();
     q.set_next_index(next_index);
-    q.set_data(rows_.checkpoint);
+    // The server stores only a checkpoint of the leased job's own scene; the
+    // deposition of a tiny scene is cheap next to the calls timed here.
+    auto scene = Scene::from_json(json::parse(scene_json_));
+    auto proto = scene.ok() ? Protocol::create(*scene) : Result<Protocol>(scene.status());
+    if (!proto.ok()) {
+      ++st_.errors, ++st_.abandoned, ok_ = false;
+      sh_.error("checkpoint of job " + std::to_string(job_),
+                grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, proto.status().message()));
+      return;
+    }
+    q.set_data(proto->checkpoint());
     pb::ReportResponse r;
     call("UploadCheckpoint", &st_.checkpoint, [&](grpc::ClientContext& c) { return stub_.UploadCheckpoint(&c, q, &r); });
   }
@@ -166,6 +178,7 @@ class LeasedJob {
 
   pb::Worker::Stub& stub_;
   const int64_t job_, lease_;
+  const std::string scene_json_;
   const Rows& rows_;
   Shared& sh_;
   WorkerStats& st_;

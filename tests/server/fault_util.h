@@ -193,6 +193,36 @@ inline std::vector<std::vector<std::string>> sql_rows(const std::string& db, con
   return out;
 }
 
+// Flips one byte of a job's stored checkpoint in a database another process
+// has open (WAL): a test's stand-in for damage at rest.
+inline void damage_checkpoint(const std::string& db, std::int64_t job_id, int offset) {
+  sqlite3* h = nullptr;
+  if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK) {
+    ADD_FAILURE() << "cannot open " << db << ": " << (h ? sqlite3_errmsg(h) : "?");
+    if (h) sqlite3_close(h);
+    return;
+  }
+  sqlite3_busy_timeout(h, 10000);
+  std::string data;
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(h, "SELECT data FROM checkpoints WHERE job_id = ?", -1, &st, nullptr);
+  sqlite3_bind_int64(st, 1, job_id);
+  if (sqlite3_step(st) == SQLITE_ROW)
+    data.assign(static_cast<const char*>(sqlite3_column_blob(st, 0)), sqlite3_column_bytes(st, 0));
+  sqlite3_finalize(st);
+  if (data.size() <= static_cast<size_t>(offset)) {
+    ADD_FAILURE() << "job " << job_id << " has no checkpoint of more than " << offset << " bytes";
+  } else {
+    data[offset] = static_cast<char>(data[offset] ^ 0x5a);
+    sqlite3_prepare_v2(h, "UPDATE checkpoints SET data = ? WHERE job_id = ?", -1, &st, nullptr);
+    sqlite3_bind_blob(st, 1, data.data(), static_cast<int>(data.size()), SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 2, job_id);
+    if (sqlite3_step(st) != SQLITE_DONE) ADD_FAILURE() << "damage_checkpoint: " << sqlite3_errmsg(h);
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(h);
+}
+
 inline std::string sql_one(const std::string& db, const std::string& sql) {
   auto r = sql_rows(db, sql);
   return r.empty() || r[0].empty() ? std::string() : r[0][0];

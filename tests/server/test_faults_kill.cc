@@ -104,6 +104,45 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   return k;
 }
 
+// Starts a worker on the server's one tiny job, SIGTERMs it once 5 states
+// are stored and checks that it handed the job back (Release) rather than
+// leaving it to expire. Returns the job's id.
+std::string stop_a_worker_mid_job(const TempDir& dir, ServerProc& server, const std::string& db) {
+  Proc first = start_worker(dir, server.address(), "first");
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  std::string id;
+  while (Clock::now() < deadline) {
+    const auto r = sql_rows(db, "SELECT id FROM jobs WHERE status = 'running' AND states_done >= 5");
+    if (!r.empty()) {
+      id = r[0][0];
+      break;
+    }
+    EXPECT_EQ(unfinished_jobs(db), 1) << "the job ended before the test could stop its worker";
+    if (unfinished_jobs(db) != 1) return "";
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_FALSE(id.empty()) << server.log();
+  if (id.empty()) return id;
+  const int st = first.stop(SIGTERM);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << first.log();
+  // The worker has exited: the release was acknowledged before, not expired after.
+  EXPECT_EQ(sql_one(db, "SELECT status || ' ' || attempts || ' ' || IFNULL(lease_id, 'none') FROM jobs WHERE id = " +
+                            id),
+            "queued 0 none")
+      << first.log();
+  EXPECT_NE(server.log().find("job " + id + " released by its worker"), std::string::npos) << server.log();
+  EXPECT_NE(first.log().find("released: the server queues it again"), std::string::npos) << first.log();
+  return id;
+}
+
+// Runs a second worker until the server's jobs are finished.
+void finish_with_a_second_worker(const TempDir& dir, ServerProc& server, const std::string& db) {
+  Proc second = start_worker(dir, server.address(), "second");
+  const auto end = Clock::now() + std::chrono::seconds(120);
+  while (unfinished_jobs(db) > 0 && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(unfinished_jobs(db), 0) << server.log() << second.log();
+}
+
 // A worker asked to stop (SIGTERM: scancel, preemption, a node drain)
 // finishes its state, uploads a checkpoint and hands the job back (Release):
 // with a 600 s lease the job is queued again at once, no attempt counted, and
@@ -117,34 +156,41 @@ TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
   auto user = user_stub(server.address());
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("stop", 1, 4), &resp).ok());
-  Proc first = start_worker(dir, server.address(), "first");
-  const auto deadline = Clock::now() + std::chrono::seconds(60);
-  std::string id;
-  while (Clock::now() < deadline) {
-    const auto r = sql_rows(db, "SELECT id FROM jobs WHERE status = 'running' AND states_done >= 5");
-    if (!r.empty()) {
-      id = r[0][0];
-      break;
-    }
-    ASSERT_EQ(unfinished_jobs(db), 1) << "the job ended before the test could stop its worker";
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_FALSE(id.empty()) << server.log();
-  const int st = first.stop(SIGTERM);
-  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << first.log();
-  // The worker has exited: the release was acknowledged before, not expired after.
-  EXPECT_EQ(sql_one(db, "SELECT status || ' ' || attempts || ' ' || IFNULL(lease_id, 'none') FROM jobs WHERE id = " +
-                            id),
-            "queued 0 none")
-      << first.log();
-  EXPECT_NE(server.log().find("job " + id + " released by its worker"), std::string::npos) << server.log();
-  EXPECT_NE(first.log().find("released: the server queues it again"), std::string::npos) << first.log();
-  Proc second = start_worker(dir, server.address(), "second");
-  const auto end = Clock::now() + std::chrono::seconds(120);
-  while (unfinished_jobs(db) > 0 && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  ASSERT_EQ(unfinished_jobs(db), 0) << server.log();
+  const std::string id = stop_a_worker_mid_job(dir, server, db);
+  ASSERT_FALSE(id.empty());
+  finish_with_a_second_worker(dir, server, db);
   EXPECT_NE(server.log().find("resuming at state"), std::string::npos) << server.log();
   EXPECT_GT(expect_job_matches_reference(dir, db, std::atoll(id.c_str())), 0);
+  EXPECT_EQ(sql_one(db, "SELECT attempts FROM jobs WHERE id = " + id), "0");
+}
+
+// A checkpoint damaged at rest (one byte flipped in the store, past the
+// upload's checks) cannot be resumed: the next worker has the server drop it
+// with the rows, runs the job from the first state under the same lease and
+// ends with the uninterrupted run's rows; the job and its profile say why.
+TEST(FaultsStop, AWorkerThatCannotResumeACheckpointRunsTheJobAgainFromTheStart) {
+  if (!worker_can_serve()) GTEST_SKIP();
+  TempDir dir;
+  const std::string db = dir.file("restart.db");
+  ServerProc server(dir, db, 0, {"--lease-seconds", "600"}, "a");
+  ASSERT_GT(server.port(), 0) << server.log();
+  auto user = user_stub(server.address());
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("restart", 1, 4), &resp).ok());
+  const std::string id = stop_a_worker_mid_job(dir, server, db);
+  ASSERT_FALSE(id.empty());
+  const std::string at = sql_one(db, "SELECT next_index FROM checkpoints WHERE job_id = " + id);
+  ASSERT_GT(std::atoi(at.c_str()), 0);
+  damage_checkpoint(db, std::atoll(id.c_str()), 100);
+  finish_with_a_second_worker(dir, server, db);
+  EXPECT_GT(expect_job_matches_reference(dir, db, std::atoll(id.c_str())), 0);
+  EXPECT_NE(server.log().find("job " + id + ": its worker could not resume the checkpoint (the checkpoint at state " +
+                              at + " could not be resumed (checkpoint: checksum mismatch"),
+            std::string::npos)
+      << server.log();
+  const auto profile = nlohmann::json::parse(sql_one(db, "SELECT profile_json FROM jobs WHERE id = " + id));
+  EXPECT_NE(profile.value("restarted_because", "").find("checksum mismatch"), std::string::npos) << profile.dump();
+  EXPECT_EQ(profile.value("resumed", true), false);
   EXPECT_EQ(sql_one(db, "SELECT attempts FROM jobs WHERE id = " + id), "0");
 }
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "granlab.grpc.pb.h"
+#include "core/protocol.h"
 #include "core/scene.h"
 #include "server_process.h"
 #include "server_test_util.h"
@@ -163,28 +164,78 @@ TEST(MessageLimits, OnPlaintextTheMemoryQuotaBoundsWhatBodiesCanPin) {
   EXPECT_LT(peak_growth_kb_after_two_unauthenticated_64MiB_bodies(server), (64 + 16) * 1024);
 }
 
-// A checkpoint larger than one message travels in chunks and comes back
-// byte for byte with the next lease; in one message it is refused, and a
-// chunk stream whose bytes do not add up to total_bytes stores nothing.
-TEST(MessageLimits, ACheckpointLargerThanOneMessageUploadsInChunks) {
-  testing::LiveServer srv;
-  auto sc = Scene::from_json(nlohmann::json::parse(testing::tiny_scene()));
-  ASSERT_TRUE(sc.ok());
-  NewJob nj;
-  nj.scene_json = sc->canonical();
-  nj.scene_hash = sc->hash();
-  ASSERT_TRUE(srv.store().submit_sweep(srv.store().local_admin()->user_id, "t", "{}", "v", {nj}, 1.0).ok());
+// A worker's channel that sends and receives messages of any size, so the
+// server's own limit is what a test meets.
+std::unique_ptr<v1::Worker::Stub> unlimited_worker(testing::LiveServer& srv) {
   grpc::ChannelArguments args;
   args.SetMaxSendMessageSize(-1);
   args.SetMaxReceiveMessageSize(-1);
-  auto worker = v1::Worker::NewStub(grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(srv.port()),
-                                                              grpc::InsecureChannelCredentials(), args));
+  return v1::Worker::NewStub(grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(srv.port()),
+                                                       grpc::InsecureChannelCredentials(), args));
+}
+
+// Queues one job of this scene and leases it.
+v1::LeaseResponse lease_one(testing::LiveServer& srv, v1::Worker::Stub& worker, const Scene& sc) {
+  NewJob nj;
+  nj.scene_json = sc.canonical();
+  nj.scene_hash = sc.hash();
+  EXPECT_TRUE(srv.store().submit_sweep(srv.store().local_admin()->user_id, "t", "{}", "v", {nj}, 1.0).ok());
   v1::LeaseResponse lease;
-  ASSERT_TRUE(worker->Lease(testing::LiveServer::ctx().get(), {}, &lease).ok());
-  ASSERT_TRUE(lease.has_job());
-  const std::size_t limit = message_limit(ServerOptions{});
-  std::string data(limit + (3u << 20) + 17, '\0');
-  for (std::size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>((i * 2654435761u) >> 13);
+  EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), {}, &lease).ok());
+  EXPECT_TRUE(lease.has_job());
+  return lease;
+}
+
+grpc::Status upload_chunks(v1::Worker::Stub& worker, const v1::LeaseResponse& lease, const std::string& data,
+                           std::int64_t total_bytes) {
+  v1::ReportResponse rr;
+  auto ctx = testing::LiveServer::ctx();
+  auto w = worker.UploadCheckpointChunks(ctx.get(), &rr);
+  for (std::size_t at = 0; at < data.size(); at += 1u << 16) {
+    v1::CheckpointChunk c;
+    if (at == 0) {
+      c.set_job_id(lease.job_id());
+      c.set_lease_id(lease.lease_id());
+      c.set_next_index(0);
+      c.set_total_bytes(total_bytes);
+    }
+    c.set_data(data.substr(at, 1u << 16));
+    if (!w->Write(c)) break;
+  }
+  w->WritesDone();
+  return w->Finish();
+}
+
+// The checkpoint the next lease of the job hands out.
+std::string released_and_leased_again(v1::Worker::Stub& worker, const v1::LeaseResponse& lease) {
+  v1::ReleaseRequest rel;
+  rel.set_job_id(lease.job_id());
+  rel.set_lease_id(lease.lease_id());
+  v1::ReportResponse rr;
+  EXPECT_TRUE(worker.Release(testing::LiveServer::ctx().get(), rel, &rr).ok());
+  v1::LeaseResponse again;
+  EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), {}, &again).ok());
+  EXPECT_TRUE(again.has_job());
+  return again.checkpoint();
+}
+
+// A real checkpoint larger than one message (the limit made small here, as
+// a full-size scene's is larger than the default) travels in chunks and comes
+// back byte for byte with the next lease; in one message it is refused, and a
+// chunk stream whose bytes do not add up to total_bytes stores nothing.
+TEST(MessageLimits, ACheckpointLargerThanOneMessageUploadsInChunks) {
+  ServerOptions opt;
+  opt.queue.max_report_bytes = opt.queue.max_snapshot_bytes = 4u << 10;
+  testing::LiveServer srv(opt);
+  auto sc = Scene::from_json(nlohmann::json::parse(
+      R"({"width_rmax":30,"height_rmax":60,"cycles":1,"eps_max":0.05,"polydispersity":0.5})"));
+  ASSERT_TRUE(sc.ok());
+  auto proto = Protocol::create(*sc);
+  ASSERT_TRUE(proto.ok()) << proto.status().message();
+  const std::string data = proto->checkpoint();
+  ASSERT_GT(data.size(), message_limit(opt));
+  auto worker = unlimited_worker(srv);
+  const v1::LeaseResponse lease = lease_one(srv, *worker, *sc);
 
   v1::CheckpointRequest one;
   one.set_job_id(lease.job_id());
@@ -193,38 +244,58 @@ TEST(MessageLimits, ACheckpointLargerThanOneMessageUploadsInChunks) {
   v1::ReportResponse rr;
   EXPECT_EQ(worker->UploadCheckpoint(testing::LiveServer::ctx().get(), one, &rr).error_code(),
             grpc::StatusCode::RESOURCE_EXHAUSTED);
-
-  auto upload = [&](std::int64_t total_bytes) {
-    auto ctx = testing::LiveServer::ctx();
-    auto w = worker->UploadCheckpointChunks(ctx.get(), &rr);
-    for (std::size_t at = 0; at < data.size(); at += 1u << 20) {
-      v1::CheckpointChunk c;
-      if (at == 0) {
-        c.set_job_id(lease.job_id());
-        c.set_lease_id(lease.lease_id());
-        c.set_next_index(0);
-        c.set_total_bytes(total_bytes);
-      }
-      c.set_data(data.substr(at, 1u << 20));
-      if (!w->Write(c)) break;
-    }
-    w->WritesDone();
-    return w->Finish();
-  };
-  const grpc::Status short_total = upload(static_cast<std::int64_t>(data.size()) - 1);
+  const grpc::Status short_total = upload_chunks(*worker, lease, data, static_cast<std::int64_t>(data.size()) - 1);
   EXPECT_EQ(short_total.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << short_total.error_message();
-  const grpc::Status ok = upload(static_cast<std::int64_t>(data.size()));
+  const grpc::Status ok = upload_chunks(*worker, lease, data, static_cast<std::int64_t>(data.size()));
   ASSERT_TRUE(ok.ok()) << ok.error_message();
+  const std::string back = released_and_leased_again(*worker, lease);
+  EXPECT_EQ(back.size(), data.size());
+  EXPECT_TRUE(back == data);
+}
 
-  v1::ReleaseRequest rel;
-  rel.set_job_id(lease.job_id());
-  rel.set_lease_id(lease.lease_id());
-  ASSERT_TRUE(worker->Release(testing::LiveServer::ctx().get(), rel, &rr).ok());
-  v1::LeaseResponse again;
-  ASSERT_TRUE(worker->Lease(testing::LiveServer::ctx().get(), {}, &again).ok());
-  ASSERT_TRUE(again.has_job());
-  EXPECT_EQ(again.checkpoint().size(), data.size());
-  EXPECT_TRUE(again.checkpoint() == data);
+// The server stores only a checkpoint the job could resume from: bytes that
+// are not one, a damaged one and another scene's are refused, whole or in
+// chunks, and the job keeps the checkpoint it had.
+TEST(MessageLimits, ACheckpointTheJobCouldNotResumeFromIsRefused) {
+  testing::LiveServer srv;
+  auto sc = Scene::from_json(nlohmann::json::parse(testing::tiny_scene()));
+  nlohmann::json other_json = nlohmann::json::parse(testing::tiny_scene());
+  other_json["seed"] = 7;
+  auto other = Scene::from_json(other_json);
+  ASSERT_TRUE(sc.ok() && other.ok());
+  auto mine = Protocol::create(*sc);
+  auto theirs = Protocol::create(*other);
+  ASSERT_TRUE(mine.ok() && theirs.ok());
+  const std::string good = mine->checkpoint();
+  std::string damaged = good;
+  damaged[damaged.size() / 2] ^= 0x20;
+  auto worker = unlimited_worker(srv);
+  const v1::LeaseResponse lease = lease_one(srv, *worker, *sc);
+
+  auto upload_one = [&](const std::string& data) {
+    v1::CheckpointRequest ck;
+    ck.set_job_id(lease.job_id());
+    ck.set_lease_id(lease.lease_id());
+    ck.set_data(data);
+    v1::ReportResponse rr;
+    return worker->UploadCheckpoint(testing::LiveServer::ctx().get(), ck, &rr);
+  };
+  ASSERT_TRUE(upload_one(good).ok());
+  struct Case {
+    const char* what;
+    std::string data;
+    const char* says;
+  };
+  for (const Case& c : {Case{"not a checkpoint", std::string("\0binary\xff", 8), "checksum"},
+                        Case{"one flipped bit", damaged, "checksum"},
+                        Case{"another scene's", theirs->checkpoint(), "different scene"}}) {
+    for (const grpc::Status& s : {upload_one(c.data), upload_chunks(*worker, lease, c.data, c.data.size())}) {
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.what;
+      EXPECT_NE(s.error_message().find(c.says), std::string::npos) << c.what << ": " << s.error_message();
+      EXPECT_NE(s.error_message().find("nothing was stored"), std::string::npos) << s.error_message();
+    }
+  }
+  EXPECT_TRUE(released_and_leased_again(*worker, lease) == good);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/protocol.h"
 #include "server_test_util.h"
 
 namespace granlab::server {
@@ -344,7 +345,11 @@ void run_fake_worker(LiveServer& srv, int states, double mu_m) {
   ck.set_job_id(lease.job_id());
   ck.set_lease_id(lease.lease_id());
   ck.set_next_index(states);
-  ck.set_data(std::string("\0binary\xff", 8));
+  auto scene = Scene::from_json(sc);
+  ASSERT_TRUE(scene.ok());
+  auto proto = Protocol::create(*scene);
+  ASSERT_TRUE(proto.ok());
+  ck.set_data(proto->checkpoint());  // the server refuses bytes the job could not resume from
   ASSERT_TRUE(srv.worker().UploadCheckpoint(LiveServer::ctx().get(), ck, &rr).ok());
   v1::CompleteRequest done;
   done.set_job_id(lease.job_id());

@@ -77,15 +77,29 @@ std::string System::save() const {
   return w.take();
 }
 
-Status System::restore(std::string_view bytes) {
-  Reader r(bytes);
+namespace {
+
+Status read_saved_header(Reader& r, std::string_view scene_hash) {
   std::uint32_t magic = 0, version = 0;
   std::string hash;
   if (!r.get(magic) || magic != kStateMagic) return Status::InvalidArgument("checkpoint: not a granlab state");
   if (!r.get(version) || version != kStateVersion)
     return Status::InvalidArgument("checkpoint: unsupported state version " + std::to_string(version));
-  if (!r.get_str(hash) || hash != scene_.hash())
+  if (!r.get_str(hash) || hash != scene_hash)
     return Status::InvalidArgument("checkpoint: it belongs to a different scene (hash " + hash.substr(0, 12) + ")");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status System::check_saved_header(std::string_view bytes, std::string_view scene_hash) {
+  Reader r(bytes);
+  return read_saved_header(r, scene_hash);
+}
+
+Status System::restore(std::string_view bytes) {
+  Reader r(bytes);
+  if (Status st = read_saved_header(r, scene_.hash()); !st.ok()) return st;
   StateCore s;
   double dt = 0, tc = 0, dto = 0;
   checkpointed_fields(s, dt, tc, dto, LoadField{r});

@@ -300,19 +300,47 @@ std::string Protocol::checkpoint() const {
   return out;
 }
 
-Result<Protocol> Protocol::resume(const Scene& scene, std::string_view all) {
+namespace {
+
+// The checksum, magic and version of a protocol checkpoint; leaves `r` at
+// the system's saved bytes, which it reads into `sys_bytes`.
+Status read_envelope(Reader& r, std::string& sys_bytes) {
+  std::uint32_t magic = 0, version = 0;
+  if (!r.get(magic) || magic != kProtoMagic) return Status::InvalidArgument("checkpoint: not a granlab protocol");
+  if (!r.get(version) || version != kProtoVersion)
+    return Status::InvalidArgument("checkpoint: unsupported protocol version " + std::to_string(version));
+  if (!r.get_str(sys_bytes)) return Status::InvalidArgument("checkpoint: truncated");
+  return Status::Ok();
+}
+
+// The bytes before the trailing checksum, if it matches.
+Result<std::string_view> checked_body(std::string_view all) {
   if (all.size() < sizeof(std::uint64_t)) return Status::InvalidArgument("checkpoint: truncated");
   const std::string_view bytes = all.substr(0, all.size() - sizeof(std::uint64_t));
   std::uint64_t sum = 0;
   std::memcpy(&sum, all.data() + bytes.size(), sizeof sum);
   if (sum != fnv1a(bytes)) return Status::InvalidArgument("checkpoint: checksum mismatch (corrupted or truncated)");
-  Reader r(bytes);
-  std::uint32_t magic = 0, version = 0;
-  if (!r.get(magic) || magic != kProtoMagic) return Status::InvalidArgument("checkpoint: not a granlab protocol");
-  if (!r.get(version) || version != kProtoVersion)
-    return Status::InvalidArgument("checkpoint: unsupported protocol version " + std::to_string(version));
+  return bytes;
+}
+
+}  // namespace
+
+Status Protocol::check_checkpoint(std::string_view all, std::string_view scene_hash) {
+  auto bytes = checked_body(all);
+  if (!bytes.ok()) return bytes.status();
+  Reader r(*bytes);
   std::string sys_bytes;
-  if (!r.get_str(sys_bytes)) return Status::InvalidArgument("checkpoint: truncated");
+  if (Status st = read_envelope(r, sys_bytes); !st.ok()) return st;
+  return System::check_saved_header(sys_bytes, scene_hash);
+}
+
+Result<Protocol> Protocol::resume(const Scene& scene, std::string_view all) {
+  auto body = checked_body(all);
+  if (!body.ok()) return body.status();
+  const std::string_view bytes = *body;
+  Reader r(bytes);
+  std::string sys_bytes;
+  if (Status st = read_envelope(r, sys_bytes); !st.ok()) return st;
   // Compose the pipeline from the scene (the deposition is deterministic and
   // cheap next to a job), then overwrite its state with the checkpoint's.
   auto built = Protocol::create(scene);

@@ -100,6 +100,10 @@ class Protocol {
   static Result<Protocol> create(const Scene& scene);
   // A checkpoint of the same scene.
   static Result<Protocol> resume(const Scene& scene, std::string_view checkpoint);
+  // Whether `checkpoint` could be resumed for the scene of this hash, by its
+  // envelope only (checksum, magic, versions, scene hash) without building a
+  // packing: cheap enough for the server to check every upload.
+  static Status check_checkpoint(std::string_view checkpoint, std::string_view scene_hash);
 
   // Runs until the job ends or the observer asks to stop.
   Status run(ProtocolObserver& obs);

@@ -109,6 +109,8 @@ class System {
   // scene continues bit for bit.
   std::string save() const;
   Status restore(std::string_view bytes);
+  // The header of saved bytes (magic, version, scene hash), without a System.
+  static Status check_saved_header(std::string_view bytes, std::string_view scene_hash);
 
   // Sizes dt for contacts up to this overlap ratio (docs/physics.md, Time
   // step); the overlap guard then trips beyond it.
