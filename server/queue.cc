@@ -64,14 +64,20 @@ std::int64_t Queue::new_lease_id() {
 }
 
 Result<LeaseGrant> Queue::lease(const std::string& worker_host, const std::string& worker_id,
-                                const std::string& leased_by) {
+                                const std::string& leased_by, const std::string& code_version) {
+  if (code_version.empty())
+    return Status::InvalidArgument("code_version: empty; a worker says which build it is (granlab-worker sends its "
+                                   "`git describe`) and is leased only jobs queued for that build");
+  if (code_version.size() > opt_.max_host_bytes)
+    return Status::InvalidArgument("code_version: " + std::to_string(code_version.size()) + " bytes, at most " +
+                                   std::to_string(opt_.max_host_bytes));
   if (worker_host.size() > opt_.max_host_bytes)
     return Status::InvalidArgument("worker_host: " + std::to_string(worker_host.size()) + " bytes, at most " +
                                    std::to_string(opt_.max_host_bytes));
   if (worker_id.size() > opt_.max_host_bytes)
     return Status::InvalidArgument("worker_id: " + std::to_string(worker_id.size()) + " bytes, at most " +
                                    std::to_string(opt_.max_host_bytes));
-  return store_.lease(worker_host, worker_id, leased_by, new_lease_id(), opt_.lease_seconds, clock_());
+  return store_.lease(worker_host, worker_id, leased_by, code_version, new_lease_id(), opt_.lease_seconds, clock_());
 }
 
 Result<bool> Queue::heartbeat(std::int64_t job_id, std::int64_t lease_id) {

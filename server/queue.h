@@ -65,7 +65,8 @@ class Queue {
   void start_reaper();
   void stop_reaper();
 
-  Result<LeaseGrant> lease(const std::string& worker_host, const std::string& worker_id, const std::string& leased_by);
+  Result<LeaseGrant> lease(const std::string& worker_host, const std::string& worker_id, const std::string& leased_by,
+                           const std::string& code_version);
   // True when the job was cancelled: the worker stops at the next state.
   Result<bool> heartbeat(std::int64_t job_id, std::int64_t lease_id);
   Status report(std::int64_t job_id, std::int64_t lease_id, ReportKind kind, std::int64_t index,

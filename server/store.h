@@ -107,6 +107,7 @@ struct LeaseGrant {
   std::string checkpoint;  // empty: start from scratch
   std::int64_t next_index = 0;
   int attempts = 0;
+  std::string no_work;  // without a job: why, when jobs of other code versions are queued
 };
 
 struct ExpiryResult {
@@ -183,8 +184,9 @@ class Store {
                          double now);
 
   // --- the queue's operations (see queue.h for the policy) ---
+  // Leases the oldest queued job of `code_version` (the worker's build).
   Result<LeaseGrant> lease(const std::string& worker_host, const std::string& worker_id, const std::string& leased_by,
-                           std::int64_t lease_id, int lease_seconds, double now);
+                           const std::string& code_version, std::int64_t lease_id, int lease_seconds, double now);
   // Extends the lease; returns true when the job has been cancelled.
   Result<bool> heartbeat(std::int64_t job_id, std::int64_t lease_id, int lease_seconds, double now);
   Status report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c, const std::string& json);
@@ -247,6 +249,7 @@ class Store {
   // lease must be the job's; a re-sent row (`stored_sql` finds job_id, key)
   // is a duplicate (true: acknowledge, change nothing); a job that stopped
   // running takes no more rows.
+  Result<std::string> no_work_for(Db& db, const std::string& code_version);
   Result<bool> already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
                                 std::int64_t key);
   // A report in its own write transaction: `already_reported`, then, unless

@@ -73,17 +73,43 @@ Status Store::rewind_to_checkpoint(std::int64_t job_id) {
   return st.bind(1, job_id).run();
 }
 
+// Why a worker of `code_version` gets no job although others are queued:
+// the versions they were queued for, the most common first.
+Result<std::string> Store::no_work_for(Db& db, const std::string& code_version) {
+  GL_ASSIGN(Stmt st, db.prepare(
+                         "SELECT code_version, COUNT(*) AS n FROM jobs WHERE status = 'queued' "
+                         "GROUP BY code_version ORDER BY n DESC, code_version LIMIT 4"));
+  std::string versions;
+  std::int64_t total = 0;
+  int listed = 0;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) break;
+    total += st.i64(1);
+    if (++listed <= 3) versions += (versions.empty() ? "" : ", ") + st.text(0) + " (" + std::to_string(st.i64(1)) + ")";
+    else versions += ", ...";
+  }
+  if (total == 0) return std::string();
+  return "no work for version " + code_version + ": the " + std::to_string(total) +
+         " queued job(s) are of version(s) " + versions + "; run a worker of that build";
+}
+
 Result<LeaseGrant> Store::lease(const std::string& worker_host, const std::string& worker_id,
-                                const std::string& leased_by, std::int64_t lease_id, int lease_seconds, double now) {
+                                const std::string& leased_by, const std::string& code_version, std::int64_t lease_id,
+                                int lease_seconds, double now) {
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
   LeaseGrant g;
   {
     GL_ASSIGN(Stmt st, db.prepare(
-                           "SELECT id, scene_json, attempts FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1"));
-    GL_ASSIGN(bool row, st.step());
-    if (!row) return g;  // nothing queued; the transaction rolls back (it changed nothing)
+                           "SELECT id, scene_json, attempts FROM jobs WHERE status = 'queued' AND code_version = ? "
+                           "ORDER BY id LIMIT 1"));
+    GL_ASSIGN(bool row, st.bind(1, code_version).step());
+    if (!row) {  // nothing for this build; the transaction rolls back (it changed nothing)
+      GL_ASSIGN(g.no_work, no_work_for(db, code_version));
+      return g;
+    }
     g.job_id = st.i64(0);
     g.scene_json = st.text(1);
     g.attempts = static_cast<int>(st.i64(2));

@@ -17,10 +17,13 @@ class WorkerService final : public v1::Worker::Service {
   grpc::Status Lease(ServerContext* ctx, const v1::LeaseRequest* req, v1::LeaseResponse* resp) override {
     Identity who;
     if (auto s = c_.worker(ctx, who); !s.ok()) return s;
-    auto g = c_.queue.lease(req->worker_host(), req->worker_id(), who.name);
+    auto g = c_.queue.lease(req->worker_host(), req->worker_id(), who.name, req->code_version());
     if (!g.ok()) return to_grpc(g.status());
     resp->set_lease_seconds(c_.opt.queue.lease_seconds);
-    if (!g->has_job) return grpc::Status::OK;
+    if (!g->has_job) {
+      resp->set_no_work(g->no_work);
+      return grpc::Status::OK;
+    }
     spdlog::info("job {} leased to host '{}' (credential {}){}", g->job_id, log_text(req->worker_host()), who.name,
                  g->checkpoint.empty() ? std::string()
                                        : fmt::format(", resuming at state {}", g->next_index));

@@ -13,6 +13,7 @@
 #include <optional>
 
 #include "core/address.h"
+#include "core/version.h"
 #include "job_run.h"
 #include "rpc_client.h"
 #include "serve_control.h"
@@ -62,6 +63,9 @@ std::optional<int> serve_lease(WorkerClient& client, const ServeOptions& opt, co
 
 }  // namespace
 
+// How often a worker asks again while only jobs of other builds are queued.
+constexpr double kNoWorkPollS = 30.0;
+
 int run_serve(const ServeOptions& opt) {
   if (!options_ok(opt)) return 2;
   Control& ctl = Control::get();
@@ -91,6 +95,7 @@ int run_serve(const ServeOptions& opt) {
 
   enum class Conn { kUnknown, kUp, kDown } conn = Conn::kUnknown;
   bool idle_logged = false;
+  std::string no_work_logged;
   Backoff backoff;
   auto idle_since = Clock::now();
   for (;;) {
@@ -105,6 +110,7 @@ int run_serve(const ServeOptions& opt) {
     v1::LeaseRequest req;
     req.set_worker_host(host);
     req.set_worker_id(worker_id);
+    req.set_code_version(granlab::kGitDescribe);
     v1::LeaseResponse lease;
     const grpc::Status s = (*client)->lease(req, &lease, kLeaseTimeout);
     const Disposition d = classify(s);
@@ -114,11 +120,23 @@ int run_serve(const ServeOptions& opt) {
       conn = Conn::kUp;
       if (lease.has_job()) {
         idle_logged = false;
+        no_work_logged.clear();
         backoff.reset();
         const std::optional<int> rc = serve_lease(**client, opt, lease, host, worker_id);
         idle_since = Clock::now();
         if (rc) return *rc;
         continue;  // ask for the next job right away
+      }
+      if (!lease.no_work().empty()) {
+        // Jobs of another build are queued: they are not ours to run, and
+        // the queue will not change soon; say so once and poll slowly.
+        if (lease.no_work() != no_work_logged) logf("%s; polling every %.0f s", lease.no_work().c_str(), kNoWorkPollS);
+        no_work_logged = lease.no_work();
+        idle_logged = true;
+        ctl.sleep(opt.max_idle_s > 0 ? std::min(kNoWorkPollS, std::max(0.01, opt.max_idle_s - secs_since(idle_since)))
+                                     : kNoWorkPollS,
+                  [&] { return ctl.stopping(); });
+        continue;
       }
       if (!idle_logged) logf("no job queued; polling with backoff");
       idle_logged = true;

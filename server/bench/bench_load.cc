@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "core/protocol.h"
+#include "core/version.h"
 #include "granlab.grpc.pb.h"
 
 namespace granlab::bench {
@@ -311,6 +312,7 @@ void worker_loop(const std::string& addr, int id, const Rows& rows, Shared& sh, 
     pb::LeaseRequest lq;
     lq.set_worker_host("bench-host");
     lq.set_worker_id("bench-worker-" + std::to_string(id));
+    lq.set_code_version(granlab::kGitDescribe);  // the server child is of this build
     pb::LeaseResponse lr;
     if (!timed_call("Lease", st.lease, st.errors, sh, [&](grpc::ClientContext& c) { return stub->Lease(&c, lq, &lr); })) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -120,7 +120,7 @@ inline DashboardStore fill_store(const std::string& path, bool big_snapshot = fa
   QueueOptions qo;
   Queue queue(*store, qo);
   for (int k = 0; k < 4; ++k) {
-    auto g = queue.lease("test-host", "w1", "w");
+    auto g = queue.lease("test-host", "w1", "w", "test-version");
     EXPECT_TRUE(g.ok() && g->has_job);
     out.alice_jobs.push_back(g->job_id);
     for (int i = 0; i < kStatesPerJob; ++i) {
@@ -149,7 +149,7 @@ inline DashboardStore fill_store(const std::string& path, bool big_snapshot = fa
 inline std::int64_t run_bobs_job(const std::string& path, int states, bool finish) {
   auto store = open_store(path);
   Queue queue(*store, QueueOptions{});
-  auto g = queue.lease("live-host", "w2", "w");
+  auto g = queue.lease("live-host", "w2", "w", "test-version");
   EXPECT_TRUE(g.ok() && g->has_job);
   for (int i = 0; i < states; ++i) {
     Status st = queue.report(g->job_id, g->lease_id, ReportKind::kState, i, state_json(i, 1));

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "core/records_json.h"
+#include "core/version.h"
 #include "granlab.grpc.pb.h"
 #include "server/server.h"
 #include "server/store.h"
@@ -95,6 +96,14 @@ inline std::string job_json(std::int64_t states, int cycles = 1) {
 }
 
 // A tiny valid scene for sweeps that are never run (fast to validate).
+// A Lease request as granlab-worker sends one: with its build's version,
+// which jobs queued by a server of the same build carry.
+inline v1::LeaseRequest worker_lease(const std::string& code_version = granlab::kGitDescribe) {
+  v1::LeaseRequest r;
+  r.set_code_version(code_version);
+  return r;
+}
+
 inline std::string tiny_scene() {
   return R"({"width_rmax":8,"height_rmax":28,"piston_rmax":4,"cycles":1,"strain_step":0.01,"eps_max":0.05,)"
          R"("polydispersity":0.5})";

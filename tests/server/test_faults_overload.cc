@@ -79,7 +79,7 @@ struct Load {
     auto stub = v1::Worker::NewStub(grpc::CreateCustomChannel(addr, grpc::InsecureChannelCredentials(), a));
     v1::LeaseResponse lease;
     while (!stop && !lease.has_job()) {
-      v1::LeaseRequest lr;
+      v1::LeaseRequest lr = testing::worker_lease();
       lr.set_worker_id("load-" + std::to_string(w));
       grpc::Status s = stub->Lease(LiveServer::ctx().get(), lr, &lease);
       if (!s.ok()) note_error("Lease", s);

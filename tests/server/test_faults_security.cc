@@ -66,9 +66,9 @@ void expect_bad_credentials_refused(v1::Granlab::Stub& user, v1::Worker::Stub& w
             grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_EQ(user.SubmitSweep(ctx(worker_tok).get(), req, &sweep).error_code(), grpc::StatusCode::PERMISSION_DENIED);
   v1::LeaseResponse lease;
-  EXPECT_EQ(worker.Lease(ctx(alice).get(), {}, &lease).error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  EXPECT_EQ(worker.Lease(ctx("").get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(worker.Lease(ctx(forged).get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(worker.Lease(ctx(alice).get(), worker_lease(), &lease).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(worker.Lease(ctx("").get(), worker_lease(), &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(worker.Lease(ctx(forged).get(), worker_lease(), &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   // Nor may a user hand back (requeue) a job: Release is a worker call.
   v1::ReleaseRequest rel;
   rel.set_job_id(1);

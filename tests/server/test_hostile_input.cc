@@ -267,7 +267,7 @@ TEST(HostileInput, MalformedWorkerRowsAreRejectedWithoutTouchingTheStore) {
   LiveServer srv(o);
   ASSERT_TRUE(submit(srv, spec_with_scene(testing::tiny_scene())).ok());
   v1::LeaseResponse lease;
-  ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), {}, &lease).ok());
+  ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   ASSERT_TRUE(lease.has_job());
   const std::string good = testing::state_json(0);
   std::vector<std::string> rows = {

@@ -179,9 +179,9 @@ v1::LeaseResponse lease_one(testing::LiveServer& srv, v1::Worker::Stub& worker, 
   NewJob nj;
   nj.scene_json = sc.canonical();
   nj.scene_hash = sc.hash();
-  EXPECT_TRUE(srv.store().submit_sweep(srv.store().local_admin()->user_id, "t", "{}", "v", {nj}, 1.0).ok());
+  EXPECT_TRUE(srv.store().submit_sweep(srv.store().local_admin()->user_id, "t", "{}", granlab::kGitDescribe, {nj}, 1.0).ok());
   v1::LeaseResponse lease;
-  EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), {}, &lease).ok());
+  EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   EXPECT_TRUE(lease.has_job());
   return lease;
 }
@@ -214,7 +214,7 @@ std::string released_and_leased_again(v1::Worker::Stub& worker, const v1::LeaseR
   v1::ReportResponse rr;
   EXPECT_TRUE(worker.Release(testing::LiveServer::ctx().get(), rel, &rr).ok());
   v1::LeaseResponse again;
-  EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), {}, &again).ok());
+  EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), testing::worker_lease(), &again).ok());
   EXPECT_TRUE(again.has_job());
   return again.checkpoint();
 }

@@ -163,7 +163,7 @@ TEST(Rpc, RequiredAuthRejectsMissingAndWrongTokens) {
   v1::ListSweepsResponse ls;
   EXPECT_EQ(f.srv.user().ListSweeps(ctx.get(), {}, &ls).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   v1::LeaseResponse lease;
-  EXPECT_EQ(f.srv.worker().Lease(LiveServer::ctx().get(), {}, &lease).error_code(),
+  EXPECT_EQ(f.srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).error_code(),
             grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_TRUE(submit(f.srv, tiny_spec(), &resp, f.alice).ok());
 }
@@ -237,9 +237,9 @@ TEST(Rpc, WorkerTokensCannotSubmitAndUserTokensCannotLease) {
   grpc::Status s = submit(f.srv, tiny_spec(), &resp, f.worker);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::PERMISSION_DENIED);
   v1::LeaseResponse lease;
-  s = f.srv.worker().Lease(LiveServer::ctx(f.alice).get(), {}, &lease);
+  s = f.srv.worker().Lease(LiveServer::ctx(f.alice).get(), testing::worker_lease(), &lease);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  EXPECT_TRUE(f.srv.worker().Lease(LiveServer::ctx(f.worker).get(), {}, &lease).ok());
+  EXPECT_TRUE(f.srv.worker().Lease(LiveServer::ctx(f.worker).get(), testing::worker_lease(), &lease).ok());
   EXPECT_FALSE(lease.has_job());
   EXPECT_EQ(lease.lease_seconds(), 30);
 }
@@ -312,8 +312,8 @@ TEST(Rpc, TlsOnANonLoopbackAddressRequiresTokens) {
   auto local = v1::Worker::NewStub(grpc::CreateChannel("127.0.0.1:" + std::to_string(srv.server().local_port()),
                                                        grpc::InsecureChannelCredentials()));
   v1::LeaseResponse lease;
-  EXPECT_EQ(local->Lease(LiveServer::ctx().get(), {}, &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_TRUE(local->Lease(LiveServer::ctx(worker_tok).get(), {}, &lease).ok());
+  EXPECT_EQ(local->Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_TRUE(local->Lease(LiveServer::ctx(worker_tok).get(), testing::worker_lease(), &lease).ok());
   // Plaintext on the TLS port fails.
   auto plain = v1::Granlab::NewStub(
       grpc::CreateChannel("127.0.0.1:" + std::to_string(srv.port()), grpc::InsecureChannelCredentials()));
@@ -325,7 +325,7 @@ TEST(Rpc, TlsOnANonLoopbackAddressRequiresTokens) {
 // Plays a worker over the real RPCs: lease, report every state and the
 // cycle, checkpoint, complete.
 void run_fake_worker(LiveServer& srv, int states, double mu_m) {
-  v1::LeaseRequest lr;
+  v1::LeaseRequest lr = testing::worker_lease();
   lr.set_worker_host("fake-host");
   v1::LeaseResponse lease;
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), lr, &lease).ok());
@@ -499,7 +499,7 @@ TEST(Rpc, CancelledRunningJobIsToldSoByItsHeartbeat) {
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(submit(srv, tiny_spec(1), &resp).ok());
   v1::LeaseResponse lease;
-  ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), {}, &lease).ok());
+  ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   ASSERT_TRUE(lease.has_job());
   v1::CancelRequest c;
   c.set_sweep_id(resp.sweep_id());
@@ -523,14 +523,14 @@ TEST(Rpc, TheReaperRequeuesASilentWorkersJob) {
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(submit(srv, tiny_spec(1), &resp).ok());
   v1::LeaseResponse lease;
-  ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), {}, &lease).ok());
+  ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   ASSERT_TRUE(lease.has_job());
   EXPECT_EQ(lease.lease_seconds(), 3);
   // ... and the worker dies without a word.
   v1::LeaseResponse again;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (std::chrono::steady_clock::now() < deadline) {
-    ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), {}, &again).ok());
+    ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &again).ok());
     if (again.has_job()) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }

@@ -44,9 +44,9 @@ struct Fixture {
     nj.scene_json = sc->canonical();
     nj.scene_hash = sc->hash();
     nj.mu = sc->mu;
-    auto r = store->submit_sweep(store->local_admin()->user_id, "t", "{}", "v", {nj}, now);
+    auto r = store->submit_sweep(store->local_admin()->user_id, "t", "{}", granlab::kGitDescribe, {nj}, now);
     EXPECT_TRUE(r.ok());
-    auto l = queue.lease("h", "w", "local");
+    auto l = queue.lease("h", "w", "local", granlab::kGitDescribe);
     EXPECT_TRUE(l.ok() && l->has_job);
     g = *l;
   }

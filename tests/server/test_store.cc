@@ -60,7 +60,7 @@ struct Fixture {
     return r.ok() ? *r : SubmitResult{};
   }
   LeaseGrant lease() {
-    auto g = queue.lease("host-a", "w1", "local");
+    auto g = queue.lease("host-a", "w1", "local", "test-version");
     EXPECT_TRUE(g.ok()) << g.status().ToString();
     return g.ok() ? *g : LeaseGrant{};
   }

@@ -58,7 +58,7 @@ TEST(UnixSocket, ForeignUidNeedsAToken) {
   ASSERT_TRUE(s.server);
   EXPECT_EQ(s.list_sweeps(), grpc::StatusCode::UNAUTHENTICATED);
   v1::LeaseResponse lease;
-  EXPECT_EQ(v1::Worker::NewStub(s.channel)->Lease(LiveServer::ctx().get(), {}, &lease).error_code(),
+  EXPECT_EQ(v1::Worker::NewStub(s.channel)->Lease(LiveServer::ctx().get(), worker_lease(), &lease).error_code(),
             grpc::StatusCode::UNAUTHENTICATED);
   const std::string alice = *s.store->create_token("alice", Role::kUser);
   EXPECT_EQ(s.list_sweeps(alice), grpc::StatusCode::OK);
