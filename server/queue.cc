@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include <nlohmann/json.hpp>
+#include <openssl/rand.h>
 #include <spdlog/spdlog.h>
 
 #include "server/records.h"
@@ -14,7 +15,9 @@ double wall_clock() {
 }
 
 Queue::Queue(Store& store, QueueOptions opt, std::function<double()> clock)
-    : store_(store), opt_(opt), clock_(std::move(clock)), rng_(std::random_device{}()) {}
+    : store_(store), opt_(opt), clock_(std::move(clock)) {
+  store_.set_lease_clock(clock_);
+}
 
 Queue::~Queue() { stop_reaper(); }
 
@@ -53,12 +56,17 @@ Result<ExpiryResult> Queue::expire_now() {
   return r;
 }
 
-std::int64_t Queue::new_lease_id() {
-  std::lock_guard<std::mutex> lk(rng_mu_);
+// A lease id is what lets a worker write a job's rows, so it comes from the
+// operating system's CSPRNG (through OpenSSL): one id seen must not tell the
+// next, as a seeded Mersenne Twister's would.
+Result<std::int64_t> Queue::new_lease_id() {
   for (;;) {
+    std::uint64_t bits = 0;
+    if (RAND_bytes(reinterpret_cast<unsigned char*>(&bits), sizeof bits) != 1)
+      return Status::Unavailable("lease: the random number generator failed; try again");
     // 63 bits: positive in an int64 (and in SQLite's INTEGER); never 0, which
     // is what an unset proto field reads as.
-    const std::int64_t id = static_cast<std::int64_t>(rng_() >> 1);
+    const auto id = static_cast<std::int64_t>(bits >> 1);
     if (id != 0) return id;
   }
 }
@@ -77,7 +85,9 @@ Result<LeaseGrant> Queue::lease(const std::string& worker_host, const std::strin
   if (worker_id.size() > opt_.max_host_bytes)
     return Status::InvalidArgument("worker_id: " + std::to_string(worker_id.size()) + " bytes, at most " +
                                    std::to_string(opt_.max_host_bytes));
-  return store_.lease(worker_host, worker_id, leased_by, code_version, new_lease_id(), opt_.lease_seconds, clock_());
+  GL_ASSIGN(const std::int64_t lease_id, new_lease_id());
+  return store_.lease({worker_host, worker_id, leased_by, code_version, opt_.inline_checkpoint_bytes}, lease_id,
+                      opt_.lease_seconds, clock_());
 }
 
 Result<bool> Queue::heartbeat(std::int64_t job_id, std::int64_t lease_id) {

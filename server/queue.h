@@ -31,7 +31,6 @@
 #include <condition_variable>
 #include <functional>
 #include <mutex>
-#include <random>
 #include <string>
 #include <thread>
 
@@ -47,6 +46,9 @@ struct QueueOptions {
   double reap_interval_s = 1.0;
   size_t max_report_bytes = 1 << 20;          // report json, job json, profile json
   size_t max_snapshot_bytes = 32u << 20;      // snapshot rows (~50 bytes per grain)
+  // A larger checkpoint is not in the lease reply: the worker downloads it
+  // in chunks, under a deadline that grows with its size.
+  size_t inline_checkpoint_bytes = 4u << 20;
   size_t max_checkpoint_bytes = 512u << 20;   // checkpoint data
   size_t max_error_bytes = 64 << 10;
   size_t max_host_bytes = 256;
@@ -77,6 +79,9 @@ class Queue {
   Status fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error);
   // The worker stopped after a checkpoint: queued again now, no attempt counted.
   Status release(std::int64_t job_id, std::int64_t lease_id) { return store_.release(job_id, lease_id); }
+  Result<std::string> leased_checkpoint(std::int64_t job_id, std::int64_t lease_id) {
+    return store_.leased_checkpoint(job_id, lease_id);
+  }
   Status drop_checkpoint(std::int64_t job_id, std::int64_t lease_id, const std::string& reason) {
     return store_.drop_checkpoint(job_id, lease_id, "restarted from the start: " + reason);
   }
@@ -87,14 +92,12 @@ class Queue {
   Store& store() { return store_; }
 
  private:
-  std::int64_t new_lease_id();
+  Result<std::int64_t> new_lease_id();
   void reaper_loop();
 
   Store& store_;
   QueueOptions opt_;
   std::function<double()> clock_;
-  std::mutex rng_mu_;
-  std::mt19937_64 rng_;
   std::mutex reaper_mu_;
   std::condition_variable reaper_cv_;
   bool stop_ = false;

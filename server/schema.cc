@@ -195,6 +195,12 @@ const std::vector<Migration>& migrations() {
       // sweep that still wants it is left (Store::cancel_sweep).
       {3, "sweep_jobs.cancelled_by: who withdrew a sweep's claim on a shared job",
        "ALTER TABLE sweep_jobs ADD COLUMN cancelled_by TEXT;"},
+      // A lease that expires before its first heartbeat most likely lost its
+      // reply: it is not counted as an attempt (Store::expire_leases), and a
+      // worker asking again gets the same grant (Store::lease).
+      {4, "jobs.confirmed and jobs.unheard_leases: leases whose reply was lost are not counted as attempts",
+       "ALTER TABLE jobs ADD COLUMN confirmed INTEGER NOT NULL DEFAULT 0;"
+       "ALTER TABLE jobs ADD COLUMN unheard_leases INTEGER NOT NULL DEFAULT 0;"},
   };
   return kAll;
 }

@@ -19,6 +19,7 @@
 // the clock instead of sleeping.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -100,15 +101,27 @@ struct JobFilter {
   std::int64_t changed_after = 0;           // only jobs whose changed_seq is larger
 };
 
+// Who asks for a job, and how much of a checkpoint the reply may carry.
+struct LeaseAsk {
+  std::string worker_host, worker_id, leased_by, code_version;
+  std::size_t inline_checkpoint_bytes = 4u << 20;
+};
+
 struct LeaseGrant {
   bool has_job = false;
+  bool again = false;  // the same grant as before: the worker lost the first reply
   std::int64_t job_id = 0, lease_id = 0;
   std::string scene_json;
-  std::string checkpoint;  // empty: start from scratch
+  std::string checkpoint;            // empty: start from scratch, or download it (checkpoint_bytes)
+  std::int64_t checkpoint_bytes = 0;  // the stored checkpoint's size, 0 without one
   std::int64_t next_index = 0;
   int attempts = 0;
   std::string no_work;  // without a job: why, when jobs of other code versions are queued
 };
+
+// A job fails after this many leases per allowed attempt that expired
+// before their first heartbeat (a worker that dies on every reply).
+constexpr int kUnheardLeasesPerAttempt = 3;
 
 struct ExpiryResult {
   int requeued = 0, failed = 0;
@@ -147,6 +160,10 @@ class Store {
   static Result<std::unique_ptr<Store>> open(const std::string& path) { return open(path, Options{}); }
   ~Store();
 
+  // The clock a lease's expiry is checked against on every call that carries
+  // it (the queue's, so that tests can move it; wall time until set).
+  void set_lease_clock(std::function<double()> clock) { lease_clock_ = std::move(clock); }
+
   static int latest_schema_version();
   Result<int> schema_version();
 
@@ -184,9 +201,12 @@ class Store {
                          double now);
 
   // --- the queue's operations (see queue.h for the policy) ---
-  // Leases the oldest queued job of `code_version` (the worker's build).
-  Result<LeaseGrant> lease(const std::string& worker_host, const std::string& worker_id, const std::string& leased_by,
-                           const std::string& code_version, std::int64_t lease_id, int lease_seconds, double now);
+  // Leases the oldest queued job of the worker's build (`ask.code_version`);
+  // a worker that holds a job it never confirmed (no heartbeat, no row) gets
+  // that grant again.
+  Result<LeaseGrant> lease(const LeaseAsk& ask, std::int64_t lease_id, int lease_seconds, double now);
+  // The checkpoint of a job under this lease (too large for the lease reply).
+  Result<std::string> leased_checkpoint(std::int64_t job_id, std::int64_t lease_id);
   // Extends the lease; returns true when the job has been cancelled.
   Result<bool> heartbeat(std::int64_t job_id, std::int64_t lease_id, int lease_seconds, double now);
   Status report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c, const std::string& json);
@@ -249,13 +269,16 @@ class Store {
   // lease must be the job's; a re-sent row (`stored_sql` finds job_id, key)
   // is a duplicate (true: acknowledge, change nothing); a job that stopped
   // running takes no more rows.
-  Result<std::string> no_work_for(Db& db, const std::string& code_version);
   Result<bool> already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
                                 std::int64_t key);
   // A report in its own write transaction: `already_reported`, then, unless
   // the row is stored already, `write` on the writer connection.
   Status report_row(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql, std::int64_t key,
                     const std::function<Status(Db&)>& write);
+  Result<std::string> no_work_for(Db& db, const std::string& code_version);
+  Result<bool> lost_grant(const std::string& worker_id, const std::string& leased_by, const std::string& code_version,
+                          LeaseGrant& g);
+  Status attach_checkpoint(LeaseGrant& g, std::size_t inline_bytes);
   Status rewind_to_checkpoint(std::int64_t job_id);
   // A running job queued again from its checkpoint without counting an
   // attempt (a clean stop), inside the caller's write transaction.
@@ -272,6 +295,9 @@ class Store {
   // and checkpoint so "stored after the checkpoint" is exact, and on jobs so
   // Watch can ask "what changed since I last looked".
   std::int64_t seq_ = 0;
+  std::function<double()> lease_clock_ = [] {
+    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  };
   std::map<std::int64_t, double> token_last_used_;  // token id -> unix s of the last last_used_at write
 };
 

@@ -94,54 +94,101 @@ Result<std::string> Store::no_work_for(Db& db, const std::string& code_version) 
          " queued job(s) are of version(s) " + versions + "; run a worker of that build";
 }
 
-Result<LeaseGrant> Store::lease(const std::string& worker_host, const std::string& worker_id,
-                                const std::string& leased_by, const std::string& code_version, std::int64_t lease_id,
-                                int lease_seconds, double now) {
+// The grant of a job this worker holds but never confirmed (no heartbeat, no
+// row): it asks again because the reply to its Lease was lost, and gets the
+// same lease back.
+Result<bool> Store::lost_grant(const std::string& worker_id, const std::string& leased_by,
+                               const std::string& code_version, LeaseGrant& g) {
+  if (worker_id.empty()) return false;
+  GL_ASSIGN(Stmt st, writer_->prepare(
+                         "SELECT id, scene_json, attempts, lease_id FROM jobs WHERE status = 'running' AND "
+                         "worker_id = ? AND leased_by = ? AND code_version = ? AND confirmed = 0 "
+                         "ORDER BY id LIMIT 1"));
+  GL_ASSIGN(bool row, st.bind(1, worker_id).bind(2, leased_by).bind(3, code_version).step());
+  if (!row) return false;
+  g.job_id = st.i64(0);
+  g.scene_json = st.text(1);
+  g.attempts = static_cast<int>(st.i64(2));
+  g.lease_id = st.i64(3);
+  return true;
+}
+
+// The job's checkpoint: in the grant when it is at most `inline_bytes`, else
+// only its size (the worker downloads it in chunks).
+Status Store::attach_checkpoint(LeaseGrant& g, std::size_t inline_bytes) {
+  GL_ASSIGN(Stmt st, writer_->prepare("SELECT next_index, length(data) FROM checkpoints WHERE job_id = ?"));
+  GL_ASSIGN(bool row, st.bind(1, g.job_id).step());
+  if (!row) return Status::Ok();
+  g.next_index = st.i64(0);
+  g.checkpoint_bytes = st.i64(1);
+  if (static_cast<std::size_t>(g.checkpoint_bytes) > inline_bytes) return Status::Ok();
+  GL_ASSIGN(Stmt data, writer_->prepare("SELECT data FROM checkpoints WHERE job_id = ?"));
+  GL_ASSIGN(bool again, data.bind(1, g.job_id).step());
+  if (again) g.checkpoint = data.blob(0);
+  return Status::Ok();
+}
+
+Result<LeaseGrant> Store::lease(const LeaseAsk& ask, std::int64_t lease_id, int lease_seconds, double now) {
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
   LeaseGrant g;
-  {
-    GL_ASSIGN(Stmt st, db.prepare(
-                           "SELECT id, scene_json, attempts FROM jobs WHERE status = 'queued' AND code_version = ? "
-                           "ORDER BY id LIMIT 1"));
-    GL_ASSIGN(bool row, st.bind(1, code_version).step());
-    if (!row) {  // nothing for this build; the transaction rolls back (it changed nothing)
-      GL_ASSIGN(g.no_work, no_work_for(db, code_version));
-      return g;
+  GL_ASSIGN(const bool again, lost_grant(ask.worker_id, ask.leased_by, ask.code_version, g));
+  if (again) {
+    GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET lease_expires = ? WHERE id = ?"));
+    GL_TRY(st.bind(1, now + lease_seconds).bind(2, g.job_id).run());
+  } else {
+    {
+      GL_ASSIGN(Stmt st, db.prepare(
+                             "SELECT id, scene_json, attempts FROM jobs WHERE status = 'queued' AND code_version = ? "
+                             "ORDER BY id LIMIT 1"));
+      GL_ASSIGN(bool row, st.bind(1, ask.code_version).step());
+      if (!row) {  // nothing for this build; the transaction rolls back (it changed nothing)
+        GL_ASSIGN(g.no_work, no_work_for(db, ask.code_version));
+        return g;
+      }
+      g.job_id = st.i64(0);
+      g.scene_json = st.text(1);
+      g.attempts = static_cast<int>(st.i64(2));
     }
-    g.job_id = st.i64(0);
-    g.scene_json = st.text(1);
-    g.attempts = static_cast<int>(st.i64(2));
-  }
-  {
     GL_ASSIGN(Stmt st, db.prepare(
-                           "UPDATE jobs SET status = 'running', lease_id = ?, lease_expires = ?, worker_host = ?, "
-                           "worker_id = ?, leased_by = ?, started_at = COALESCE(started_at, ?), changed_seq = ? "
-                           "WHERE id = ?"));
-    GL_TRY(st.bind_all(lease_id, now + lease_seconds, worker_host, worker_id, leased_by, now, next_seq(), g.job_id)
+                           "UPDATE jobs SET status = 'running', lease_id = ?, lease_expires = ?, confirmed = 0, "
+                           "worker_host = ?, worker_id = ?, leased_by = ?, started_at = COALESCE(started_at, ?), "
+                           "changed_seq = ? WHERE id = ?"));
+    GL_TRY(st.bind_all(lease_id, now + lease_seconds, ask.worker_host, ask.worker_id, ask.leased_by, now, next_seq(),
+                       g.job_id)
                .run());
+    g.lease_id = lease_id;
   }
-  {
-    GL_ASSIGN(Stmt st, db.prepare("SELECT next_index, data FROM checkpoints WHERE job_id = ?"));
-    GL_ASSIGN(bool row, st.bind(1, g.job_id).step());
-    if (row) {
-      g.next_index = st.i64(0);
-      g.checkpoint = st.blob(1);
-    }
-  }
+  GL_TRY(attach_checkpoint(g, ask.inline_checkpoint_bytes));
   GL_TRY(txn->commit());
   g.has_job = true;
-  g.lease_id = lease_id;
+  g.again = again;
   return g;
 }
 
+Result<std::string> Store::leased_checkpoint(std::int64_t job_id, std::int64_t lease_id) {
+  std::lock_guard<std::mutex> lk(write_mu_);
+  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+  if (status != JobState::kRunning) return job_not_running(job_id, status, "its checkpoint is not handed out");
+  GL_ASSIGN(Stmt st, writer_->prepare("SELECT data FROM checkpoints WHERE job_id = ?"));
+  GL_ASSIGN(bool row, st.bind(1, job_id).step());
+  if (!row) return Status::FailedPrecondition("job " + std::to_string(job_id) + " has no checkpoint");
+  return st.blob(0);
+}
+
 Result<JobState> Store::check_lease(std::int64_t job_id, std::int64_t lease_id) {
-  GL_ASSIGN(Stmt st, writer_->prepare("SELECT status, lease_id FROM jobs WHERE id = ?"));
+  GL_ASSIGN(Stmt st, writer_->prepare("SELECT status, lease_id, lease_expires FROM jobs WHERE id = ?"));
   GL_ASSIGN(bool row, st.bind(1, job_id).step());
   if (!row) return Status::FailedPrecondition("job " + std::to_string(job_id) + " does not exist");
   const std::string s = st.text(0);
   if (st.is_null(1) || st.i64(1) != lease_id) return lease_error(job_id, lease_id, s);
+  // Expired but not reaped yet (the reaper looks every second): the lease is
+  // over all the same, and a late heartbeat must not bring it back.
+  if (s == "running" && !st.is_null(2) && st.f64(2) < lease_clock_())
+    return Status::FailedPrecondition("lease " + std::to_string(lease_id) + " of job " + std::to_string(job_id) +
+                                      " expired " + std::to_string(static_cast<long long>(lease_clock_() - st.f64(2))) +
+                                      " s ago (no heartbeat within the lease); the job is queued again");
   return parse_job_state(s).value_or(JobState::kQueued);
 }
 
@@ -150,7 +197,7 @@ Result<bool> Store::heartbeat(std::int64_t job_id, std::int64_t lease_id, int le
   GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
   if (status == JobState::kCancelled) return true;
   if (status != JobState::kRunning) return job_not_running(job_id, status, "there is nothing to heartbeat");
-  GL_ASSIGN(Stmt st, writer_->prepare("UPDATE jobs SET lease_expires = ? WHERE id = ?"));
+  GL_ASSIGN(Stmt st, writer_->prepare("UPDATE jobs SET lease_expires = ?, confirmed = 1 WHERE id = ?"));
   GL_TRY(st.bind(1, now + lease_seconds).bind(2, job_id).run());
   return false;
 }
@@ -161,38 +208,48 @@ Result<ExpiryResult> Store::expire_leases(double now, int max_attempts) {
   GL_ASSIGN(auto txn, Txn::begin(db));
   struct Expired {
     std::int64_t id;
-    int attempts;
+    int attempts, unheard;
+    bool heard;
     std::string host;
   };
   std::vector<Expired> expired;
   {
     GL_ASSIGN(Stmt st, db.prepare(
-                           "SELECT id, attempts, worker_host FROM jobs WHERE status = 'running' AND "
-                           "lease_expires IS NOT NULL AND lease_expires < ? ORDER BY id"));
+                           "SELECT id, attempts, unheard_leases, confirmed, worker_host FROM jobs WHERE "
+                           "status = 'running' AND lease_expires IS NOT NULL AND lease_expires < ? ORDER BY id"));
     st.bind(1, now);
     for (;;) {
       GL_ASSIGN(bool row, st.step());
       if (!row) break;
-      expired.push_back({st.i64(0), static_cast<int>(st.i64(1)), st.text(2)});
+      expired.push_back({st.i64(0), static_cast<int>(st.i64(1)), static_cast<int>(st.i64(2)), st.i64(3) != 0,
+                         st.text(4)});
     }
   }
   ExpiryResult res;
   for (const Expired& e : expired) {
-    const int attempts = e.attempts + 1;
-    const std::string why = "lease expired: worker '" + e.host + "' stopped heartbeating (attempt " +
-                            std::to_string(attempts) + " of " + std::to_string(max_attempts) + ")";
-    if (attempts >= max_attempts) {
+    // A lease never confirmed by a heartbeat or a row (the worker heartbeats
+    // as soon as it has the reply) most likely lost its reply: not the job's fault, so no attempt
+    // is counted; a job that keeps ending so is failed all the same.
+    const int attempts = e.attempts + (e.heard ? 1 : 0), unheard = e.unheard + (e.heard ? 0 : 1);
+    const int max_unheard = kUnheardLeasesPerAttempt * max_attempts;
+    const std::string why =
+        e.heard ? "lease expired: worker '" + e.host + "' stopped heartbeating (attempt " + std::to_string(attempts) +
+                      " of " + std::to_string(max_attempts) + ")"
+                : "lease expired before its first heartbeat: worker '" + e.host +
+                      "' never confirmed the lease (the reply may have been lost); not counted as an attempt (" +
+                      std::to_string(unheard) + " of " + std::to_string(max_unheard) + " such leases)";
+    if (attempts >= max_attempts || unheard >= max_unheard) {
       GL_ASSIGN(Stmt st, db.prepare(
-                             "UPDATE jobs SET status = 'failed', attempts = ?, error = ?, lease_id = NULL, "
-                             "lease_expires = NULL, finished_at = ?, changed_seq = ? WHERE id = ?"));
-      GL_TRY(st.bind_all(attempts, why, now, next_seq(), e.id).run());
+                             "UPDATE jobs SET status = 'failed', attempts = ?, unheard_leases = ?, error = ?, "
+                             "lease_id = NULL, lease_expires = NULL, finished_at = ?, changed_seq = ? WHERE id = ?"));
+      GL_TRY(st.bind_all(attempts, unheard, why, now, next_seq(), e.id).run());
       ++res.failed;
     } else {
       GL_TRY(rewind_to_checkpoint(e.id));
       GL_ASSIGN(Stmt st, db.prepare(
-                             "UPDATE jobs SET status = 'queued', attempts = ?, error = ?, lease_id = NULL, "
-                             "lease_expires = NULL, changed_seq = ? WHERE id = ?"));
-      GL_TRY(st.bind(1, attempts).bind(2, why).bind(3, next_seq()).bind(4, e.id).run());
+                             "UPDATE jobs SET status = 'queued', attempts = ?, unheard_leases = ?, error = ?, "
+                             "lease_id = NULL, lease_expires = NULL, changed_seq = ? WHERE id = ?"));
+      GL_TRY(st.bind_all(attempts, unheard, why, next_seq(), e.id).run());
       ++res.requeued;
     }
   }

@@ -76,7 +76,7 @@ Status Store::report_state(std::int64_t job_id, std::int64_t lease_id, const Sta
                              " last_cycle = CASE WHEN ?3 > last_idx THEN ?4 ELSE last_cycle END,"
                              " last_eps_yy = CASE WHEN ?3 > last_idx THEN ?5 ELSE last_eps_yy END,"
                              " last_sigma_yy_mpa = CASE WHEN ?3 > last_idx THEN ?6 ELSE last_sigma_yy_mpa END,"
-                             " last_idx = MAX(last_idx, ?3), changed_seq = ?7 WHERE id = ?1"));
+                             " last_idx = MAX(last_idx, ?3), confirmed = 1, changed_seq = ?7 WHERE id = ?1"));
       GL_TRY(st.bind_all(job_id, c.wall_s, c.idx, c.cycle, c.eps_yy, c.sigma_yy_mpa, seq).run());
     }
     return Status::Ok();
@@ -93,7 +93,7 @@ Status Store::report_cycle(std::int64_t job_id, std::int64_t lease_id, const Cyc
                          c.coordination, c.porosity, c.entropy, c.complete, c.stationary, json, seq).run());
     }
     {
-      GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET changed_seq = ? WHERE id = ?"));
+      GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET confirmed = 1, changed_seq = ? WHERE id = ?"));
       GL_TRY(st.bind(1, seq).bind(2, job_id).run());
     }
     return Status::Ok();

@@ -141,7 +141,7 @@ Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::strin
         // it from its last checkpoint with a fresh attempt budget.
         GL_TRY(rewind_to_checkpoint(job_id));
         GL_ASSIGN(Stmt st, db.prepare(
-                               "UPDATE jobs SET status = 'queued', attempts = 0, error = '', lease_id = NULL, "
+                               "UPDATE jobs SET status = 'queued', attempts = 0, unheard_leases = 0, error = '', lease_id = NULL, "
                                "lease_expires = NULL, finished_at = NULL, changed_seq = ? WHERE id = ?"));
         GL_TRY(st.bind(1, next_seq()).bind(2, job_id).run());
         ++res.revived;

@@ -24,15 +24,20 @@ class WorkerService final : public v1::Worker::Service {
       resp->set_no_work(g->no_work);
       return grpc::Status::OK;
     }
-    spdlog::info("job {} leased to host '{}' (credential {}){}", g->job_id, log_text(req->worker_host()), who.name,
-                 g->checkpoint.empty() ? std::string()
-                                       : fmt::format(", resuming at state {}", g->next_index));
+    spdlog::info("job {} {} host '{}' (credential {}){}", g->job_id,
+                 g->again ? "leased again (the first reply was lost) to" : "leased to", log_text(req->worker_host()),
+                 who.name,
+                 g->checkpoint_bytes == 0 ? std::string()
+                                          : fmt::format(", resuming at state {} ({} bytes{})", g->next_index,
+                                                        g->checkpoint_bytes,
+                                                        g->checkpoint.empty() ? ", to download" : ""));
     resp->set_has_job(true);
     resp->set_job_id(g->job_id);
     resp->set_lease_id(g->lease_id);
     resp->set_scene_json(g->scene_json);
     resp->set_checkpoint(std::move(g->checkpoint));
     resp->set_next_index(g->next_index);
+    resp->set_checkpoint_bytes(g->checkpoint_bytes);
     return grpc::Status::OK;
   }
 
@@ -129,6 +134,21 @@ class WorkerService final : public v1::Worker::Service {
                    "runs again from the start",
                    req->job_id(), log_text(req->reason()));
     return to_grpc(st);
+  }
+
+  grpc::Status DownloadCheckpoint(ServerContext* ctx, const v1::DownloadCheckpointRequest* req,
+                                  grpc::ServerWriter<v1::CheckpointChunk>* out) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    auto data = c_.queue.leased_checkpoint(req->job_id(), req->lease_id());
+    if (!data.ok()) return to_grpc(data.status());
+    constexpr std::size_t kChunk = 1u << 20;
+    for (std::size_t at = 0; at < data->size(); at += kChunk) {
+      v1::CheckpointChunk c;
+      c.set_data(data->substr(at, kChunk));
+      if (!out->Write(c)) return grpc::Status(grpc::StatusCode::CANCELLED, "the worker went away mid-download");
+    }
+    return grpc::Status::OK;
   }
 
  private:

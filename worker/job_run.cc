@@ -39,7 +39,7 @@ class JobRun {
     t0_ = Clock::now();
     logf("job %lld: leased (lease %lld, %d s), %s", job(), static_cast<long long>(lease_.lease_id()),
          lease_.lease_seconds(),
-         lease_.checkpoint().empty()
+         !has_checkpoint()
              ? "from the start"
              : ("resuming at state " + std::to_string(lease_.next_index())).c_str());
     std::thread hb(&JobRun::heartbeat_loop, this);
@@ -117,7 +117,10 @@ class JobRun {
   void heartbeat_loop() {
     const double lease_s = lease_.lease_seconds() > 0 ? lease_.lease_seconds() : 30.0;
     const double interval = std::max(0.1, lease_s / 3.0);
-    double wait = interval;
+    // The first heartbeat goes at once: it tells the server the lease reply
+    // arrived, so that only a lease that expires unconfirmed is taken for a
+    // lost reply (and not counted as an attempt).
+    double wait = 0;
     bool failing = false;
     std::unique_lock lk(hb_m_);
     for (;;) {
@@ -212,7 +215,7 @@ class JobRun {
     return {
         {"wall_s", secs_since(t0_)},  // this attempt: lease to complete
         {"setup_s", setup_s_},        // deposition, or deposition + restore when resumed
-        {"resumed", !lease_.checkpoint().empty() && restarted_because_.empty()},
+        {"resumed", has_checkpoint() && restarted_because_.empty()},
         {"resumed_from_index", restarted_because_.empty() ? lease_.next_index() : 0},
         {"restarted_because", restarted_because_},  // empty unless the checkpoint could not be resumed
         {"neighbour_s", p.neighbour_s},
@@ -235,6 +238,8 @@ class JobRun {
 
   JobEnd run_job();
   Result<Protocol> start_run(const Scene& scene);
+  bool has_checkpoint() const { return lease_.checkpoint_bytes() > 0 || !lease_.checkpoint().empty(); }
+  Status download_checkpoint();
 
   WorkerClient& client_;
   const ServeOptions& opt_;
@@ -245,6 +250,7 @@ class JobRun {
   std::atomic<bool> cancelled_{false}, lost_{false}, auth_{false};
   std::int64_t rows_reported_ = 0, call_retries_ = 0, checkpoints_ = 0;
   std::string restarted_because_;
+  std::string checkpoint_;  // the lease's, or downloaded when too large for the lease reply
   // Heartbeat thread.
   std::mutex hb_m_;
   std::condition_variable hb_cv_;
@@ -335,18 +341,44 @@ class JobRun::Observer : public ProtocolObserver {
   Clock::time_point last_ckpt_;
 };
 
+// The checkpoint from the lease reply, or downloaded under a deadline that
+// grows with its size; a download that keeps failing is retried like any call.
+Status JobRun::download_checkpoint() {
+  if (!lease_.checkpoint().empty() || lease_.checkpoint_bytes() == 0) {
+    checkpoint_ = lease_.checkpoint();
+    return Status::Ok();
+  }
+  v1::DownloadCheckpointRequest req;
+  req.set_job_id(lease_.job_id());
+  req.set_lease_id(lease_.lease_id());
+  const auto bytes = lease_.checkpoint_bytes();
+  std::string detail;
+  const auto t = Clock::now();
+  switch (until_ack("checkpoint download", [&] {
+    return client_.download_checkpoint(req, bytes, checkpoint_, checkpoint_timeout(static_cast<std::size_t>(bytes)));
+  }, &detail)) {
+    case Call::kOk:
+      logf("job %lld: downloaded the checkpoint (%lld bytes, %.1f s)", job(), static_cast<long long>(bytes),
+           secs_since(t));
+      return Status::Ok();
+    case Call::kRejected: return Status::FailedPrecondition("checkpoint download: " + detail);
+    default: return Status::Unavailable("checkpoint download did not get through");
+  }
+}
+
 // The run to continue: the lease's checkpoint resumed, or a new run when
 // there is none. A checkpoint that cannot be resumed would fail every later
 // attempt too, so the worker has the server drop it (and the rows the new run
 // reproduces) and starts from the first state under the same lease.
 Result<Protocol> JobRun::start_run(const Scene& scene) {
   const std::int64_t at = lease_.next_index();
-  if (lease_.checkpoint().empty()) {
+  if (!has_checkpoint()) {
     if (at != 0)
       return Status::FailedPrecondition("no checkpoint, but the lease says next_index " + std::to_string(at));
     return Protocol::create(scene);
   }
-  auto resumed = Protocol::resume(scene, lease_.checkpoint());
+  if (Status st = download_checkpoint(); !st.ok()) return st;
+  auto resumed = Protocol::resume(scene, checkpoint_);
   std::string why;
   if (!resumed.ok()) why = resumed.status().message();
   else if (resumed->next_index() != at)

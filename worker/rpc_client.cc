@@ -182,6 +182,22 @@ grpc::Status WorkerClient::drop_checkpoint(const v1::DropCheckpointRequest& req,
   return stub_->DropCheckpoint(&ctx, req, &resp);
 }
 
+grpc::Status WorkerClient::download_checkpoint(const v1::DownloadCheckpointRequest& req, std::int64_t bytes,
+                                               std::string& out, double timeout_s) {
+  grpc::ClientContext ctx;
+  prepare(ctx, timeout_s);
+  out.clear();
+  out.reserve(static_cast<std::size_t>(bytes));
+  auto reader = stub_->DownloadCheckpoint(&ctx, req);
+  v1::CheckpointChunk c;
+  while (reader->Read(&c)) out += c.data();
+  grpc::Status s = reader->Finish();
+  if (s.ok() && static_cast<std::int64_t>(out.size()) != bytes)
+    return {grpc::StatusCode::DATA_LOSS, "checkpoint download: " + std::to_string(out.size()) +
+                                             " bytes received, the lease said " + std::to_string(bytes)};
+  return s;
+}
+
 Backoff::Backoff(double initial_s, double max_s)
     : initial_(initial_s),
       max_(max_s),

@@ -47,6 +47,10 @@ class WorkerClient {
   grpc::Status fail(const v1::FailRequest& req, double timeout_s);
   grpc::Status release(const v1::ReleaseRequest& req, double timeout_s);
   grpc::Status drop_checkpoint(const v1::DropCheckpointRequest& req, double timeout_s);
+  // The leased job's checkpoint into `out`; DATA_LOSS if fewer or more than
+  // `bytes` arrive.
+  grpc::Status download_checkpoint(const v1::DownloadCheckpointRequest& req, std::int64_t bytes, std::string& out,
+                                   double timeout_s);
 
  private:
   WorkerClient(std::shared_ptr<grpc::Channel> ch, std::string token);

@@ -106,9 +106,10 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
 
 // Starts a worker on the server's one tiny job, SIGTERMs it once 5 states
 // are stored and checks that it handed the job back (Release) rather than
-// leaving it to expire. Returns the job's id.
-std::string stop_a_worker_mid_job(const TempDir& dir, ServerProc& server, const std::string& db) {
-  Proc first = start_worker(dir, server.address(), "first");
+// leaving it to expire (in the log of a server process). Returns the job's id.
+std::string stop_a_worker_mid_job(const TempDir& dir, const std::string& address, const std::string& db,
+                                  const ServerProc* server = nullptr) {
+  Proc first = start_worker(dir, address, "first");
   const auto deadline = Clock::now() + std::chrono::seconds(60);
   std::string id;
   while (Clock::now() < deadline) {
@@ -121,7 +122,7 @@ std::string stop_a_worker_mid_job(const TempDir& dir, ServerProc& server, const 
     if (unfinished_jobs(db) != 1) return "";
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  EXPECT_FALSE(id.empty()) << server.log();
+  EXPECT_FALSE(id.empty()) << (server ? server->log() : "");
   if (id.empty()) return id;
   const int st = first.stop(SIGTERM);
   EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << first.log();
@@ -130,17 +131,19 @@ std::string stop_a_worker_mid_job(const TempDir& dir, ServerProc& server, const 
                             id),
             "queued 0 none")
       << first.log();
-  EXPECT_NE(server.log().find("job " + id + " released by its worker"), std::string::npos) << server.log();
+  if (server)
+    EXPECT_NE(server->log().find("job " + id + " released by its worker"), std::string::npos) << server->log();
   EXPECT_NE(first.log().find("released: the server queues it again"), std::string::npos) << first.log();
   return id;
 }
 
-// Runs a second worker until the server's jobs are finished.
-void finish_with_a_second_worker(const TempDir& dir, ServerProc& server, const std::string& db) {
-  Proc second = start_worker(dir, server.address(), "second");
+// Runs a second worker until the server's jobs are finished; its log.
+std::string finish_with_a_second_worker(const TempDir& dir, const std::string& address, const std::string& db) {
+  Proc second = start_worker(dir, address, "second");
   const auto end = Clock::now() + std::chrono::seconds(120);
   while (unfinished_jobs(db) > 0 && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  EXPECT_EQ(unfinished_jobs(db), 0) << server.log() << second.log();
+  EXPECT_EQ(unfinished_jobs(db), 0) << second.log();
+  return second.log();
 }
 
 // A worker asked to stop (SIGTERM: scancel, preemption, a node drain)
@@ -156,9 +159,9 @@ TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
   auto user = user_stub(server.address());
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("stop", 1, 4), &resp).ok());
-  const std::string id = stop_a_worker_mid_job(dir, server, db);
+  const std::string id = stop_a_worker_mid_job(dir, server.address(), db, &server);
   ASSERT_FALSE(id.empty());
-  finish_with_a_second_worker(dir, server, db);
+  finish_with_a_second_worker(dir, server.address(), db);
   EXPECT_NE(server.log().find("resuming at state"), std::string::npos) << server.log();
   EXPECT_GT(expect_job_matches_reference(dir, db, std::atoll(id.c_str())), 0);
   EXPECT_EQ(sql_one(db, "SELECT attempts FROM jobs WHERE id = " + id), "0");
@@ -177,12 +180,12 @@ TEST(FaultsStop, AWorkerThatCannotResumeACheckpointRunsTheJobAgainFromTheStart) 
   auto user = user_stub(server.address());
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("restart", 1, 4), &resp).ok());
-  const std::string id = stop_a_worker_mid_job(dir, server, db);
+  const std::string id = stop_a_worker_mid_job(dir, server.address(), db, &server);
   ASSERT_FALSE(id.empty());
   const std::string at = sql_one(db, "SELECT next_index FROM checkpoints WHERE job_id = " + id);
   ASSERT_GT(std::atoi(at.c_str()), 0);
   damage_checkpoint(db, std::atoll(id.c_str()), 100);
-  finish_with_a_second_worker(dir, server, db);
+  finish_with_a_second_worker(dir, server.address(), db);
   EXPECT_GT(expect_job_matches_reference(dir, db, std::atoll(id.c_str())), 0);
   EXPECT_NE(server.log().find("job " + id + ": its worker could not resume the checkpoint (the checkpoint at state " +
                               at + " could not be resumed (checkpoint: checksum mismatch"),
@@ -192,6 +195,28 @@ TEST(FaultsStop, AWorkerThatCannotResumeACheckpointRunsTheJobAgainFromTheStart) 
   EXPECT_NE(profile.value("restarted_because", "").find("checksum mismatch"), std::string::npos) << profile.dump();
   EXPECT_EQ(profile.value("resumed", true), false);
   EXPECT_EQ(sql_one(db, "SELECT attempts FROM jobs WHERE id = " + id), "0");
+}
+
+// A checkpoint too large for the lease reply (the limit made small here) is
+// downloaded by the worker that resumes it, which ends with the
+// uninterrupted run's rows.
+TEST(FaultsStop, AWorkerDownloadsACheckpointTooLargeForTheLeaseReply) {
+  if (!worker_can_serve()) GTEST_SKIP();
+  ServerOptions opt;
+  opt.queue.lease_seconds = 600;
+  opt.queue.inline_checkpoint_bytes = 1024;
+  LiveServer srv(opt);
+  TempDir dir;
+  const std::string address = "127.0.0.1:" + std::to_string(srv.port());
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(user_stub(address)->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("download", 1, 4), &resp).ok());
+  const std::string id = stop_a_worker_mid_job(dir, address, srv.db_path());
+  ASSERT_FALSE(id.empty());
+  const std::string bytes = sql_one(srv.db_path(), "SELECT length(data) FROM checkpoints WHERE job_id = " + id);
+  ASSERT_GT(std::atoi(bytes.c_str()), 1024);
+  const std::string log = finish_with_a_second_worker(dir, address, srv.db_path());
+  EXPECT_NE(log.find("job " + id + ": downloaded the checkpoint (" + bytes + " bytes"), std::string::npos) << log;
+  EXPECT_GT(expect_job_matches_reference(dir, srv.db_path(), std::atoll(id.c_str())), 0);
 }
 
 // Runs run(seed) with a seed from the clock, named in every failure message.

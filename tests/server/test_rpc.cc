@@ -526,7 +526,11 @@ TEST(Rpc, TheReaperRequeuesASilentWorkersJob) {
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   ASSERT_TRUE(lease.has_job());
   EXPECT_EQ(lease.lease_seconds(), 3);
-  // ... and the worker dies without a word.
+  // The worker confirms the lease (a lease never confirmed is not counted as
+  // an attempt: Store.ALeaseThatExpiresUnconfirmed...) ...
+  v1::HeartbeatResponse hr;
+  ASSERT_TRUE(srv.heartbeat(lease, &hr).ok());
+  // ... and dies without a word.
   v1::LeaseResponse again;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (std::chrono::steady_clock::now() < deadline) {

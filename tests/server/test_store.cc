@@ -53,14 +53,16 @@ struct Fixture {
   }();
   Queue queue{*store, qopt, [this] { return now; }};
   std::int64_t owner = store->local_admin()->user_id;
+  int workers = 0;
 
   SubmitResult submit(int n, int first_seed = 1) {
     auto r = store->submit_sweep(owner, "t", "{}", "test-version", make_jobs(n, first_seed), now);
     EXPECT_TRUE(r.ok()) << r.status().ToString();
     return r.ok() ? *r : SubmitResult{};
   }
+  // Each call as another worker (one worker asking again gets its grant back).
   LeaseGrant lease() {
-    auto g = queue.lease("host-a", "w1", "local", "test-version");
+    auto g = queue.lease("host-a", "w" + std::to_string(++workers), "local", "test-version");
     EXPECT_TRUE(g.ok()) << g.status().ToString();
     return g.ok() ? *g : LeaseGrant{};
   }
@@ -338,6 +340,104 @@ TEST(Store, NoCheckpointMeansStartOverAndMaxAttemptsFails) {
   EXPECT_EQ(again.known, 0);
   EXPECT_EQ(again.revived, 1);
   EXPECT_EQ(f.one("SELECT status || ' ' || attempts FROM jobs"), "queued 0");
+}
+
+// A worker whose Lease reply was lost asks again (same worker id) and gets
+// the same grant back, with a fresh expiry; once it has confirmed the lease
+// (a heartbeat or a row) asking again is asking for another job.
+TEST(Store, AWorkerThatLostItsLeaseReplyGetsTheSameGrantAgain) {
+  Fixture f;
+  f.submit(3);
+  auto first = f.queue.lease("host-a", "wA", "local", "test-version");
+  ASSERT_TRUE(first.ok() && first->has_job);
+  EXPECT_FALSE(first->again);
+  f.now += 20;
+  auto again = f.queue.lease("host-a", "wA", "local", "test-version");
+  ASSERT_TRUE(again.ok() && again->has_job);
+  EXPECT_TRUE(again->again);
+  EXPECT_EQ(again->job_id, first->job_id);
+  EXPECT_EQ(again->lease_id, first->lease_id);
+  EXPECT_EQ(std::atof(f.one("SELECT lease_expires FROM jobs WHERE id = " + std::to_string(first->job_id)).c_str()),
+            f.now + 30);
+  // Another worker, or another credential with the same worker id, gets another job.
+  auto other = f.queue.lease("host-b", "wB", "local", "test-version");
+  auto cred = f.queue.lease("host-a", "wA", "someone-else", "test-version");
+  ASSERT_TRUE(other.ok() && other->has_job && cred.ok() && cred->has_job);
+  EXPECT_NE(other->job_id, first->job_id);
+  EXPECT_NE(cred->job_id, first->job_id);
+  EXPECT_NE(cred->job_id, other->job_id);
+  ASSERT_TRUE(f.queue.heartbeat(first->job_id, first->lease_id).ok());
+  auto next = f.queue.lease("host-a", "wA", "local", "test-version");
+  ASSERT_TRUE(next.ok());
+  EXPECT_FALSE(next->has_job);  // all three are leased; the confirmed one is not handed out again
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs WHERE status = 'running'"), "3");
+}
+
+// A lease that expires unconfirmed (no heartbeat, no row: the reply was
+// lost) is not counted as an attempt; a confirmed one is. A job whose leases
+// keep expiring unconfirmed fails after 3 per allowed attempt.
+TEST(Store, ALeaseThatExpiresUnconfirmedIsNotCountedAsAnAttempt) {
+  Fixture f;
+  f.submit(1);
+  auto g = f.lease();
+  f.now += 31;
+  ASSERT_TRUE(f.queue.expire_now().ok());
+  EXPECT_EQ(f.one("SELECT status || ' ' || attempts || ' ' || unheard_leases FROM jobs"), "queued 0 1");
+  EXPECT_NE(f.one("SELECT error FROM jobs").find("lease expired before its first heartbeat"), std::string::npos)
+      << f.one("SELECT error FROM jobs");
+  g = f.lease();
+  ASSERT_TRUE(f.queue.heartbeat(g.job_id, g.lease_id).ok());
+  f.now += 31;
+  ASSERT_TRUE(f.queue.expire_now().ok());
+  EXPECT_EQ(f.one("SELECT status || ' ' || attempts || ' ' || unheard_leases FROM jobs"), "queued 1 1");
+  for (int i = 2; i <= kUnheardLeasesPerAttempt * f.qopt.max_attempts; ++i) {
+    ASSERT_TRUE(f.lease().has_job) << i;
+    f.now += 31;
+    ASSERT_TRUE(f.queue.expire_now().ok());
+  }
+  EXPECT_EQ(f.one("SELECT status || ' ' || attempts || ' ' || unheard_leases FROM jobs"), "failed 1 9");
+  EXPECT_NE(f.one("SELECT error FROM jobs").find("(9 of 9 such leases)"), std::string::npos)
+      << f.one("SELECT error FROM jobs");
+}
+
+// Past its expiry a lease is over even before the reaper has looked: a late
+// heartbeat does not bring it back, and no row is taken under it.
+TEST(Store, AnExpiredLeaseIsRefusedBeforeTheReaperRuns) {
+  Fixture f;
+  f.submit(1);
+  auto g = f.lease();
+  ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
+  f.now += 31;
+  const auto hb = f.queue.heartbeat(g.job_id, g.lease_id);
+  EXPECT_EQ(hb.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(hb.status().message().find("expired 1 s ago"), std::string::npos) << hb.status().message();
+  EXPECT_EQ(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 1, testing::state_json(1)).code(),
+            StatusCode::kFailedPrecondition);
+  EXPECT_EQ(f.queue.complete(g.job_id, g.lease_id, testing::job_json(1), "{}").code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(f.one("SELECT status || ' ' || states_done FROM jobs"), "running 1");  // the reaper's to requeue
+}
+
+// A checkpoint above the queue's inline limit is not in the lease reply, only
+// its size; the leaseholder downloads it whole, nobody else can.
+TEST(Store, ALargeCheckpointIsDownloadedByTheLeaseholderOnly) {
+  Fixture f;
+  f.qopt.inline_checkpoint_bytes = 8;
+  Queue q{*f.store, f.qopt, [&f] { return f.now; }};
+  f.submit(1);
+  auto g = q.lease("h", "w1", "local", "test-version");
+  ASSERT_TRUE(g.ok() && g->has_job);
+  ASSERT_TRUE(q.report(g->job_id, g->lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
+  ASSERT_TRUE(q.checkpoint(g->job_id, g->lease_id, 1, "A-CHECKPOINT-20-BYTE").ok());
+  ASSERT_TRUE(q.release(g->job_id, g->lease_id).ok());
+  auto r = q.lease("h", "w2", "local", "test-version");
+  ASSERT_TRUE(r.ok() && r->has_job);
+  EXPECT_EQ(r->checkpoint, "");
+  EXPECT_EQ(r->checkpoint_bytes, 20);
+  EXPECT_EQ(r->next_index, 1);
+  auto data = q.leased_checkpoint(r->job_id, r->lease_id);
+  ASSERT_TRUE(data.ok());
+  EXPECT_EQ(*data, "A-CHECKPOINT-20-BYTE");
+  EXPECT_EQ(q.leased_checkpoint(r->job_id, g->lease_id).status().code(), StatusCode::kFailedPrecondition);
 }
 
 TEST(Store, IdenticalJobsAreSharedAcrossSweeps) {
