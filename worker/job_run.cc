@@ -61,18 +61,19 @@ class JobRun {
  private:
   class Observer;
   friend class Observer;
-  enum class Call { kOk, kLost, kRejected, kAuth, kGaveUp };
+  enum class Call { kOk, kLost, kRejected, kAuth, kGaveUp, kServerFault };
 
   long long job() const { return static_cast<long long>(lease_.job_id()); }
 
   // Calls `call` until the server acknowledges, backing off on transient
-  // errors. Gives up only when the lease is lost, the request is rejected,
-  // the credential is refused, or a stop signal's grace period has passed.
+  // errors. Gives up when the lease is lost, the request is rejected, the
+  // credential is refused, a stop signal's grace period has passed, or the
+  // server still has a fault of its own after kServerFaultRetries retries.
   template <class F>
   Call until_ack(const std::string& what, F&& call, std::string* detail = nullptr) {
     Control& ctl = Control::get();
     Backoff backoff;
-    int tries = 0;
+    int tries = 0, faults = 0;
     for (;;) {
       const grpc::Status s = call();
       switch (classify(s)) {
@@ -91,12 +92,24 @@ class JobRun {
         case Disposition::kRejected:
           if (detail) *detail = describe(s);
           return Call::kRejected;
+        case Disposition::kServerFault:
+          if (faults == kServerFaultRetries) {
+            logf("job %lld: %s: %s: giving up after %d retries: the server cannot serve it until it is fixed",
+                 job(), what.c_str(), describe(s).c_str(), faults);
+            server_fault_ = true;
+            return Call::kServerFault;
+          }
+          ++faults;
+          logf("job %lld: %s: %s: server fault, retry %d of %d", job(), what.c_str(), describe(s).c_str(), faults,
+               kServerFaultRetries);
+          break;
         case Disposition::kRetry:
           break;
       }
       if (lost_) return Call::kLost;  // the heartbeat learnt it meanwhile
       if (auth_) return Call::kAuth;
-      if (tries == 0) logf("job %lld: %s: %s; retrying with backoff", job(), what.c_str(), describe(s).c_str());
+      if (tries == 0 && faults == 0)
+        logf("job %lld: %s: %s; retrying with backoff", job(), what.c_str(), describe(s).c_str());
       ++tries;
       ++call_retries_;
       double wait = backoff.next();
@@ -168,6 +181,8 @@ class JobRun {
     std::string detail;
     const Call c = until_ack("fail", [&] { return client_.fail(req, kCallTimeout); }, &detail);
     if (c == Call::kRejected) logf("job %lld: the server rejected the failure report: %s", job(), detail.c_str());
+    if (c == Call::kServerFault)
+      logf("job %lld: the failure report did not get through; the job is queued again when its lease expires", job());
     if (c == Call::kAuth) return JobEnd::kAuth;
     return JobEnd::kFailed;
   }
@@ -201,6 +216,7 @@ class JobRun {
       case Call::kLost: return JobEnd::kLost;
       case Call::kAuth: return JobEnd::kAuth;
       case Call::kGaveUp: return JobEnd::kStopFailed;
+      case Call::kServerFault: return abandon(pr);
       case Call::kRejected: return fail("the server rejected the " + what + ": " + detail);
     }
     return std::nullopt;
@@ -233,6 +249,17 @@ class JobRun {
     };
   }
 
+  // A call the server could not serve was given up: neither fail the job
+  // (it is sound) nor wait for the server here. Its acknowledged rows are
+  // stored; the lease expires and the server queues the job again from its
+  // last checkpoint, whose later rows it deletes and a new attempt recomputes.
+  JobEnd abandon(const Protocol& pr) {
+    logf("job %lld: abandoned at state %lld (server fault); its stored rows are kept and the server queues it "
+         "again when its lease expires",
+         job(), static_cast<long long>(pr.next_index()));
+    return JobEnd::kAbandoned;
+  }
+
   JobEnd run_job();
   Result<Protocol> start_run(const Scene& scene);
 
@@ -243,6 +270,7 @@ class JobRun {
   Clock::time_point t0_;
   double setup_s_ = 0;
   std::atomic<bool> cancelled_{false}, lost_{false}, auth_{false};
+  bool server_fault_ = false;  // a call was given up after kServerFaultRetries
   std::int64_t rows_reported_ = 0, call_retries_ = 0, checkpoints_ = 0;
   std::string restarted_because_;
   // Heartbeat thread.
@@ -320,6 +348,7 @@ class JobRun::Observer : public ProtocolObserver {
       case Call::kGaveUp:
         gave_up_ = true;
         break;
+      case Call::kServerFault:  // run_job abandons the job
       case Call::kLost:
       case Call::kAuth:
         break;
@@ -376,6 +405,7 @@ JobEnd JobRun::run_job() {
   Result<Protocol> made = start_run(*scene);
   if (auth_) return JobEnd::kAuth;
   if (lost_) return JobEnd::kLost;
+  if (server_fault_) return JobEnd::kAbandoned;
   if (!made.ok() && made.status().code() == StatusCode::kUnavailable) return JobEnd::kStopFailed;
   if (!made.ok()) return fail("setup: " + made.status().ToString());
   Protocol& pr = made.value();
@@ -392,6 +422,7 @@ JobEnd JobRun::run_job() {
       logf("job %lld: abandoned (lease lost) at state %lld", job(), static_cast<long long>(pr.next_index()));
       return JobEnd::kLost;
     }
+    if (server_fault_) return abandon(pr);
     if (!obs.error().empty()) return fail(obs.error());
     if (obs.gave_up()) {
       logf("job %lld: a row could not be delivered before the stop; no checkpoint", job());
@@ -427,6 +458,7 @@ JobEnd JobRun::run_job() {
     case Call::kLost: return JobEnd::kLost;
     case Call::kAuth: return JobEnd::kAuth;
     case Call::kGaveUp: return JobEnd::kStopFailed;
+    case Call::kServerFault: return abandon(pr);
     case Call::kRejected: return fail("the server rejected the job row: " + detail);
   }
   return JobEnd::kFailed;

@@ -10,7 +10,9 @@
 
 namespace granlab::serve {
 
-enum class JobEnd { kCompleted, kFailed, kCancelled, kLost, kStopped, kStopFailed, kAuth };
+// kAbandoned: a call was given up on a server fault (Disposition::kServerFault);
+// the job's lease expires and the server queues it again.
+enum class JobEnd { kCompleted, kFailed, kCancelled, kLost, kStopped, kStopFailed, kAuth, kAbandoned };
 
 JobEnd run_leased_job(WorkerClient& client, const ServeOptions& opt, const v1::LeaseResponse& lease,
                       std::string host, std::string worker_id);

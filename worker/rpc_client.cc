@@ -19,7 +19,6 @@ Disposition classify(const grpc::Status& s) {
     case grpc::StatusCode::DEADLINE_EXCEEDED:
     case grpc::StatusCode::RESOURCE_EXHAUSTED:
     case grpc::StatusCode::ABORTED:
-    case grpc::StatusCode::INTERNAL:  // e.g. a busy store; the request itself is fine
     case grpc::StatusCode::UNKNOWN:
     case grpc::StatusCode::CANCELLED:
       return Disposition::kRetry;
@@ -29,7 +28,12 @@ Disposition classify(const grpc::Status& s) {
     case grpc::StatusCode::UNAUTHENTICATED:
     case grpc::StatusCode::PERMISSION_DENIED:
       return Disposition::kAuth;
-    default:  // INVALID_ARGUMENT, OUT_OF_RANGE, UNIMPLEMENTED, ALREADY_EXISTS, DATA_LOSS
+    // Not the request's fault, so not kRejected (which fails the job): the
+    // job is sound and another attempt, once the server is fixed, can finish it.
+    case grpc::StatusCode::INTERNAL:
+    case grpc::StatusCode::DATA_LOSS:
+      return Disposition::kServerFault;
+    default:  // INVALID_ARGUMENT, OUT_OF_RANGE, UNIMPLEMENTED, ALREADY_EXISTS
       return Disposition::kRejected;
   }
 }

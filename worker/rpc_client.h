@@ -30,7 +30,15 @@ enum class Disposition {
   kLeaseLost,  // FAILED_PRECONDITION / NOT_FOUND: the job is no longer ours
   kRejected,   // INVALID_ARGUMENT etc.: retrying the same request cannot help
   kAuth,       // UNAUTHENTICATED / PERMISSION_DENIED: the worker's credential is wrong
+  // INTERNAL / DATA_LOSS: the server cannot serve the call (its store is
+  // read-only, failing or damaged, or a bug) until an administrator acts.
+  // Retried kServerFaultRetries times in case the fault passes, then given up.
+  kServerFault,
 };
+// Retries of a call answered kServerFault before giving it up: with the
+// Backoff below about 0.5 + 1 + 2 + 4 + 8 = 15.5 s, long enough for a fault
+// that passes by itself, short of a lease (30 s) so the job is requeued soon.
+inline constexpr int kServerFaultRetries = 5;
 Disposition classify(const grpc::Status& s);
 const char* code_name(grpc::StatusCode c);
 std::string describe(const grpc::Status& s);  // "UNAVAILABLE: connection refused"

@@ -126,6 +126,13 @@ int run_serve(const ServeOptions& opt) {
       logf("server %s refuses the worker credential (%s); check --token / GRANLAB_TOKEN", opt.server.c_str(),
            describe(s).c_str());
       return 3;
+    } else if (d == Disposition::kServerFault) {
+      // No cap here: the worker holds nothing, and the backoff (up to 10 s)
+      // keeps it from spinning on a server that waits for an administrator.
+      if (conn != Conn::kDown) logf("server %s cannot lease jobs (%s); retrying with backoff", opt.server.c_str(),
+                                    describe(s).c_str());
+      conn = Conn::kDown;
+      idle_logged = false;
     } else {
       if (conn != Conn::kDown) logf("server %s unreachable (%s); retrying with backoff", opt.server.c_str(), describe(s).c_str());
       conn = Conn::kDown;
