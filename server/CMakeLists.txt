@@ -11,6 +11,7 @@ add_library(granlab_server_lib STATIC
   server.cc
   sqlite.cc
   store.cc
+  store_fault.cc
   store_lease.cc
   store_reports.cc
   store_sweeps.cc

@@ -15,24 +15,24 @@ namespace {
 v1::JobStatus to_proto(JobState s) { return static_cast<v1::JobStatus>(static_cast<int>(s)); }
 }  // namespace
 
+// The gRPC code of each class (store_fault.h) is chosen for what a caller
+// should do. Busy and full pass: UNAVAILABLE and RESOURCE_EXHAUSTED, retried
+// by workers with no cap. A read-only, failing or unopenable store, and a
+// bug, are INTERNAL, not UNAVAILABLE: they last until an administrator acts,
+// so workers retry them only a few times (a remount may fix it at once)
+// before giving up the call, instead of forever. Not FAILED_PRECONDITION
+// either: to a worker that means "the lease is no longer yours". A damaged
+// store is DATA_LOSS, gRPC's code for corruption; workers treat it as INTERNAL.
 grpc::Status to_grpc(const Status& s) {
-  switch (s.code()) {
-    case granlab::StatusCode::kOk: return grpc::Status::OK;
-    case granlab::StatusCode::kInvalidArgument: return {StatusCode::INVALID_ARGUMENT, s.message()};
-    case granlab::StatusCode::kFailedPrecondition: return {StatusCode::FAILED_PRECONDITION, s.message()};
-    default:
-      // A busy or full store is the server's passing condition, not a bug:
-      // the client may retry (workers do, with backoff, keeping their rows).
-      if (is_store_busy(s)) {
-        spdlog::warn("{}", s.message());
-        return {StatusCode::UNAVAILABLE, s.message()};
-      }
-      if (is_store_full(s)) {
-        spdlog::warn("{}", s.message());
-        return {StatusCode::RESOURCE_EXHAUSTED, s.message()};
-      }
-      spdlog::error("internal error: {}", s.ToString());
-      return {StatusCode::INTERNAL, s.ToString()};
+  if (s.ok()) return grpc::Status::OK;
+  const ClientError e = client_error(s);
+  switch (e.code) {
+    case granlab::StatusCode::kInvalidArgument: return {StatusCode::INVALID_ARGUMENT, e.message};
+    case granlab::StatusCode::kFailedPrecondition: return {StatusCode::FAILED_PRECONDITION, e.message};
+    case granlab::StatusCode::kUnavailable: return {StatusCode::UNAVAILABLE, e.message};
+    case granlab::StatusCode::kResourceExhausted: return {StatusCode::RESOURCE_EXHAUSTED, e.message};
+    case granlab::StatusCode::kDataLoss: return {StatusCode::DATA_LOSS, e.message};
+    default: return {StatusCode::INTERNAL, e.message};
   }
 }
 

@@ -23,8 +23,10 @@ namespace v1 = granlab::v1;
 using grpc::ServerContext;
 using grpc::StatusCode;
 
-// Store codes to gRPC codes: busy -> UNAVAILABLE, full -> RESOURCE_EXHAUSTED
-// (both retried by workers), anything unexpected -> INTERNAL (logged).
+// Core codes to gRPC codes (rpc_core.cc says why each): busy -> UNAVAILABLE,
+// full -> RESOURCE_EXHAUSTED, read-only / I/O error / cannot open / a bug ->
+// INTERNAL, damaged -> DATA_LOSS. The server's own faults reach the client
+// in user terms with an error id; the details are logged (client_error).
 grpc::Status to_grpc(const Status& s);
 grpc::Status invalid(const std::string& m);
 grpc::Status not_found(const std::string& m);

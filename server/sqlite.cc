@@ -2,22 +2,6 @@
 
 namespace granlab::server {
 
-Status sqlite_error(int rc, const std::string& what) {
-  switch (rc & 0xff) {
-    case SQLITE_BUSY:
-    case SQLITE_LOCKED:
-      return Status::Unavailable(
-          "store busy: the database is locked by another connection or process beyond the busy timeout; "
-          "nothing was stored, retry later (" + what + ")");
-    case SQLITE_FULL:
-      return Status::ResourceExhausted(
-          "store full: the database or its disk is full; nothing was stored, retry after space is freed (" + what +
-          ")");
-    default:
-      return Status::Internal("sqlite: " + what);
-  }
-}
-
 Stmt::~Stmt() {
   if (s_) {
     sqlite3_reset(s_);
@@ -108,7 +92,7 @@ Result<std::unique_ptr<Db>> Db::open(const std::string& path, bool read_only, in
   if (rc != SQLITE_OK) {
     std::string msg = raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
     if (raw) sqlite3_close(raw);
-    return Status::Io("cannot open database '" + path + "': " + msg);
+    return sqlite_error(rc, "cannot open database '" + path + "': " + msg);
   }
   std::unique_ptr<Db> db(new Db(raw));
   sqlite3_busy_timeout(raw, busy_timeout_ms);
@@ -122,7 +106,7 @@ Db::~Db() {
 }
 
 Status Db::error(const std::string& what) const {
-  return Status::Internal("sqlite: " + what + ": " + sqlite3_errmsg(db_));
+  return sqlite_error(sqlite3_extended_errcode(db_), what + ": " + sqlite3_errmsg(db_));
 }
 
 Status Db::exec(std::string_view sql) {
@@ -132,7 +116,7 @@ Status Db::exec(std::string_view sql) {
   if (rc != SQLITE_OK) {
     std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
-    return sqlite_error(rc, msg);
+    return sqlite_error(rc, msg + " (in: " + s.substr(0, 200) + ")");
   }
   return Status::Ok();
 }
@@ -142,6 +126,15 @@ Result<std::string> Db::query_text(const std::string& sql) {
   GL_ASSIGN(bool row, st.step());
   if (!row) return std::string();
   return st.text(0);
+}
+
+Result<std::int64_t> Db::query_int(const std::string& sql) {
+  GL_ASSIGN(Stmt st, prepare(sql));
+  GL_ASSIGN(bool row, st.step());
+  if (!row) return std::int64_t{0};
+  if (st.type(0) != SQLITE_INTEGER)
+    return Status::DataLoss("store damaged: '" + sql + "' gave '" + st.text(0).substr(0, 40) + "', not an integer");
+  return st.i64(0);
 }
 
 Result<Stmt> Db::prepare(const std::string& sql) {

@@ -1,7 +1,8 @@
 // A thin RAII layer over the SQLite C API: a connection with a cache of
 // prepared statements, a statement handle that resets itself, and a
 // transaction guard that rolls back unless committed. Errors are
-// granlab::Status values carrying SQLite's own message; nothing throws.
+// granlab::Status values classified by store_fault.h and carrying SQLite's
+// own message (for the log); nothing throws.
 #pragma once
 
 #include <sqlite3.h>
@@ -14,21 +15,11 @@
 #include <unordered_map>
 
 #include "core/status.h"
+#include "server/store_fault.h"  // sqlite_error, is_store_busy, is_store_full
 
 namespace granlab::server {
 
 class Db;
-
-// Store faults that are not the request's fault and pass: the database held
-// locked by another process beyond busy_timeout (SQLITE_BUSY/LOCKED) is
-// StatusCode::kUnavailable ("store busy: ..."), the disk (or SQLite's page
-// limit) full (SQLITE_FULL) kResourceExhausted ("store full: ..."). The RPC
-// edge maps them to UNAVAILABLE and RESOURCE_EXHAUSTED (both retried by
-// workers with backoff); every other SQLite error stays Internal.
-inline bool is_store_busy(const Status& s) { return s.code() == StatusCode::kUnavailable; }
-inline bool is_store_full(const Status& s) { return s.code() == StatusCode::kResourceExhausted; }
-// The Status for a failed SQLite call: `rc` its result code, `what` the context.
-Status sqlite_error(int rc, const std::string& what);
 
 // A prepared statement borrowed from a Db's cache. Binding indices are
 // 1-based (as in SQLite), column indices 0-based. The destructor resets the
@@ -96,6 +87,9 @@ class Db {
   Status exec(std::string_view sql);
   // A single-row, single-column text result (for pragmas).
   Result<std::string> query_text(const std::string& sql);
+  // A single-row, single-column integer result (0 when there is no row).
+  // Stored text that is not an integer is the store damaged, not a crash.
+  Result<std::int64_t> query_int(const std::string& sql);
   // Prepares (once per connection) and returns a statement ready to bind.
   Result<Stmt> prepare(const std::string& sql);
 

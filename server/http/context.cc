@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "server/store_fault.h"
+
 namespace granlab::server::http {
 
 std::string cookie_value(const std::string& header, std::string_view name) {
@@ -19,8 +21,10 @@ std::string cookie_value(const std::string& header, std::string_view name) {
 }
 
 void throw_status(const Status& s) {
-  if (is_store_busy(s)) throw HttpError(503, s.message());
-  throw HttpError(500, s.ToString());
+  const ClientError e = client_error(s);
+  if (is_store_busy(s)) throw HttpError(503, e.message);
+  // The server's own faults in user terms only: the log has the details.
+  throw HttpError(500, e.message == s.message() ? s.ToString() : e.message);
 }
 
 Identity Context::identify(const httplib::Request& req) {

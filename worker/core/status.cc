@@ -12,6 +12,7 @@ std::string Status::ToString() const {
     case StatusCode::kIoError: return "I/O error: " + message_;
     case StatusCode::kUnavailable: return "unavailable: " + message_;
     case StatusCode::kResourceExhausted: return "resource exhausted: " + message_;
+    case StatusCode::kDataLoss: return "data loss: " + message_;
   }
   return message_;
 }

@@ -19,6 +19,7 @@ enum class StatusCode {
   kIoError = 5,
   kUnavailable = 6,        // passing: e.g. the store locked beyond its busy timeout; retry later
   kResourceExhausted = 7,  // passing: e.g. the store's disk full; retry after space is freed
+  kDataLoss = 8,           // stored data is damaged (a corrupt file): retrying cannot help
 };
 
 class [[nodiscard]] Status {
@@ -32,6 +33,8 @@ class [[nodiscard]] Status {
   static Status Io(std::string m) { return {StatusCode::kIoError, std::move(m)}; }
   static Status Unavailable(std::string m) { return {StatusCode::kUnavailable, std::move(m)}; }
   static Status ResourceExhausted(std::string m) { return {StatusCode::kResourceExhausted, std::move(m)}; }
+  static Status DataLoss(std::string m) { return {StatusCode::kDataLoss, std::move(m)}; }
+  static Status WithCode(StatusCode c, std::string m) { return {c, std::move(m)}; }
 
   bool ok() const { return code_ == StatusCode::kOk; }
   StatusCode code() const { return code_; }
