@@ -7,7 +7,9 @@
 //   granlab-server token revoke NAME [--db FILE]
 //
 // Exit codes: 0 success, 1 runtime failure, 2 refused configuration (bad
-// flag values, a non-loopback address without TLS, a missing worker binary).
+// flag values, a non-loopback address without TLS, a missing worker binary),
+// 4 a --db file that is damaged or not a granlab store (refused unchanged;
+// the message says how to recover).
 #include <CLI/CLI.hpp>
 
 #include <pthread.h>
@@ -38,8 +40,11 @@ int fail(int code, const std::string& msg) {
   return code;
 }
 
-// A refused configuration is exit 2; a failure while running is exit 1.
+// A refused configuration is exit 2; an unusable store file exit 4 (a
+// service manager should not restart on it: it stays unusable until an
+// administrator acts); a failure while running is exit 1.
 int exit_code(const granlab::Status& s) {
+  if (s.code() == granlab::StatusCode::kDataLoss) return 4;
   return s.code() == granlab::StatusCode::kInvalidArgument || s.code() == granlab::StatusCode::kFailedPrecondition
              ? 2
              : 1;
