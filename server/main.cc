@@ -59,6 +59,7 @@ struct ServeArgs {
   int max_attempts = 3;
   int max_jobs = 10000;
   int max_watches = 256;
+  int max_watches_per_user = 32;
   int max_memory_mib = 1024;
   int max_threads = 0;
   std::string tls_cert, tls_key;
@@ -107,6 +108,7 @@ int serve(const ServeArgs& a) {
   so.queue.max_attempts = a.max_attempts;
   so.limits.max_jobs = a.max_jobs;
   so.max_watch_streams = a.max_watches;
+  so.max_watch_streams_per_user = a.max_watches_per_user;
   so.memory_quota_bytes = static_cast<std::size_t>(a.max_memory_mib) << 20;
   so.max_threads = a.max_threads;
   so.local_plaintext_port = a.workers > 0;
@@ -257,6 +259,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10000000));
   serve_cmd->add_option("--max-watches", sa.max_watches,
                         "concurrent Watch streams; one more gets RESOURCE_EXHAUSTED (clients retry)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  serve_cmd->add_option("--max-watches-per-user", sa.max_watches_per_user,
+                        "of those, how many one user may hold; one more gets RESOURCE_EXHAUSTED")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
   serve_cmd->add_option("--max-memory-mib", sa.max_memory_mib,

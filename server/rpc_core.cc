@@ -96,12 +96,17 @@ grpc::Status Core::authenticate(ServerContext* ctx, Identity& out) {
     spdlog::trace("rpc from {}: metadata{}", ctx->peer(), keys);
   }
   auto tok = bearer_token(header);
-  if (!tok.ok()) return {StatusCode::UNAUTHENTICATED, tok.status().message()};
+  if (!tok.ok()) {
+    auth_failures.record(ctx->peer(), "refused a malformed authorization header");
+    return {StatusCode::UNAUTHENTICATED, tok.status().message()};
+  }
   if (tok->empty()) {
-    if (tokens_required)
+    if (tokens_required) {
+      auth_failures.record(ctx->peer(), "refused a call without a token");
       return {StatusCode::UNAUTHENTICATED,
               "this server requires a token: send metadata 'authorization: Bearer <token>' (create one with "
               "`granlab-server token add NAME`)"};
+    }
     if (auto s = local_peer(ctx); !s.ok()) return s;
     auto local = store.local_admin();
     if (!local.ok()) return to_grpc(local.status());
@@ -111,7 +116,7 @@ grpc::Status Core::authenticate(ServerContext* ctx, Identity& out) {
   auto id = store.identify(*tok);
   if (!id.ok()) return to_grpc(id.status());
   if (!*id) {
-    spdlog::warn("rejected an unknown token from {}", ctx->peer());
+    auth_failures.record(ctx->peer(), "rejected an unknown token");
     return {StatusCode::UNAUTHENTICATED, "unknown or revoked token"};
   }
   out = **id;

@@ -10,10 +10,12 @@
 #include <atomic>
 #include <condition_variable>
 #include <memory>
+#include <map>
 #include <mutex>
 #include <string>
 
 #include "granlab.grpc.pb.h"
+#include "server/auth_failures.h"
 #include "server/server.h"
 #include "server/unix_listener.h"
 
@@ -46,9 +48,13 @@ struct Core {
   std::condition_variable stop_cv;
   bool stopping = false;
   std::atomic<int> watch_streams{0};
+  std::mutex watch_mu;
+  std::map<std::int64_t, int> watches_by_user;  // open Watch streams per user id
+  AuthFailureLog auth_failures;
   const UnixListener* unix_listener = nullptr;  // set when listening on a plaintext unix: socket
 
-  Core(Store& s, ServerOptions o, bool req) : store(s), opt(std::move(o)), tokens_required(req), queue(s, opt.queue) {}
+  Core(Store& s, ServerOptions o, bool req)
+      : store(s), opt(std::move(o)), tokens_required(req), queue(s, opt.queue), auth_failures(opt.auth_failure_window_s) {}
 
   // The caller's identity from `authorization: Bearer <token>`. Tokens are
   // never logged; a failed check logs only the peer.

@@ -110,6 +110,12 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
                                    ": must be in [1, 1000]");
   if (opt.max_watch_streams < 1)
     return Status::InvalidArgument("--max-watches = " + std::to_string(opt.max_watch_streams) + ": must be >= 1");
+  if (opt.max_watch_streams_per_user < 1)
+    return Status::InvalidArgument("--max-watches-per-user = " + std::to_string(opt.max_watch_streams_per_user) +
+                                   ": must be >= 1");
+  if (!(opt.keepalive_s >= 0.1 && opt.keepalive_s <= 86400) ||
+      !(opt.keepalive_timeout_s >= 0.1 && opt.keepalive_timeout_s <= 3600))
+    return Status::InvalidArgument("keepalive: ping every 0.1 s .. 1 day, time out after 0.1 s .. 1 h");
   if (opt.limits.max_jobs < 1)
     return Status::InvalidArgument("--max-jobs-per-sweep = " + std::to_string(opt.limits.max_jobs) + ": must be >= 1");
 
@@ -169,6 +175,16 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   // (with probing: ~12 MB for a 64 MiB body, measured). Rows and 1 MiB
   // checkpoint chunks still flow at tens of MB/s on a LAN.
   b.AddChannelArgument(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  b.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, static_cast<int>(opt.keepalive_s * 1000));
+  b.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, static_cast<int>(opt.keepalive_timeout_s * 1000));
+  b.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  // Without this a server sends at most 2 pings between data frames: a Watch
+  // that waits for events sends none, so the dead peer would go unnoticed.
+  b.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
+  if (opt.max_connection_age_s > 0) {
+    b.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, static_cast<int>(opt.max_connection_age_s * 1000));
+    b.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS, static_cast<int>(opt.max_connection_age_grace_s * 1000));
+  }
   impl->server = b.BuildAndStart();
   if (!impl->server || impl->port == 0 || (tls && opt.local_plaintext_port && impl->local_port == 0))
     return Status::Io("cannot listen on '" + opt.listen + "' (address in use, or not an address of this machine?)");

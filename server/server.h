@@ -28,6 +28,19 @@ struct ServerOptions {
   // One more is refused with RESOURCE_EXHAUSTED (clients retry with backoff
   // or poll), so watchers cannot starve the workers' reports. --max-watches.
   int max_watch_streams = 256;
+  // Of which one user may hold at most this many (--max-watches-per-user), so
+  // that one user's scripts cannot take every slot from the lab.
+  int max_watch_streams_per_user = 32;
+  // The server pings a connection every keepalive_s and closes it when a ping
+  // is not answered within keepalive_timeout_s: a Watch whose client vanished
+  // (no FIN: a laptop closed, a cable pulled) frees its slot in seconds.
+  double keepalive_s = 20, keepalive_timeout_s = 10;
+  // Connections are closed after this age (plus a grace for calls under way);
+  // clients reconnect. 0 = never.
+  double max_connection_age_s = 3600, max_connection_age_grace_s = 300;
+  // Failed authentications from one address are logged once per window,
+  // then summed up in one line (server/auth_failures.h).
+  double auth_failure_window_s = 60;
   // With TLS, also listen on a plaintext 127.0.0.1 port for the local pool's
   // workers (tokens are still required there). Without TLS the main port is
   // used and local_port() == port().

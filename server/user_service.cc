@@ -126,12 +126,31 @@ class GranlabService final : public v1::Granlab::Service {
     if (auto s = c_.user(ctx, who); !s.ok()) return s;
     SweepRow sweep;
     if (auto s = c_.visible_sweep(who, req->sweep_id(), sweep); !s.ok()) return s;
-    // Admission: a bounded number of streams; the extra one is refused, not queued.
+    // Admission: a bounded number of streams, and of them per user; the extra
+    // one is refused, not queued.
     struct Slot {
-      std::atomic<int>& n;
-      ~Slot() { --n; }
-    } slot{c_.watch_streams};
-    if (const int n = ++c_.watch_streams; n > c_.opt.max_watch_streams) {
+      Core& c;
+      std::int64_t user;
+      ~Slot() {
+        --c.watch_streams;
+        std::lock_guard lk(c.watch_mu);
+        if (--c.watches_by_user[user] == 0) c.watches_by_user.erase(user);
+      }
+    } slot{c_, who.user_id};
+    int mine = 0;
+    {
+      std::lock_guard lk(c_.watch_mu);
+      mine = ++c_.watches_by_user[who.user_id];
+    }
+    const int n = ++c_.watch_streams;
+    if (mine > c_.opt.max_watch_streams_per_user) {
+      spdlog::warn("watch of sweep {} by {} refused: {} of their streams open (--max-watches-per-user {})",
+                   req->sweep_id(), who.name, mine - 1, c_.opt.max_watch_streams_per_user);
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "you already have " + std::to_string(c_.opt.max_watch_streams_per_user) +
+                  " watch streams open on this server (--max-watches-per-user); close one, or poll GetSweep"};
+    }
+    if (n > c_.opt.max_watch_streams) {
       spdlog::warn("watch of sweep {} by {} refused: {} streams open (--max-watches {})", req->sweep_id(), who.name,
                    n - 1, c_.opt.max_watch_streams);
       return {StatusCode::RESOURCE_EXHAUSTED,

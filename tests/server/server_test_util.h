@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cmath>
@@ -14,6 +16,7 @@
 #include <memory>
 #include <mutex>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include "core/records_json.h"
@@ -103,6 +106,21 @@ inline v1::LeaseRequest worker_lease(const std::string& code_version = granlab::
   r.set_code_version(code_version);
   return r;
 }
+
+// Captures the default logger's lines for the test's lifetime.
+class LogCapture {
+ public:
+  LogCapture() : old_(spdlog::default_logger()) {
+    auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(out_);
+    spdlog::set_default_logger(std::make_shared<spdlog::logger>("capture", sink));
+  }
+  ~LogCapture() { spdlog::set_default_logger(old_); }
+  std::string text() const { return out_.str(); }
+
+ private:
+  std::ostringstream out_;
+  std::shared_ptr<spdlog::logger> old_;
+};
 
 inline std::string tiny_scene() {
   return R"({"width_rmax":8,"height_rmax":28,"piston_rmax":4,"cycles":1,"strain_step":0.01,"eps_max":0.05,)"

@@ -48,21 +48,6 @@ TEST(StoreErrors, SqliteCodesFallInClassesThatSayWhetherRetryingHelps) {
   }
 }
 
-// Captures the default logger's lines for the test's lifetime.
-class LogCapture {
- public:
-  LogCapture() : old_(spdlog::default_logger()) {
-    auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(out_);
-    spdlog::set_default_logger(std::make_shared<spdlog::logger>("capture", sink));
-  }
-  ~LogCapture() { spdlog::set_default_logger(old_); }
-  std::string text() const { return out_.str(); }
-
- private:
-  std::ostringstream out_;
-  std::shared_ptr<spdlog::logger> old_;
-};
-
 std::string error_id(const std::string& message) {
   const auto at = message.find("error id ");
   return at == std::string::npos ? "" : message.substr(at + 9, 8);
