@@ -124,7 +124,10 @@ int serve(const ServeArgs& a) {
     PoolOptions po;
     po.workers = a.workers;
     po.worker_bin = a.worker_bin.empty() ? default_worker_bin() : a.worker_bin;
-    po.server_address = "127.0.0.1:" + std::to_string((*server)->local_port());
+    // On a plaintext unix socket there is no TCP port: the pool dials the
+    // socket itself (its workers' token is checked there like anywhere).
+    const bool plain_unix = a.listen.starts_with("unix:") && a.tls_cert.empty();
+    po.server_address = plain_unix ? a.listen : "127.0.0.1:" + std::to_string((*server)->local_port());
     po.token = *token;
     auto p = Pool::start(po);
     if (!p.ok()) {

@@ -3,6 +3,7 @@
 // admin uid may call without a token.
 #include <unistd.h>
 
+#include "fault_util.h"
 #include "server_test_util.h"
 
 namespace granlab::server::testing {
@@ -62,6 +63,33 @@ TEST(UnixSocket, ForeignUidNeedsAToken) {
             grpc::StatusCode::UNAUTHENTICATED);
   const std::string alice = *s.store->create_token("alice", Role::kUser);
   EXPECT_EQ(s.list_sweeps(alice), grpc::StatusCode::OK);
+}
+
+
+// The local pool of a server on a unix socket dials that socket (it used to
+// dial 127.0.0.1 at the socket's fake port 1 and never ran a job).
+TEST(UnixSocket, TheLocalPoolOfAUnixSocketServerRunsItsJobs) {
+  if (!worker_can_serve()) GTEST_SKIP();
+  TempDir dir;
+  const std::string sock = "unix:" + dir.file("pool.sock");
+  Proc server({GRANLAB_SERVER_BIN, "serve", "--listen", sock, "--db", dir.file("pool.db"), "--workers", "1",
+               "--port-file", dir.file("port")},
+              dir.file("server.log"));
+  for (int i = 0; i < 300 && !std::filesystem::exists(dir.file("port")); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(std::filesystem::exists(dir.file("port"))) << server.log();
+  auto user = v1::Granlab::NewStub(grpc::CreateChannel(sock, grpc::InsecureChannelCredentials()));
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("unix pool", 1, 1), &resp).ok());
+  v1::Sweep sw;
+  for (int i = 0; i < 600; ++i) {
+    v1::GetSweepRequest q;
+    q.set_sweep_id(resp.sweep_id());
+    ASSERT_TRUE(user->GetSweep(LiveServer::ctx().get(), q, &sw).ok());
+    if (sw.done() == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(sw.done(), 1) << server.log();
 }
 
 }  // namespace
