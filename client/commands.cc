@@ -268,11 +268,16 @@ int run_list(const Connection& c, const ListOptions& o) {
   Client client(c);
   pb::ListSweepsRequest req;
   req.set_all_users(o.all_users);
-  pb::ListSweepsResponse resp;
-  client.check(client.stub().ListSweeps(client.unary().get(), req, &resp));
+  std::vector<pb::Sweep> sweeps;
+  client.check(for_each_page<pb::ListSweepsResponse>(
+      req,
+      [&](const pb::ListSweepsRequest& q, pb::ListSweepsResponse& r) {
+        return client.stub().ListSweeps(client.unary().get(), q, &r);
+      },
+      [&](const pb::ListSweepsResponse& r) { sweeps.insert(sweeps.end(), r.sweeps().begin(), r.sweeps().end()); }));
   TextTable t;
   t.columns = {"id", "name", "owner", "jobs", "queued", "running", "done", "failed", "cancelled", "created"};
-  for (const auto& s : resp.sweeps())
+  for (const auto& s : sweeps)
     t.rows.push_back({std::to_string(s.id()), s.name().empty() && fmt == Format::kText ? "-" : s.name(), s.owner(),
                       std::to_string(s.jobs()), std::to_string(s.queued()), std::to_string(s.running()),
                       std::to_string(s.done()), std::to_string(s.failed()), std::to_string(s.cancelled()),

@@ -70,9 +70,11 @@ pb::Sweep Client::get_sweep(std::int64_t id) {
 std::vector<pb::Job> Client::list_jobs(std::int64_t sweep_id) {
   pb::ListJobsRequest req;
   req.set_sweep_id(sweep_id);
-  pb::ListJobsResponse out;
-  check(stub_->ListJobs(unary().get(), req, &out));
-  return {out.jobs().begin(), out.jobs().end()};
+  std::vector<pb::Job> out;
+  check(for_each_page<pb::ListJobsResponse>(
+      req, [&](const pb::ListJobsRequest& q, pb::ListJobsResponse& r) { return stub_->ListJobs(unary().get(), q, &r); },
+      [&](const pb::ListJobsResponse& r) { out.insert(out.end(), r.jobs().begin(), r.jobs().end()); }));
+  return out;
 }
 
 pb::Table Client::get_table(const std::string& table, std::int64_t sweep, std::int64_t job, double timeout_s) {
@@ -81,7 +83,12 @@ pb::Table Client::get_table(const std::string& table, std::int64_t sweep, std::i
   req.set_sweep_id(sweep);
   req.set_job_id(job);
   pb::Table out;
-  check(stub_->GetTable(context(timeout_s).get(), req, &out));
+  check(for_each_page<pb::Table>(
+      req, [&](const pb::GetTableRequest& q, pb::Table& r) { return stub_->GetTable(context(timeout_s).get(), q, &r); },
+      [&](const pb::Table& page) {
+        if (out.columns().empty()) *out.mutable_columns() = page.columns();
+        out.mutable_rows()->MergeFrom(page.rows());
+      }));
   return out;
 }
 
@@ -91,9 +98,14 @@ std::vector<pb::Row> Client::get_rows(std::int64_t job, const std::string& kind,
   req.set_job_id(job);
   req.set_kind(kind);
   req.set_index(index);
-  pb::GetRowsResponse out;
-  check(stub_->GetRows(context(timeout_s).get(), req, &out));
-  return {out.rows().begin(), out.rows().end()};
+  std::vector<pb::Row> out;
+  check(for_each_page<pb::GetRowsResponse>(
+      req,
+      [&](const pb::GetRowsRequest& q, pb::GetRowsResponse& r) {
+        return stub_->GetRows(context(timeout_s).get(), q, &r);
+      },
+      [&](const pb::GetRowsResponse& r) { out.insert(out.end(), r.rows().begin(), r.rows().end()); }));
+  return out;
 }
 
 // ------------------------------------------------------------------ views

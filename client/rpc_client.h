@@ -44,6 +44,21 @@ class Client {
   std::unique_ptr<granlab::v1::Granlab::Stub> stub_;
 };
 
+// Calls a paged RPC (`call(req, resp)`) page after page until the server's
+// next_page_token is empty, handing each page to `take`; the first failed
+// page's status ends it.
+template <class Resp, class Req, class Call, class Take>
+grpc::Status for_each_page(Req req, Call&& call, Take&& take) {
+  for (;;) {
+    Resp resp;
+    grpc::Status st = call(req, resp);
+    if (!st.ok()) return st;
+    take(resp);
+    if (resp.next_page_token().empty()) return st;
+    req.set_page_token(resp.next_page_token());
+  }
+}
+
 // The whole of a file (--ca-cert); UsageError naming `option` if unreadable.
 std::string read_text_file(const std::string& option, const std::string& path);
 

@@ -170,9 +170,13 @@ grpc::Status take_snapshot(Client& client, std::int64_t sweep_id, pb::Sweep& swe
   if (st.ok()) {
     pb::ListJobsRequest lreq;
     lreq.set_sweep_id(sweep_id);
-    pb::ListJobsResponse lresp;
-    st = client.stub().ListJobs(client.unary().get(), lreq, &lresp);
-    jobs.assign(lresp.jobs().begin(), lresp.jobs().end());
+    jobs.clear();
+    st = for_each_page<pb::ListJobsResponse>(
+        lreq,
+        [&](const pb::ListJobsRequest& q, pb::ListJobsResponse& r) {
+          return client.stub().ListJobs(client.unary().get(), q, &r);
+        },
+        [&](const pb::ListJobsResponse& r) { jobs.insert(jobs.end(), r.jobs().begin(), r.jobs().end()); });
   }
   return st;
 }

@@ -1,6 +1,8 @@
 // Status mapping, message fillers, and who a caller is and what it may see.
 #include "server/rpc_core.h"
 
+#include <charconv>
+
 #include <google/protobuf/util/json_util.h>
 #include <spdlog/spdlog.h>
 
@@ -43,6 +45,27 @@ grpc::Status denied(const std::string& m) { return {StatusCode::PERMISSION_DENIE
 grpc::Status positive_id(const char* field, std::int64_t v) {
   if (v <= 0) return invalid(std::string(field) + " = " + std::to_string(v) + ": must be a positive id");
   return grpc::Status::OK;
+}
+
+grpc::Status read_page(const ServerOptions& opt, std::int32_t page_size, const std::string& token, PageRequest& out) {
+  if (page_size < 0) return invalid("page_size = " + std::to_string(page_size) + ": must be >= 0 (0 = the server's)");
+  out.max_rows = page_size == 0 ? opt.page_rows : std::min<std::size_t>(opt.page_rows, page_size);
+  out.max_bytes = opt.page_bytes;
+  if (token.empty()) return grpc::Status::OK;
+  const auto bad = [&] { return invalid("page_token = '" + token.substr(0, 40) + "': not a token this server gave"); };
+  const auto dot = token.find('.');
+  const std::string a = token.substr(0, dot), b = dot == std::string::npos ? "" : token.substr(dot + 1);
+  auto parse = [](const std::string& s, std::int64_t& v) {
+    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    return !s.empty() && ec == std::errc() && p == s.data() + s.size();
+  };
+  if (!parse(a, out.after1) || (dot != std::string::npos && !parse(b, out.after2))) return bad();
+  return grpc::Status::OK;
+}
+
+std::string next_page_token(const PageEnd& end, bool two_keys) {
+  if (!end.more) return "";
+  return std::to_string(end.last1) + (two_keys ? "." + std::to_string(end.last2) : "");
 }
 
 void fill_job(const JobRow& r, v1::Job* j) {

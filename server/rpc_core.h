@@ -35,6 +35,12 @@ grpc::Status not_found(const std::string& m);
 grpc::Status denied(const std::string& m);
 grpc::Status positive_id(const char* field, std::int64_t v);
 
+// A listing's page from the request's page_size and page_token ("K1" or
+// "K1.K2", the last row's key), within the server's page limits.
+grpc::Status read_page(const ServerOptions& opt, std::int32_t page_size, const std::string& token, PageRequest& out);
+// The token that continues after `end`; empty when the listing is complete.
+std::string next_page_token(const PageEnd& end, bool two_keys);
+
 void fill_job(const JobRow& r, v1::Job* j);
 void fill_sweep(const SweepRow& r, v1::Sweep* s);
 

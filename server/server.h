@@ -41,6 +41,11 @@ struct ServerOptions {
   // Failed authentications from one address are logged once per window,
   // then summed up in one line (server/auth_failures.h).
   double auth_failure_window_s = 60;
+  // The largest page of a listing (ListSweeps, ListJobs, GetTable of cycles
+  // or states, GetRows): rows, and bytes past the first row. Bounds what one
+  // call makes the server hold, whatever the job's size.
+  std::size_t page_rows = 1000;
+  std::size_t page_bytes = 4u << 20;
   // With TLS, also listen on a plaintext 127.0.0.1 port for the local pool's
   // workers (tokens are still required there). Without TLS the main port is
   // used and local_port() == port().

@@ -21,6 +21,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <functional>
 #include <map>
 #include <memory>
@@ -136,9 +137,26 @@ struct TokenInfo {
 };
 
 // A query result as text cells; NULL becomes "".
+// One page of a listing, by key (keyset paging: stable while rows are
+// added): rows whose key (k1, k2) comes after `after`, at most max_rows of
+// them and, past the first, no more than about max_bytes. The default is
+// everything (internal callers); the RPCs pass the server's page limits.
+struct PageRequest {
+  static constexpr std::int64_t kStart = std::numeric_limits<std::int64_t>::min();
+  std::int64_t after1 = kStart, after2 = kStart;
+  std::size_t max_rows = std::numeric_limits<std::size_t>::max();
+  std::size_t max_bytes = std::numeric_limits<std::size_t>::max();
+};
+// Where a page ended: `more` when rows are left, from after (last1, last2).
+struct PageEnd {
+  bool more = false;
+  std::int64_t last1 = 0, last2 = 0;
+};
+
 struct TableData {
   std::vector<std::string> columns;
   std::vector<std::vector<std::string>> rows;
+  PageEnd end;
 };
 
 // One row of v_job_summary.
@@ -184,9 +202,10 @@ class Store {
   Result<SubmitResult> submit_sweep(std::int64_t owner_id, const std::string& name, const std::string& spec_json,
                                     const std::string& code_version, const std::vector<NewJob>& jobs, double now);
   Result<std::optional<SweepRow>> get_sweep(std::int64_t id);
-  Result<std::vector<SweepRow>> list_sweeps(std::optional<std::int64_t> owner_id);
+  Result<std::vector<SweepRow>> list_sweeps(std::optional<std::int64_t> owner_id, const PageRequest& page = {},
+                                            PageEnd* end = nullptr);
   Result<std::optional<JobRow>> get_job(std::int64_t id, std::int64_t context_sweep = 0);
-  Result<std::vector<JobRow>> list_jobs(const JobFilter& f);
+  Result<std::vector<JobRow>> list_jobs(const JobFilter& f, const PageRequest& page = {}, PageEnd* end = nullptr);
   // The sweeps that contain the job, as (sweep id, owner user id), by sweep id.
   Result<std::vector<std::pair<std::int64_t, std::int64_t>>> job_sweeps(std::int64_t job_id);
   // Withdraws the sweep's claim on its queued and running jobs; returns how
@@ -243,7 +262,9 @@ class Store {
   // --- queries for tables and tests ---
   Result<std::vector<JobSummary>> job_summaries(std::int64_t sweep_id, std::int64_t job_id);
   // "states" or "cycles" raw rows (with the job's parameters) of a sweep or job.
-  Result<TableData> raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id);
+  // Keyed by (job_id, idx or cycle).
+  Result<TableData> raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id,
+                             const PageRequest& page = {});
   // A job's reported JSON rows (GetRows): kind "state" | "cycle" |
   // "snapshot" | "job"; index -1 = all (snapshots then without json).
   struct JsonRow {
@@ -251,7 +272,9 @@ class Store {
     int cycle = 0;
     std::string label, json;
   };
-  Result<std::vector<JsonRow>> json_rows(std::int64_t job_id, const std::string& kind, std::int64_t index);
+  // Keyed by the row's index (after1).
+  Result<std::vector<JsonRow>> json_rows(std::int64_t job_id, const std::string& kind, std::int64_t index,
+                                         const PageRequest& page = {}, PageEnd* end = nullptr);
   // Any read-only SELECT, as text (tests, diagnostics).
   Result<TableData> query(const std::string& sql);
   // The stored checkpoint of a job (tests, diagnostics).

@@ -166,19 +166,27 @@ Result<std::optional<SweepRow>> Store::get_sweep(std::int64_t id) {
   return std::optional<SweepRow>(read_sweep(st));
 }
 
-Result<std::vector<SweepRow>> Store::list_sweeps(std::optional<std::int64_t> owner_id) {
+Result<std::vector<SweepRow>> Store::list_sweeps(std::optional<std::int64_t> owner_id, const PageRequest& page,
+                                                  PageEnd* end) {
   ReaderLease rd(*this);
   if (!rd.ok()) return rd.status();
   std::string sql = kSweepSelect;
-  if (owner_id) sql += "WHERE s.owner_id = ? ";
+  sql += "WHERE s.id > ?1 ";
+  if (owner_id) sql += "AND s.owner_id = ?2 ";
   sql += "GROUP BY s.id ORDER BY s.id";
   GL_ASSIGN(Stmt st, rd.db().prepare(sql));
-  if (owner_id) st.bind(1, *owner_id);
+  st.bind(1, page.after1);
+  if (owner_id) st.bind(2, *owner_id);
   std::vector<SweepRow> out;
   for (;;) {
     GL_ASSIGN(bool row, st.step());
     if (!row) break;
+    if (out.size() >= page.max_rows) {
+      if (end) end->more = true;
+      break;
+    }
     out.push_back(read_sweep(st));
+    if (end) end->last1 = out.back().id;
   }
   return out;
 }
@@ -195,10 +203,10 @@ Result<std::optional<JobRow>> Store::get_job(std::int64_t id, std::int64_t conte
   return std::optional<JobRow>(std::move(r));
 }
 
-Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f) {
+Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f, const PageRequest& page, PageEnd* end) {
   ReaderLease rd(*this);
   if (!rd.ok()) return rd.status();
-  std::string sql = std::string("SELECT ") + kJobCols + " FROM jobs j WHERE 1";
+  std::string sql = std::string("SELECT ") + kJobCols + " FROM jobs j WHERE j.id > :after";
   if (f.sweep_id > 0) sql += " AND j.id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = :sweep)";
   if (f.owner_id)
     sql +=
@@ -209,6 +217,7 @@ Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f) {
   sql += " ORDER BY j.id";
   GL_ASSIGN(Stmt st, rd.db().prepare(sql));
   int i = 1;
+  st.bind(i++, page.after1);
   if (f.sweep_id > 0) st.bind(i++, f.sweep_id);
   if (f.owner_id) st.bind(i++, *f.owner_id);
   if (f.status) st.bind(i++, job_state_name(*f.status));
@@ -217,8 +226,13 @@ Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f) {
   for (;;) {
     GL_ASSIGN(bool row, st.step());
     if (!row) break;
+    if (out.size() >= page.max_rows) {
+      if (end) end->more = true;
+      break;
+    }
     out.push_back(read_job(st));
     if (f.sweep_id > 0) out.back().sweep_id = f.sweep_id;
+    if (end) end->last1 = out.back().id;
   }
   for (JobRow& r : out) GL_TRY(refine_eta(rd.db(), r));
   return out;

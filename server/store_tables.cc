@@ -52,7 +52,8 @@ Result<std::vector<JobSummary>> Store::job_summaries(std::int64_t sweep_id, std:
   return out;
 }
 
-Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id) {
+Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id,
+                                  const PageRequest& page) {
   std::string sql;
   if (kind == "states") {
     sql =
@@ -61,8 +62,8 @@ Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id
         "sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap, "
         "max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s "
         "FROM v_states WHERE ";
-    sql += sweep_id > 0 ? "job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)" : "job_id = ?";
-    sql += " ORDER BY job_id, idx";
+    sql += sweep_id > 0 ? "job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1)" : "job_id = ?1";
+    sql += " AND (job_id > ?2 OR (job_id = ?2 AND idx > ?3)) ORDER BY job_id, idx";
   } else if (kind == "cycles") {
     sql =
         "SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity, "
@@ -73,60 +74,75 @@ Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id
         "c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete, "
         "CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary "
         "FROM cycles c JOIN jobs j ON j.id = c.job_id WHERE ";
-    sql += sweep_id > 0 ? "c.job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)" : "c.job_id = ?";
-    sql += " ORDER BY c.job_id, c.cycle";
+    sql += sweep_id > 0 ? "c.job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1)" : "c.job_id = ?1";
+    sql += " AND (c.job_id > ?2 OR (c.job_id = ?2 AND c.cycle > ?3)) ORDER BY c.job_id, c.cycle";
   } else {
     return Status::InvalidArgument("raw table '" + kind + "': must be states or cycles");
   }
   ReaderLease rd(*this);
   if (!rd.ok()) return rd.status();
   GL_ASSIGN(Stmt st, rd.db().prepare(sql));
-  st.bind(1, sweep_id > 0 ? sweep_id : job_id);
+  st.bind(1, sweep_id > 0 ? sweep_id : job_id).bind(2, page.after1).bind(3, page.after2);
   TableData t;
   for (int c = 0; c < st.columns(); ++c) t.columns.push_back(st.column_name(c));
+  std::size_t bytes = 0;
   for (;;) {
     GL_ASSIGN(bool row, st.step());
     if (!row) break;
+    if (t.rows.size() >= page.max_rows || (!t.rows.empty() && bytes >= page.max_bytes)) {
+      t.end.more = true;
+      break;
+    }
     std::vector<std::string> cells;
     cells.reserve(t.columns.size());
-    for (int c = 0; c < st.columns(); ++c) cells.push_back(cell(st, c));
+    for (int c = 0; c < st.columns(); ++c) bytes += cells.emplace_back(cell(st, c)).size();
+    t.end.last1 = st.i64(0);
+    t.end.last2 = st.i64(1);
     t.rows.push_back(std::move(cells));
   }
   return t;
 }
 
 Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const std::string& kind,
-                                                     std::int64_t index) {
+                                                     std::int64_t index, const PageRequest& page, PageEnd* end) {
   std::string sql;
   const bool all = index < 0;
   if (kind == "state") {
-    sql = "SELECT idx, cycle, '', json FROM states WHERE job_id = ?1";
+    sql = "SELECT idx, cycle, '', json FROM states WHERE job_id = ?1 AND idx > ?3";
     if (!all) sql += " AND idx = ?2";
     sql += " ORDER BY idx";
   } else if (kind == "cycle") {
-    sql = "SELECT cycle, cycle, '', json FROM cycles WHERE job_id = ?1";
+    sql = "SELECT cycle, cycle, '', json FROM cycles WHERE job_id = ?1 AND cycle > ?3";
     if (!all) sql += " AND cycle = ?2";
     sql += " ORDER BY cycle";
   } else if (kind == "snapshot") {
     // The list leaves the (large) rows out; one row at a time comes whole.
-    sql = std::string("SELECT idx, cycle, label, ") + (all ? "''" : "json") + " FROM snapshots WHERE job_id = ?1";
+    sql = std::string("SELECT idx, cycle, label, ") + (all ? "''" : "json") +
+          " FROM snapshots WHERE job_id = ?1 AND idx > ?3";
     if (!all) sql += " AND idx = ?2";
     sql += " ORDER BY idx";
   } else if (kind == "job") {
-    sql = "SELECT 0, 0, '', job_json FROM jobs WHERE id = ?1 AND job_json IS NOT NULL";
+    sql = "SELECT 0, 0, '', job_json FROM jobs WHERE id = ?1 AND job_json IS NOT NULL AND 0 > ?3";
   } else {
     return Status::InvalidArgument("kind = '" + kind.substr(0, 32) + "': must be state, cycle, snapshot or job");
   }
   ReaderLease rd(*this);
   if (!rd.ok()) return rd.status();
   GL_ASSIGN(Stmt st, rd.db().prepare(sql));
-  st.bind(1, job_id);
+  st.bind(1, job_id).bind(3, page.after1);
   if (!all && kind != "job") st.bind(2, index);
   std::vector<JsonRow> out;
+  std::size_t bytes = 0;
   for (;;) {
     GL_ASSIGN(bool row, st.step());
     if (!row) break;
+    if (out.size() >= page.max_rows || (!out.empty() && bytes >= page.max_bytes)) {
+      if (end) end->more = true;
+      break;
+    }
     out.push_back({st.i64(0), static_cast<int>(st.i64(1)), cell(st, 2), cell(st, 3)});
+    bytes += out.back().json.size() + out.back().label.size() + 16;
+    if (end) end->last1 = out.back().index;
   }
   return out;
 }

@@ -94,10 +94,11 @@ Result<TableData> summary(Store& store, bool mohr, std::int64_t sweep_id, std::i
 
 }  // namespace
 
-Result<TableData> build_table(Store& store, const std::string& table, std::int64_t sweep_id, std::int64_t job_id) {
+Result<TableData> build_table(Store& store, const std::string& table, std::int64_t sweep_id, std::int64_t job_id,
+                              const PageRequest& page) {
   if (table == "mohr") return summary(store, true, sweep_id, job_id);
   if (table == "bulk") return summary(store, false, sweep_id, job_id);
-  if (table == "cycles" || table == "states") return store.raw_rows(table, sweep_id, job_id);
+  if (table == "cycles" || table == "states") return store.raw_rows(table, sweep_id, job_id, page);
   return Status::InvalidArgument("table = '" + table + "': must be one of " + kTableNames);
 }
 

@@ -25,6 +25,8 @@ constexpr const char* kTableNames = "mohr, bulk, cycles, states";
 // The shortest text that reads back as the same double (table cells).
 std::string fmt_double(double v);
 
-Result<TableData> build_table(Store& store, const std::string& table, std::int64_t sweep_id, std::int64_t job_id);
+// `page` pages the raw tables (cycles, states); the summaries come whole.
+Result<TableData> build_table(Store& store, const std::string& table, std::int64_t sweep_id, std::int64_t job_id,
+                              const PageRequest& page = {});
 
 }  // namespace granlab::server

@@ -54,9 +54,14 @@ class GranlabService final : public v1::Granlab::Service {
     Identity who;
     if (auto s = c_.user(ctx, who); !s.ok()) return s;
     if (req->all_users() && !who.is_admin()) return denied("all_users: only an admin may list other users' sweeps");
-    auto rows = c_.store.list_sweeps(req->all_users() ? std::nullopt : std::optional<std::int64_t>(who.user_id));
+    PageRequest page;
+    if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
+    PageEnd end;
+    auto rows = c_.store.list_sweeps(req->all_users() ? std::nullopt : std::optional<std::int64_t>(who.user_id),
+                                     page, &end);
     if (!rows.ok()) return to_grpc(rows.status());
     for (const SweepRow& r : *rows) fill_sweep(r, resp->add_sweeps());
+    resp->set_next_page_token(next_page_token(end, false));
     return grpc::Status::OK;
   }
 
@@ -84,9 +89,13 @@ class GranlabService final : public v1::Granlab::Service {
       f.owner_id = who.user_id;  // sweep_id 0: the caller's jobs; an admin's: every job
     }
     if (req->status() != v1::JOB_STATUS_UNSPECIFIED) f.status = static_cast<JobState>(req->status());
-    auto rows = c_.store.list_jobs(f);
+    PageRequest page;
+    if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
+    PageEnd end;
+    auto rows = c_.store.list_jobs(f, page, &end);
     if (!rows.ok()) return to_grpc(rows.status());
     for (const JobRow& r : *rows) fill_job(r, resp->add_jobs());
+    resp->set_next_page_token(next_page_token(end, false));
     return grpc::Status::OK;
   }
 
@@ -201,13 +210,16 @@ class GranlabService final : public v1::Granlab::Service {
       JobRow row;
       if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
     }
-    auto data = build_table(c_.store, t, req->sweep_id(), req->job_id());
+    PageRequest page;
+    if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
+    auto data = build_table(c_.store, t, req->sweep_id(), req->job_id(), page);
     if (!data.ok()) return to_grpc(data.status());
     for (const auto& c : data->columns) resp->add_columns(c);
     for (const auto& r : data->rows) {
       auto* row = resp->add_rows();
       for (const auto& cell : r) row->add_cells(cell);
     }
+    resp->set_next_page_token(next_page_token(data->end, true));
     return grpc::Status::OK;
   }
 
@@ -220,9 +232,13 @@ class GranlabService final : public v1::Granlab::Service {
     if (req->index() < -1) return invalid("index = " + std::to_string(req->index()) + ": must be >= -1");
     JobRow row;
     if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
-    auto rows = c_.store.json_rows(req->job_id(), k, req->index());
+    PageRequest page;
+    if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
+    PageEnd end;
+    auto rows = c_.store.json_rows(req->job_id(), k, req->index(), page, &end);
     if (!rows.ok()) return to_grpc(rows.status());
-    if (req->index() >= 0 && k != "job" && rows->empty())
+    resp->set_next_page_token(next_page_token(end, false));
+    if (req->index() >= 0 && k != "job" && rows->empty() && req->page_token().empty())
       return not_found("job " + std::to_string(req->job_id()) + " has no " + k + " row with index " +
                        std::to_string(req->index()));
     for (const auto& r : *rows) {

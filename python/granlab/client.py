@@ -133,16 +133,29 @@ class Client:
         except grpc.RpcError as e:
             raise self._error(e) from None
 
+    def _pages(self, method: str, request, timeout: Optional[float] = None):
+        """The pages of a listing, following next_page_token to the end."""
+        while True:
+            page = self._call(method, request, timeout=timeout)
+            yield page
+            if not page.next_page_token:
+                return
+            request.page_token = page.next_page_token
+
     def _table(self, kind: str, sweep_id: int = 0, job_id: int = 0) -> pd.DataFrame:
         if kind not in TABLES:
             raise UsageError(f"table: {kind!r} is not one of {', '.join(TABLES)}")
-        t = self._call("GetTable", pb.GetTableRequest(table=kind, sweep_id=sweep_id, job_id=job_id),
-                       timeout=max(self.connection.timeout_s, _TABLE_TIMEOUT_S))
-        return _tables.frame(list(t.columns), [list(r.cells) for r in t.rows])
+        columns, rows = [], []
+        for t in self._pages("GetTable", pb.GetTableRequest(table=kind, sweep_id=sweep_id, job_id=job_id),
+                             timeout=max(self.connection.timeout_s, _TABLE_TIMEOUT_S)):
+            columns = columns or list(t.columns)
+            rows.extend(list(r.cells) for r in t.rows)
+        return _tables.frame(columns, rows)
 
     def _rows(self, job_id: int, kind: str, index: int = -1):
-        return self._call("GetRows", pb.GetRowsRequest(job_id=job_id, kind=kind, index=index),
-                          timeout=max(self.connection.timeout_s, _TABLE_TIMEOUT_S)).rows
+        return [r for page in self._pages("GetRows", pb.GetRowsRequest(job_id=job_id, kind=kind, index=index),
+                                          timeout=max(self.connection.timeout_s, _TABLE_TIMEOUT_S))
+                for r in page.rows]
 
     # ------------------------------------------------------------------ verbs
 
@@ -206,8 +219,9 @@ class Client:
 
     def sweeps(self, all_users: bool = False) -> "SweepList":
         """Your sweeps (an admin's ``all_users=True``: everyone's), as ``granlab list``."""
-        resp = self._call("ListSweeps", pb.ListSweepsRequest(all_users=bool(all_users)))
-        return SweepList(Sweep(self, s.id, info=s) for s in resp.sweeps)
+        return SweepList(Sweep(self, s.id, info=s)
+                         for page in self._pages("ListSweeps", pb.ListSweepsRequest(all_users=bool(all_users)))
+                         for s in page.sweeps)
 
     def jobs(self, sweep=None, status: Optional[str] = None) -> "JobList":
         """The jobs of a sweep (a ``Sweep`` or its id), or with ``sweep=None`` all of
@@ -219,8 +233,8 @@ class Client:
             if status not in _STATUS_ENUM:
                 raise UsageError(f"status: {status!r} is not one of {', '.join(_STATUS_ENUM)}")
             st = _STATUS_ENUM[status]
-        resp = self._call("ListJobs", pb.ListJobsRequest(sweep_id=sid, status=st))
-        return JobList(Job(self, j) for j in resp.jobs)
+        return JobList(Job(self, j) for page in self._pages("ListJobs", pb.ListJobsRequest(sweep_id=sid, status=st))
+                       for j in page.jobs)
 
     def cancel(self, sweep=None, job=None) -> int:
         """Cancels a sweep's (or one job's) queued and running jobs, as ``granlab
@@ -412,14 +426,20 @@ class Sweep:
                                                                              max(remaining(), 0.001))
                 info = client._stub.GetSweep(pb.GetSweepRequest(sweep_id=self.id), timeout=t,
                                              metadata=client._metadata)
-                listed = client._stub.ListJobs(pb.ListJobsRequest(sweep_id=self.id), timeout=t,
-                                               metadata=client._metadata)
+                listed = []
+                request = pb.ListJobsRequest(sweep_id=self.id)
+                while True:
+                    page = client._stub.ListJobs(request, timeout=t, metadata=client._metadata)
+                    listed.extend(page.jobs)
+                    if not page.next_page_token:
+                        break
+                    request.page_token = page.next_page_token
             except grpc.RpcError as e:
                 pause(e)
                 continue
             ever_connected = True
             self._info = info
-            for j in listed.jobs:
+            for j in listed:
                 jobs[j.id] = Job(client, j)
             update()
             if self.counts.finished:

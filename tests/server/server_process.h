@@ -23,6 +23,14 @@
 
 namespace granlab::server::testing {
 
+// VmHWM (peak resident set) of a process, in kB.
+inline long peak_rss_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
 inline bool worker_can_serve() {
   const std::string cmd = std::string(GRANLAB_WORKER_BIN) + " serve --help >/dev/null 2>&1";
   return std::system(cmd.c_str()) == 0;
@@ -68,6 +76,7 @@ class ServerProcess : public OwnedChild {
     port_ = std::atoi(slurp(port_file_).c_str());
   }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   const std::string& db() const { return db_; }
   std::string log() const { return slurp(log_); }
   // SIGTERM and wait; returns the exit status.

@@ -26,14 +26,7 @@ namespace granlab::server {
 namespace {
 
 namespace v1 = granlab::v1;
-
-// VmHWM (peak resident set) of a process, in kB.
-long peak_rss_kb(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
-  return -1;
-}
+using testing::peak_rss_kb;
 
 // granlab-server serve --auth required on loopback, optionally with TLS
 // and a memory quota; the database gets a user token first.
@@ -157,11 +150,13 @@ TEST(MessageLimits, OnTlsAnUnauthenticated64MiBBodyIsRefusedUnread) {
 }
 
 // On a plaintext port gRPC reads a body before any check can run; the
-// memory quota bounds what such callers can make the server hold.
+// memory quota bounds what such callers can make the server hold. The quota
+// counts gRPC's buffers, not the process: the peak grew by 64-90 MB over
+// runs with a 64 MiB quota, by 185 MB without one.
 TEST(MessageLimits, OnPlaintextTheMemoryQuotaBoundsWhatBodiesCanPin) {
   RequiredAuthServer server(false, 64);
   ASSERT_GT(server.port, 0);
-  EXPECT_LT(peak_growth_kb_after_two_unauthenticated_64MiB_bodies(server), (64 + 16) * 1024);
+  EXPECT_LT(peak_growth_kb_after_two_unauthenticated_64MiB_bodies(server), (64 + 48) * 1024);
 }
 
 // A worker's channel that sends and receives messages of any size, so the
