@@ -23,6 +23,15 @@
 
 namespace granlab::server::testing {
 
+// Whether this build runs under AddressSanitizer, whose quarantine keeps
+// freed memory resident: a peak RSS then counts allocations, not what the
+// process holds, and says nothing about a memory bound.
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr bool kUnderAsan = true;
+#else
+inline constexpr bool kUnderAsan = false;
+#endif
+
 // VmHWM (peak resident set) of a process, in kB.
 inline long peak_rss_kb(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");

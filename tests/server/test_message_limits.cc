@@ -134,6 +134,7 @@ long peak_growth_kb_after_two_unauthenticated_64MiB_bodies(const RequiredAuthSer
 // On a TLS port the token is checked on the metadata (TokenGate): the
 // bodies are refused unread, and a valid token still gets through.
 TEST(MessageLimits, OnTlsAnUnauthenticated64MiBBodyIsRefusedUnread) {
+  if (testing::kUnderAsan) GTEST_SKIP() << "peak RSS under ASan counts its quarantine";
   RequiredAuthServer server(true);
   if (server.cert.empty() || server.port == 0) GTEST_SKIP() << "no openssl CLI to make a test certificate";
   ASSERT_FALSE(server.token.empty());
@@ -154,6 +155,7 @@ TEST(MessageLimits, OnTlsAnUnauthenticated64MiBBodyIsRefusedUnread) {
 // counts gRPC's buffers, not the process: the peak grew by 64-90 MB over
 // runs with a 64 MiB quota, by 185 MB without one.
 TEST(MessageLimits, OnPlaintextTheMemoryQuotaBoundsWhatBodiesCanPin) {
+  if (testing::kUnderAsan) GTEST_SKIP() << "peak RSS under ASan counts its quarantine";
   RequiredAuthServer server(false, 64);
   ASSERT_GT(server.port, 0);
   EXPECT_LT(peak_growth_kb_after_two_unauthenticated_64MiB_bodies(server), (64 + 48) * 1024);

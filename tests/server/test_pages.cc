@@ -89,8 +89,9 @@ TEST(Pages, AJobOf20000StatesIsExportedWithAFlatServerMemoryProfile) {
   EXPECT_GE(pages, kStates / 1000);  // at most 1000 rows a page
   // A whole response holds the job's JSON at least once (json_kb); pages of
   // 1000 rows hold a twentieth of it (the +2-3 MB measured are the store's
-  // page cache filling up to its bound).
-  EXPECT_LT(after_large - after_small, json_kb / 2) << "kB: the peak grew with the job";
+  // page cache filling up to its bound). Not under ASan, whose quarantine
+  // keeps freed memory resident.
+  if (!kUnderAsan) EXPECT_LT(after_large - after_small, json_kb / 2) << "kB: the peak grew with the job";
   std::printf("[pages] server peak RSS %ld kB; after 2,000 states %ld kB; after %d states (%ld kB of JSON, %d pages) "
               "%ld kB (+%ld)\n",
               start, after_small, kStates, json_kb, pages, after_large, after_large - after_small);
