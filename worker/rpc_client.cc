@@ -125,10 +125,7 @@ grpc::Status WorkerClient::heartbeat(const v1::HeartbeatRequest& req, v1::Heartb
 }
 
 grpc::Status WorkerClient::report(const v1::ReportRequest& req, double timeout_s) {
-  grpc::ClientContext ctx;
-  prepare(ctx, timeout_s);
-  v1::ReportResponse resp;
-  return stub_->Report(&ctx, req, &resp);
+  return acknowledged(&v1::Worker::Stub::Report, req, timeout_s);
 }
 
 // In chunks of 1 MiB, well below the server's message limit, so a
@@ -159,31 +156,19 @@ grpc::Status WorkerClient::upload_checkpoint(const v1::CheckpointRequest& req, d
 }
 
 grpc::Status WorkerClient::complete(const v1::CompleteRequest& req, double timeout_s) {
-  grpc::ClientContext ctx;
-  prepare(ctx, timeout_s);
-  v1::ReportResponse resp;
-  return stub_->Complete(&ctx, req, &resp);
+  return acknowledged(&v1::Worker::Stub::Complete, req, timeout_s);
 }
 
 grpc::Status WorkerClient::fail(const v1::FailRequest& req, double timeout_s) {
-  grpc::ClientContext ctx;
-  prepare(ctx, timeout_s);
-  v1::ReportResponse resp;
-  return stub_->Fail(&ctx, req, &resp);
+  return acknowledged(&v1::Worker::Stub::Fail, req, timeout_s);
 }
 
 grpc::Status WorkerClient::release(const v1::ReleaseRequest& req, double timeout_s) {
-  grpc::ClientContext ctx;
-  prepare(ctx, timeout_s);
-  v1::ReportResponse resp;
-  return stub_->Release(&ctx, req, &resp);
+  return acknowledged(&v1::Worker::Stub::Release, req, timeout_s);
 }
 
 grpc::Status WorkerClient::drop_checkpoint(const v1::DropCheckpointRequest& req, double timeout_s) {
-  grpc::ClientContext ctx;
-  prepare(ctx, timeout_s);
-  v1::ReportResponse resp;
-  return stub_->DropCheckpoint(&ctx, req, &resp);
+  return acknowledged(&v1::Worker::Stub::DropCheckpoint, req, timeout_s);
 }
 
 grpc::Status WorkerClient::download_checkpoint(const v1::DownloadCheckpointRequest& req, std::int64_t bytes,

@@ -63,6 +63,16 @@ class WorkerClient {
  private:
   WorkerClient(std::shared_ptr<grpc::Channel> ch, std::string token);
   void prepare(grpc::ClientContext& ctx, double timeout_s) const;
+  // A unary call whose answer is only an acknowledgement (ReportResponse).
+  template <class Req>
+  grpc::Status acknowledged(grpc::Status (v1::Worker::Stub::*call)(grpc::ClientContext*, const Req&,
+                                                                   v1::ReportResponse*),
+                            const Req& req, double timeout_s) {
+    grpc::ClientContext ctx;
+    prepare(ctx, timeout_s);
+    v1::ReportResponse resp;
+    return ((*stub_).*call)(&ctx, req, &resp);
+  }
 
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::Worker::Stub> stub_;
