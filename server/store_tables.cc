@@ -122,6 +122,7 @@ Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const 
     if (!all) sql += " AND idx = ?2";
     sql += " ORDER BY idx";
   } else if (kind == "job") {
+    // The job row's key is 0, so a page after it (?3 = 0) is empty.
     sql = "SELECT 0, 0, '', job_json FROM jobs WHERE id = ?1 AND job_json IS NOT NULL AND 0 > ?3";
   } else {
     return Status::InvalidArgument("kind = '" + kind.substr(0, 32) + "': must be state, cycle, snapshot or job");

@@ -131,8 +131,9 @@ std::string stop_a_worker_mid_job(const TempDir& dir, const std::string& address
                             id),
             "queued 0 none")
       << first.log();
-  if (server)
+  if (server) {
     EXPECT_NE(server->log().find("job " + id + " released by its worker"), std::string::npos) << server->log();
+  }
   EXPECT_NE(first.log().find("released: the server queues it again"), std::string::npos) << first.log();
   return id;
 }
@@ -146,21 +147,32 @@ std::string finish_with_a_second_worker(const TempDir& dir, const std::string& a
   return second.log();
 }
 
+// A server process (600 s lease) whose one tiny job of 4 cycles a SIGTERMed
+// worker handed back after 5 states; `id` is the job's, empty on failure.
+struct HandedBackJob {
+  TempDir dir;
+  std::string db;
+  ServerProc server;
+  std::string id;
+  explicit HandedBackJob(const std::string& name)
+      : db(dir.file(name + ".db")), server(dir, db, 0, {"--lease-seconds", "600"}, "a") {
+    EXPECT_GT(server.port(), 0) << server.log();
+    if (server.port() <= 0) return;
+    v1::SubmitSweepResponse resp;
+    EXPECT_TRUE(user_stub(server.address())->SubmitSweep(LiveServer::ctx().get(), tiny_sweep(name, 1, 4), &resp).ok());
+    id = stop_a_worker_mid_job(dir, server.address(), db, &server);
+  }
+};
+
 // A worker asked to stop (SIGTERM: scancel, preemption, a node drain)
 // finishes its state, uploads a checkpoint and hands the job back (Release):
 // with a 600 s lease the job is queued again at once, no attempt counted, and
 // the next worker resumes it to the uninterrupted run's rows.
 TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
   if (!worker_can_serve()) GTEST_SKIP();
-  TempDir dir;
-  const std::string db = dir.file("stop.db");
-  ServerProc server(dir, db, 0, {"--lease-seconds", "600"}, "a");
-  ASSERT_GT(server.port(), 0) << server.log();
-  auto user = user_stub(server.address());
-  v1::SubmitSweepResponse resp;
-  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("stop", 1, 4), &resp).ok());
-  const std::string id = stop_a_worker_mid_job(dir, server.address(), db, &server);
-  ASSERT_FALSE(id.empty());
+  HandedBackJob j("stop");
+  ASSERT_FALSE(j.id.empty());
+  auto& [dir, db, server, id] = j;
   finish_with_a_second_worker(dir, server.address(), db);
   EXPECT_NE(server.log().find("resuming at state"), std::string::npos) << server.log();
   EXPECT_GT(expect_job_matches_reference(dir, db, std::atoll(id.c_str())), 0);
@@ -173,15 +185,9 @@ TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
 // ends with the uninterrupted run's rows; the job and its profile say why.
 TEST(FaultsStop, AWorkerThatCannotResumeACheckpointRunsTheJobAgainFromTheStart) {
   if (!worker_can_serve()) GTEST_SKIP();
-  TempDir dir;
-  const std::string db = dir.file("restart.db");
-  ServerProc server(dir, db, 0, {"--lease-seconds", "600"}, "a");
-  ASSERT_GT(server.port(), 0) << server.log();
-  auto user = user_stub(server.address());
-  v1::SubmitSweepResponse resp;
-  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("restart", 1, 4), &resp).ok());
-  const std::string id = stop_a_worker_mid_job(dir, server.address(), db, &server);
-  ASSERT_FALSE(id.empty());
+  HandedBackJob j("restart");
+  ASSERT_FALSE(j.id.empty());
+  auto& [dir, db, server, id] = j;
   const std::string at = sql_one(db, "SELECT next_index FROM checkpoints WHERE job_id = " + id);
   ASSERT_GT(std::atoi(at.c_str()), 0);
   damage_checkpoint(db, std::atoll(id.c_str()), 100);
