@@ -90,7 +90,10 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   k.jobs = static_cast<int>(ids.size());
   for (const auto& r : ids) k.rows += expect_job_matches_reference(dir, db, std::atoll(r[0].c_str()));
   EXPECT_EQ(sql_one(db, "SELECT COUNT(*) FROM jobs WHERE status <> 'done'"), "0");
-  const int expired = std::atoi(sql_one(db, "SELECT IFNULL(SUM(attempts), 0) FROM jobs").c_str());
+  // A kill that lands between the lease reply and the worker's first
+  // heartbeat expires as an unheard lease, which is not an attempt.
+  const int expired =
+      std::atoi(sql_one(db, "SELECT IFNULL(SUM(attempts + unheard_leases), 0) FROM jobs").c_str());
   EXPECT_GE(expired, k.mid_job) << "every kill of a running job costs its lease";
   // Resumed leases, from the server's log ("job N leased ... resuming at state K").
   const std::string slog = server.log();
