@@ -79,6 +79,80 @@ void write_port_file(const std::string& path, int port) {
   if (!pf || std::rename((path + ".tmp").c_str(), path.c_str()) != 0) spdlog::error("cannot write {}", path);
 }
 
+ServerOptions server_options(const ServeArgs& a, AuthMode mode) {
+  ServerOptions so;
+  so.listen = a.listen;
+  so.auth = mode;
+  so.tls_cert_file = a.tls_cert;
+  so.tls_key_file = a.tls_key;
+  so.queue.lease_seconds = a.lease_seconds;
+  so.queue.max_attempts = a.max_attempts;
+  so.limits.max_jobs = a.max_jobs;
+  so.max_watch_streams = a.max_watches;
+  so.max_watch_streams_per_user = a.max_watches_per_user;
+  so.memory_quota_bytes = static_cast<std::size_t>(a.max_memory_mib) << 20;
+  so.max_threads = a.max_threads;
+  so.local_plaintext_port = a.workers > 0;
+  return so;
+}
+
+// What serve() started, stopped in the one order that loses nothing.
+struct Running {
+  Store* store = nullptr;
+  std::unique_ptr<Server> server;
+  std::unique_ptr<Pool> pool;
+  std::unique_ptr<http::Dashboard> dashboard;
+
+  // The workers checkpoint over gRPC while they stop, so the server keeps
+  // serving until the pool is gone. The dashboard only reads: it goes first.
+  void stop() {
+    if (dashboard) dashboard->stop();
+    if (pool) {
+      pool->stop();
+      auto released = store->release_leases(kPoolUser);
+      if (released.ok() && *released > 0)
+        spdlog::info("requeued {} job(s) of the local pool from their last checkpoints", *released);
+      (void)store->delete_tokens_of(kPoolUser);
+    }
+    if (server) server->shutdown();
+  }
+};
+
+Status start_pool(const ServeArgs& a, Running& r) {
+  if (a.workers <= 0) {
+    spdlog::info("no local pool (--workers 0): start workers with `granlab-worker serve --server ADDR`");
+    return Status::Ok();
+  }
+  // A fresh worker credential per start; the previous run's is dead.
+  GL_TRY(r.store->delete_tokens_of(kPoolUser).status());
+  GL_ASSIGN(std::string token, r.store->create_token(kPoolUser, Role::kWorker));
+  PoolOptions po;
+  po.workers = a.workers;
+  po.worker_bin = a.worker_bin.empty() ? default_worker_bin() : a.worker_bin;
+  // On a plaintext unix socket there is no TCP port: the pool dials the
+  // socket itself (its workers' token is checked there like anywhere).
+  const bool plain_unix = a.listen.starts_with("unix:") && a.tls_cert.empty();
+  po.server_address = plain_unix ? a.listen : "127.0.0.1:" + std::to_string(r.server->local_port());
+  po.token = token;
+  GL_ASSIGN(r.pool, Pool::start(po));
+  spdlog::info("local pool: {} worker(s) of {}", a.workers, po.worker_bin);
+  return Status::Ok();
+}
+
+Status start_dashboard(const ServeArgs& a, AuthMode mode, Running& r) {
+  if (a.http.empty()) return Status::Ok();
+  http::DashboardOptions dopt;
+  dopt.listen = a.http;
+  dopt.db_path = a.db;
+  dopt.tls_cert_file = a.tls_cert;
+  dopt.tls_key_file = a.tls_key;
+  dopt.auth = mode;
+  dopt.threads = a.http_threads;
+  GL_ASSIGN(r.dashboard, http::Dashboard::start(*r.store, dopt));
+  if (!a.http_port_file.empty()) write_port_file(a.http_port_file, r.dashboard->port());
+  return Status::Ok();
+}
+
 int serve(const ServeArgs& a) {
   // Block the stop signals in every thread (threads inherit the mask) and
   // take them synchronously below with sigwait: no async handler, no races.
@@ -99,99 +173,29 @@ int serve(const ServeArgs& a) {
   if (!store.ok()) return fail(exit_code(store.status()), store.status().message());
   spdlog::info("database {} (schema version {})", a.db, Store::latest_schema_version());
 
-  ServerOptions so;
-  so.listen = a.listen;
-  so.auth = mode;
-  so.tls_cert_file = a.tls_cert;
-  so.tls_key_file = a.tls_key;
-  so.queue.lease_seconds = a.lease_seconds;
-  so.queue.max_attempts = a.max_attempts;
-  so.limits.max_jobs = a.max_jobs;
-  so.max_watch_streams = a.max_watches;
-  so.max_watch_streams_per_user = a.max_watches_per_user;
-  so.memory_quota_bytes = static_cast<std::size_t>(a.max_memory_mib) << 20;
-  so.max_threads = a.max_threads;
-  so.local_plaintext_port = a.workers > 0;
-  auto server = Server::start(**store, so);
+  Running r;
+  r.store = store->get();
+  auto server = Server::start(**store, server_options(a, mode));
   if (!server.ok()) return fail(exit_code(server.status()), server.status().message());
-
-  std::unique_ptr<Pool> pool;
-  if (a.workers > 0) {
-    // A fresh worker credential per start; the previous run's is dead.
-    if (auto d = (*store)->delete_tokens_of(kPoolUser); !d.ok()) return fail(1, d.status().message());
-    auto token = (*store)->create_token(kPoolUser, Role::kWorker);
-    if (!token.ok()) return fail(1, token.status().message());
-    PoolOptions po;
-    po.workers = a.workers;
-    po.worker_bin = a.worker_bin.empty() ? default_worker_bin() : a.worker_bin;
-    // On a plaintext unix socket there is no TCP port: the pool dials the
-    // socket itself (its workers' token is checked there like anywhere).
-    const bool plain_unix = a.listen.starts_with("unix:") && a.tls_cert.empty();
-    po.server_address = plain_unix ? a.listen : "127.0.0.1:" + std::to_string((*server)->local_port());
-    po.token = *token;
-    auto p = Pool::start(po);
-    if (!p.ok()) {
-      (*server)->shutdown();
-      return fail(exit_code(p.status()), p.status().message());
-    }
-    pool = std::move(*p);
-    spdlog::info("local pool: {} worker(s) of {}", a.workers, po.worker_bin);
-  } else {
-    spdlog::info("no local pool (--workers 0): start workers with `granlab-worker serve --server ADDR`");
+  r.server = std::move(*server);
+  Status started = start_pool(a, r);
+  if (started.ok()) started = start_dashboard(a, mode, r);
+  if (!started.ok()) {
+    r.stop();
+    return fail(exit_code(started), started.message());
   }
-
-  std::unique_ptr<http::Dashboard> dashboard;
-  if (!a.http.empty()) {
-    http::DashboardOptions dopt;
-    dopt.listen = a.http;
-    dopt.db_path = a.db;
-    dopt.tls_cert_file = a.tls_cert;
-    dopt.tls_key_file = a.tls_key;
-    dopt.auth = mode;
-    dopt.threads = a.http_threads;
-    auto d = http::Dashboard::start(**store, dopt);
-    if (!d.ok()) {
-      if (pool) {
-        pool->stop();
-        (void)(*store)->release_leases(kPoolUser);
-      }
-      (*server)->shutdown();
-      return fail(exit_code(d.status()), d.status().message());
-    }
-    dashboard = std::move(*d);
-    if (!a.http_port_file.empty()) write_port_file(a.http_port_file, dashboard->port());
-  }
-
-  if (!a.port_file.empty()) {
-    // Written after the pool starts so a script that waits for it can submit at once.
-    std::ofstream pf(a.port_file + ".tmp");
-    pf << (*server)->port() << "\n";
-    pf.close();
-    if (!pf || std::rename((a.port_file + ".tmp").c_str(), a.port_file.c_str()) != 0)
-      spdlog::error("cannot write --port-file {}", a.port_file);
-  }
-  std::printf("granlab-server: listening on %s (port %d)\n", a.listen.c_str(), (*server)->port());
-  if (dashboard)
+  // Written after the pool starts so a script that waits for it can submit at once.
+  if (!a.port_file.empty()) write_port_file(a.port_file, r.server->port());
+  std::printf("granlab-server: listening on %s (port %d)\n", a.listen.c_str(), r.server->port());
+  if (r.dashboard)
     std::printf("granlab-server: dashboard on %s://%s/ (port %d)\n", a.tls_cert.empty() ? "http" : "https",
-                a.http.c_str(), dashboard->port());
+                a.http.c_str(), r.dashboard->port());
   std::fflush(stdout);
 
   int sig = 0;
   sigwait(&stop_signals, &sig);
   spdlog::info("{}: shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
-
-  // Order matters: the workers checkpoint over gRPC while they stop, so the
-  // server keeps serving until the pool is gone. The dashboard only reads:
-  // it goes first.
-  if (dashboard) dashboard->stop();
-  if (pool) {
-    pool->stop();
-    auto released = (*store)->release_leases(kPoolUser);
-    if (released.ok() && *released > 0)
-      spdlog::info("requeued {} job(s) of the local pool from their last checkpoints", *released);
-    (void)(*store)->delete_tokens_of(kPoolUser);
-  }
-  (*server)->shutdown();
+  r.stop();
   spdlog::info("stopped");
   return 0;
 }
@@ -232,17 +236,7 @@ int token_revoke(const std::string& db, const std::string& name) {
   return *n > 0 ? 0 : 1;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  auto logger = spdlog::stderr_color_mt("granlab-server");
-  logger->set_pattern("%Y-%m-%d %H:%M:%S.%e [%^%l%$] %v");
-  spdlog::set_default_logger(logger);
-
-  CLI::App app{"granlab-server: the granlab job server (gRPC API, SQLite store, local worker pool)"};
-  app.require_subcommand(1);
-
-  ServeArgs sa;
+CLI::App* add_serve_command(CLI::App& app, ServeArgs& sa) {
   auto* serve_cmd = app.add_subcommand("serve", "run the server");
   serve_cmd->add_option("--listen", sa.listen, "address to listen on; port 0 picks a free port")
       ->capture_default_str();
@@ -295,22 +289,44 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
 
+  return serve_cmd;
+}
+
+struct TokenArgs {
   std::string db = "granlab.db", name;
   bool admin = false, worker = false;
+  CLI::App *add = nullptr, *list = nullptr, *revoke = nullptr;
+};
+
+void add_token_commands(CLI::App& app, TokenArgs& t) {
   auto* token_cmd = app.add_subcommand("token", "manage access tokens");
   token_cmd->require_subcommand(1);
-  auto* add = token_cmd->add_subcommand("add", "create a token for NAME and print it once");
-  add->add_option("name", name, "user (or worker) name")->required();
-  auto* fa = add->add_flag("--admin", admin, "the token may see and cancel every sweep");
-  auto* fw = add->add_flag("--worker", worker, "the token may only call the worker RPCs");
+  t.add = token_cmd->add_subcommand("add", "create a token for NAME and print it once");
+  t.add->add_option("name", t.name, "user (or worker) name")->required();
+  auto* fa = t.add->add_flag("--admin", t.admin, "the token may see and cancel every sweep");
+  auto* fw = t.add->add_flag("--worker", t.worker, "the token may only call the worker RPCs");
   fa->excludes(fw);
-  add->add_option("--db", db, "SQLite database file")->capture_default_str();
-  auto* list = token_cmd->add_subcommand("list", "list tokens (names, roles, hash prefixes; never the tokens)");
-  list->add_option("--db", db, "SQLite database file")->capture_default_str();
-  auto* revoke = token_cmd->add_subcommand("revoke", "delete every token of NAME");
-  revoke->add_option("name", name, "user name")->required();
-  revoke->add_option("--db", db, "SQLite database file")->capture_default_str();
+  t.add->add_option("--db", t.db, "SQLite database file")->capture_default_str();
+  t.list = token_cmd->add_subcommand("list", "list tokens (names, roles, hash prefixes; never the tokens)");
+  t.list->add_option("--db", t.db, "SQLite database file")->capture_default_str();
+  t.revoke = token_cmd->add_subcommand("revoke", "delete every token of NAME");
+  t.revoke->add_option("name", t.name, "user name")->required();
+  t.revoke->add_option("--db", t.db, "SQLite database file")->capture_default_str();
+}
 
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto logger = spdlog::stderr_color_mt("granlab-server");
+  logger->set_pattern("%Y-%m-%d %H:%M:%S.%e [%^%l%$] %v");
+  spdlog::set_default_logger(logger);
+
+  CLI::App app{"granlab-server: the granlab job server (gRPC API, SQLite store, local worker pool)"};
+  app.require_subcommand(1);
+  ServeArgs sa;
+  CLI::App* serve_cmd = add_serve_command(app, sa);
+  TokenArgs t;
+  add_token_commands(app, t);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -321,8 +337,8 @@ int main(int argc, char** argv) {
     spdlog::set_level(spdlog::level::from_str(sa.log_level));
     return serve(sa);
   }
-  if (*add) return token_add(db, name, admin, worker);
-  if (*list) return token_list(db);
-  if (*revoke) return token_revoke(db, name);
+  if (*t.add) return token_add(t.db, t.name, t.admin, t.worker);
+  if (*t.list) return token_list(t.db);
+  if (*t.revoke) return token_revoke(t.db, t.name);
   return 2;
 }

@@ -96,12 +96,12 @@ int Server::local_port() const { return impl_->local_port ? impl_->local_port : 
 bool Server::tokens_required() const { return impl_->core->tokens_required; }
 Queue& Server::queue() { return impl_->core->queue; }
 
-Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
+namespace {
+
+Status check_options(const ServerOptions& opt) {
   const bool tls = !opt.tls_cert_file.empty() || !opt.tls_key_file.empty();
   if (tls && (opt.tls_cert_file.empty() || opt.tls_key_file.empty()))
     return Status::InvalidArgument("--tls-cert and --tls-key: give both or neither");
-  auto required = check_listen_policy(opt.listen, tls, opt.auth);
-  if (!required.ok()) return required.status();
   if (opt.queue.lease_seconds < 1 || opt.queue.lease_seconds > 86400)
     return Status::InvalidArgument("--lease-seconds = " + std::to_string(opt.queue.lease_seconds) +
                                    ": must be in [1, 86400]");
@@ -118,49 +118,26 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
     return Status::InvalidArgument("keepalive: ping every 0.1 s .. 1 day, time out after 0.1 s .. 1 h");
   if (opt.limits.max_jobs < 1)
     return Status::InvalidArgument("--max-jobs-per-sweep = " + std::to_string(opt.limits.max_jobs) + ": must be >= 1");
+  return Status::Ok();
+}
 
-  auto impl = std::make_unique<Impl>();
-  impl->core = std::make_unique<rpc::Core>(store, opt, *required);
-  impl->user_svc = rpc::make_user_service(*impl->core);
-  impl->worker_svc = rpc::make_worker_service(*impl->core);
+Result<std::shared_ptr<grpc::ServerCredentials>> credentials(const ServerOptions& opt, rpc::Core& core) {
+  if (opt.tls_cert_file.empty()) return grpc::InsecureServerCredentials();
+  Status err;
+  grpc::SslServerCredentialsOptions so;
+  grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+  pair.private_key = read_file(opt.tls_key_file, err);
+  pair.cert_chain = read_file(opt.tls_cert_file, err);
+  if (!err.ok()) return Status::Io("TLS: " + err.message());
+  so.pem_key_cert_pairs.push_back(std::move(pair));
+  auto creds = grpc::SslServerCredentials(so);
+  creds->SetAuthMetadataProcessor(std::make_shared<rpc::TokenGate>(core));
+  return creds;
+}
 
-  std::shared_ptr<grpc::ServerCredentials> creds;
-  if (tls) {
-    Status err;
-    grpc::SslServerCredentialsOptions so;
-    grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
-    pair.private_key = read_file(opt.tls_key_file, err);
-    pair.cert_chain = read_file(opt.tls_cert_file, err);
-    if (!err.ok()) return Status::Io("TLS: " + err.message());
-    so.pem_key_cert_pairs.push_back(std::move(pair));
-    creds = grpc::SslServerCredentials(so);
-    creds->SetAuthMetadataProcessor(std::make_shared<rpc::TokenGate>(*impl->core));
-  } else {
-    creds = grpc::InsecureServerCredentials();
-  }
-
-
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::ServerBuilder b;
-  if (opt.listen.starts_with("unix:") && !tls) {
-    auto l = UnixListener::bind(opt.listen);
-    if (!l.ok()) return l.status();
-    impl->unix_listener = std::move(l).value();
-    impl->core->unix_listener = impl->unix_listener.get();
-    impl->port = 1;  // what gRPC reports for a bound unix socket
-  } else {
-    b.AddListeningPort(opt.listen, creds, &impl->port);
-  }
-  if (tls && opt.local_plaintext_port)
-    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &impl->local_port);
-  {
-    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
-    interceptors.push_back(std::make_unique<ParseErrorInterceptorFactory>());
-    b.experimental().SetInterceptorCreators(std::move(interceptors));
-  }
-  b.RegisterService(impl->user_svc.get());
-  b.RegisterService(impl->worker_svc.get());
-  // Checkpoints may be up to max_checkpoint_bytes; leave room for the framing.
+// Message size, memory, threads and connection lifetimes: what bounds a
+// caller before any handler runs.
+void set_limits(const ServerOptions& opt, grpc::ServerBuilder& b) {
   // The largest message is a snapshot row: checkpoints come in chunks
   // (UploadCheckpointChunks). gRPC reads a request whole before any handler
   // sees it, so on plaintext ports this limit and the memory quota are what
@@ -185,6 +162,40 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
     b.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, static_cast<int>(opt.max_connection_age_s * 1000));
     b.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS, static_cast<int>(opt.max_connection_age_grace_s * 1000));
   }
+}
+
+}  // namespace
+
+Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
+  GL_TRY(check_options(opt));
+  const bool tls = !opt.tls_cert_file.empty();
+  GL_ASSIGN(const bool required, check_listen_policy(opt.listen, tls, opt.auth));
+
+  auto impl = std::make_unique<Impl>();
+  impl->core = std::make_unique<rpc::Core>(store, opt, required);
+  impl->user_svc = rpc::make_user_service(*impl->core);
+  impl->worker_svc = rpc::make_worker_service(*impl->core);
+  GL_ASSIGN(auto creds, credentials(opt, *impl->core));
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::ServerBuilder b;
+  if (opt.listen.starts_with("unix:") && !tls) {
+    GL_ASSIGN(impl->unix_listener, UnixListener::bind(opt.listen));
+    impl->core->unix_listener = impl->unix_listener.get();
+    impl->port = 1;  // what gRPC reports for a bound unix socket
+  } else {
+    b.AddListeningPort(opt.listen, creds, &impl->port);
+  }
+  if (tls && opt.local_plaintext_port)
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &impl->local_port);
+  {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    interceptors.push_back(std::make_unique<ParseErrorInterceptorFactory>());
+    b.experimental().SetInterceptorCreators(std::move(interceptors));
+  }
+  b.RegisterService(impl->user_svc.get());
+  b.RegisterService(impl->worker_svc.get());
+  set_limits(opt, b);
   impl->server = b.BuildAndStart();
   if (!impl->server || impl->port == 0 || (tls && opt.local_plaintext_port && impl->local_port == 0))
     return Status::Io("cannot listen on '" + opt.listen + "' (address in use, or not an address of this machine?)");
@@ -194,7 +205,7 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
                  opt.queue.lease_seconds);
   impl->core->queue.start_reaper();
   spdlog::info("listening on {} (port {}), {}, tokens {}", opt.listen, impl->port, tls ? "TLS" : "plaintext",
-               *required ? "required" : "optional on loopback (none = admin 'local')");
+               required ? "required" : "optional on loopback (none = admin 'local')");
   return std::unique_ptr<Server>(new Server(std::move(impl)));
 }
 

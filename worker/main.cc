@@ -245,6 +245,63 @@ int run_scene(const std::string& path, bool json, const std::string& checkpoint_
   return 0;
 }
 
+#ifdef GRANLAB_WITH_SERVE
+// The `serve` subcommand's options; the environment gives the defaults.
+struct ServeCommand {
+  granlab::serve::ServeOptions so;
+  std::string token_file;
+  CLI::App* cmd = nullptr;
+  CLI::Option* token_opt = nullptr;
+};
+
+void add_serve_command(CLI::App& app, ServeCommand& c) {
+  auto& so = c.so;
+  auto* serve = c.cmd = app.add_subcommand("serve", "lease jobs from granlab-server and run them (see proto/CONTRACT.md)");
+  if (const char* e = std::getenv("GRANLAB_SERVER"); e && *e) so.server = e;
+  if (const char* e = std::getenv("GRANLAB_TOKEN"); e && *e) so.token = e;
+  serve->add_option("--server", so.server, "granlab-server address host:port (env GRANLAB_SERVER)")
+      ->capture_default_str();
+  c.token_opt =
+      serve->add_option("--token", so.token, "worker token (default: env GRANLAB_TOKEN); sent as authorization: Bearer");
+  if (const char* e = std::getenv("GRANLAB_TOKEN_FILE"); e && *e) c.token_file = e;
+  serve->add_option("--token-file", c.token_file,
+                    "read the worker token from this file (env GRANLAB_TOKEN_FILE); keeps it out of `ps` and the "
+                    "environment; --token wins over it, it wins over GRANLAB_TOKEN");
+  serve->add_flag("--tls", so.tls, "connect with TLS (system CA roots unless --ca-cert)");
+  serve->add_option("--ca-cert", so.ca_cert, "PEM file of the CA that signed the server certificate (implies --tls)")
+      ->check(CLI::ExistingFile);
+  serve->add_flag("--once", so.once, "exit after one job (exit 0 if it completed or was cancelled, else 1)");
+  serve->add_option("--max-idle-s", so.max_idle_s, "exit after this many seconds without work; 0 = never")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  serve->add_option("--checkpoint-every-s", so.checkpoint_every_s,
+                    "checkpoint at least this often (s, at a state boundary); also after every cycle")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  serve->add_option("--stop-grace-s", so.stop_grace_s,
+                    "after SIGTERM/SIGINT, keep retrying the final uploads this long (s)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  serve->add_flag("--quiet", so.quiet, "no per-state progress lines on stderr");
+  serve->add_flag("--insecure", so.insecure,
+                  "allow sending the token without TLS to a server that is not on this machine (refused "
+                  "otherwise: anyone on the network path could read it)");
+}
+
+// One token from the file, blanks around it stripped; "" when the file does
+// not hold exactly one word.
+std::string read_token_file(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  if (in) ss << in.rdbuf();
+  std::string tok = ss.str();
+  while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.back()))) tok.pop_back();
+  while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.front()))) tok.erase(0, 1);
+  if (!in || tok.find_first_of(" \t\r\n") != std::string::npos) return "";
+  return tok;
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -270,38 +327,8 @@ int main(int argc, char** argv) {
                   "full precision to this file (disks only; for worker/bench/lammps/protocol.py)");
   auto* fields = app.add_subcommand("fields", "list every scene key with its default, unit and range");
 #ifdef GRANLAB_WITH_SERVE
-  auto* serve = app.add_subcommand("serve", "lease jobs from granlab-server and run them (see proto/CONTRACT.md)");
-  granlab::serve::ServeOptions so;
-  if (const char* e = std::getenv("GRANLAB_SERVER"); e && *e) so.server = e;
-  if (const char* e = std::getenv("GRANLAB_TOKEN"); e && *e) so.token = e;
-  serve->add_option("--server", so.server, "granlab-server address host:port (env GRANLAB_SERVER)")
-      ->capture_default_str();
-  auto* token_opt =
-      serve->add_option("--token", so.token, "worker token (default: env GRANLAB_TOKEN); sent as authorization: Bearer");
-  std::string token_file;
-  if (const char* e = std::getenv("GRANLAB_TOKEN_FILE"); e && *e) token_file = e;
-  serve->add_option("--token-file", token_file,
-                    "read the worker token from this file (env GRANLAB_TOKEN_FILE); keeps it out of `ps` and the "
-                    "environment; --token wins over it, it wins over GRANLAB_TOKEN");
-  serve->add_flag("--tls", so.tls, "connect with TLS (system CA roots unless --ca-cert)");
-  serve->add_option("--ca-cert", so.ca_cert, "PEM file of the CA that signed the server certificate (implies --tls)")
-      ->check(CLI::ExistingFile);
-  serve->add_flag("--once", so.once, "exit after one job (exit 0 if it completed or was cancelled, else 1)");
-  serve->add_option("--max-idle-s", so.max_idle_s, "exit after this many seconds without work; 0 = never")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  serve->add_option("--checkpoint-every-s", so.checkpoint_every_s,
-                    "checkpoint at least this often (s, at a state boundary); also after every cycle")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  serve->add_option("--stop-grace-s", so.stop_grace_s,
-                    "after SIGTERM/SIGINT, keep retrying the final uploads this long (s)")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  serve->add_flag("--quiet", so.quiet, "no per-state progress lines on stderr");
-  serve->add_flag("--insecure", so.insecure,
-                  "allow sending the token without TLS to a server that is not on this machine (refused "
-                  "otherwise: anyone on the network path could read it)");
+  ServeCommand sc;
+  add_serve_command(app, sc);
 #endif
   CLI11_PARSE(app, argc, argv);
   if (*fields) {
@@ -309,22 +336,16 @@ int main(int argc, char** argv) {
     return 0;
   }
 #ifdef GRANLAB_WITH_SERVE
-  if (*serve) {
-    if (!token_file.empty() && token_opt->count() == 0) {
-      std::ifstream in(token_file);
-      std::stringstream ss;
-      if (in) ss << in.rdbuf();
-      std::string tok = ss.str();
-      while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.back()))) tok.pop_back();
-      while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.front()))) tok.erase(0, 1);
-      if (!in || tok.empty() || tok.find_first_of(" \t\r\n") != std::string::npos) {
-        std::cerr << "granlab-worker: --token-file '" << token_file
+  if (*sc.cmd) {
+    if (!sc.token_file.empty() && sc.token_opt->count() == 0) {
+      sc.so.token = read_token_file(sc.token_file);
+      if (sc.so.token.empty()) {
+        std::cerr << "granlab-worker: --token-file '" << sc.token_file
                   << "': cannot read one token from it (missing, unreadable, empty or several words)\n";
         return 2;
       }
-      so.token = tok;
     }
-    return granlab::serve::run_serve(so);
+    return granlab::serve::run_serve(sc.so);
   }
 #endif
   return run_scene(scene_path, json, ckpt, resume, stop_after, !no_snapshots, layout_out, states_out);

@@ -61,105 +61,135 @@ std::optional<int> serve_lease(WorkerClient& client, const ServeOptions& opt, co
   return std::nullopt;
 }
 
-}  // namespace
+// The token goes in clear text only to this machine, or where the user
+// said the network is trusted.
+bool transport_ok(const ServeOptions& opt, bool tls) {
+  if (opt.token.empty() || tls || is_loopback_address(opt.server)) return true;
+  if (!opt.insecure) {
+    logf("refusing to send the token in clear text to %s, which is not on this machine: use --tls (and "
+         "--ca-cert FILE), or --insecure if the network is trusted",
+         opt.server.c_str());
+    return false;
+  }
+  logf("warning: --insecure: the token is sent in clear text to %s", opt.server.c_str());
+  return true;
+}
 
 // How often a worker asks again while only jobs of other builds are queued.
 constexpr double kNoWorkPollS = 30.0;
 
+// The lease loop's memory: what it last said, so that each change of the
+// connection or the queue is logged once.
+struct LeaseLoop {
+  LeaseLoop(const ServeOptions& o, WorkerClient& c, std::string h)
+      : opt(o), client(c), host(h), worker_id(h + ":" + std::to_string(::getpid())) {}
+
+  const ServeOptions& opt;
+  WorkerClient& client;
+  std::string host, worker_id;
+  enum class Conn { kUnknown, kUp, kDown } conn = Conn::kUnknown;
+  bool idle_logged = false;
+  std::string no_work_logged;
+  Backoff backoff;
+  Clock::time_point idle_since = Clock::now();
+
+  // Sleeps at most `s`, and never past --max-idle-s.
+  void sleep(double s) {
+    Control& ctl = Control::get();
+    if (opt.max_idle_s > 0) s = std::min(s, std::max(0.01, opt.max_idle_s - secs_since(idle_since)));
+    ctl.sleep(s, [&] { return ctl.stopping(); });
+  }
+
+  void went_down(const char* what, const grpc::Status& s) {
+    if (conn != Conn::kDown) logf("server %s %s (%s); retrying with backoff", opt.server.c_str(), what, describe(s).c_str());
+    conn = Conn::kDown;
+    idle_logged = false;
+  }
+
+  // One answered lease call; the exit code when the worker should exit now.
+  std::optional<int> answered(const v1::LeaseResponse& lease) {
+    if (conn == Conn::kDown) logf("server %s reachable again", opt.server.c_str());
+    if (conn == Conn::kUnknown) logf("connected to %s", opt.server.c_str());
+    conn = Conn::kUp;
+    if (lease.has_job()) {
+      idle_logged = false;
+      no_work_logged.clear();
+      backoff.reset();
+      const std::optional<int> rc = serve_lease(client, opt, lease, host, worker_id);
+      idle_since = Clock::now();
+      return rc;  // then ask for the next job right away
+    }
+    if (!lease.no_work().empty()) {
+      // Jobs of another build are queued: they are not ours to run, and
+      // the queue will not change soon; say so once and poll slowly.
+      if (lease.no_work() != no_work_logged) logf("%s; polling every %.0f s", lease.no_work().c_str(), kNoWorkPollS);
+      no_work_logged = lease.no_work();
+      idle_logged = true;
+      sleep(kNoWorkPollS);
+      return std::nullopt;
+    }
+    if (!idle_logged) logf("no job queued; polling with backoff");
+    idle_logged = true;
+    sleep(backoff.next());
+    return std::nullopt;
+  }
+
+  int run() {
+    Control& ctl = Control::get();
+    for (;;) {
+      if (ctl.stopping()) {
+        logf("stopping (no job running)");
+        return 0;
+      }
+      if (opt.max_idle_s > 0 && secs_since(idle_since) >= opt.max_idle_s) {
+        logf("no work for %.0f s: exiting", opt.max_idle_s);
+        return 0;
+      }
+      v1::LeaseRequest req;
+      req.set_worker_host(host);
+      req.set_worker_id(worker_id);
+      req.set_code_version(granlab::kGitDescribe);
+      v1::LeaseResponse lease;
+      const grpc::Status s = client.lease(req, &lease, kLeaseTimeout);
+      switch (classify(s)) {
+        case Disposition::kOk:
+          if (auto rc = answered(lease)) return *rc;
+          continue;
+        case Disposition::kAuth:
+          logf("server %s refuses the worker credential (%s); check --token / GRANLAB_TOKEN", opt.server.c_str(),
+               describe(s).c_str());
+          return 3;
+        case Disposition::kServerFault:
+          // No cap here: the worker holds nothing, and the backoff (up to 10 s)
+          // keeps it from spinning on a server that waits for an administrator.
+          went_down("cannot lease jobs", s);
+          break;
+        default: went_down("unreachable", s); break;
+      }
+      sleep(backoff.next());
+    }
+  }
+};
+
+}  // namespace
+
 int run_serve(const ServeOptions& opt) {
   if (!options_ok(opt)) return 2;
-  Control& ctl = Control::get();
-  ctl.install_signals();  // before gRPC starts its threads
+  Control::get().install_signals();  // before gRPC starts its threads
 
   auto client = WorkerClient::connect({opt.server, opt.token, opt.tls, opt.ca_cert});
   if (!client.ok()) {
     logf("%s", client.status().message().c_str());
     return 2;
   }
+  const bool tls = opt.tls || !opt.ca_cert.empty();
+  if (!transport_ok(opt, tls)) return 2;
   char hostbuf[256] = {};
   if (::gethostname(hostbuf, sizeof hostbuf - 1) != 0) std::snprintf(hostbuf, sizeof hostbuf, "unknown");
-  const std::string host = hostbuf;
-  const std::string worker_id = host + ":" + std::to_string(::getpid());
-  const bool tls = opt.tls || !opt.ca_cert.empty();
-  if (!opt.token.empty() && !tls && !is_loopback_address(opt.server)) {
-    if (!opt.insecure) {
-      logf("refusing to send the token in clear text to %s, which is not on this machine: use --tls (and "
-           "--ca-cert FILE), or --insecure if the network is trusted",
-           opt.server.c_str());
-      return 2;
-    }
-    logf("warning: --insecure: the token is sent in clear text to %s", opt.server.c_str());
-  }
-  logf("serving %s as %s (%s, %s)", opt.server.c_str(), worker_id.c_str(), tls ? "TLS" : "plaintext",
+  LeaseLoop loop(opt, **client, hostbuf);
+  logf("serving %s as %s (%s, %s)", opt.server.c_str(), loop.worker_id.c_str(), tls ? "TLS" : "plaintext",
        opt.token.empty() ? "no token" : "token");
-
-  enum class Conn { kUnknown, kUp, kDown } conn = Conn::kUnknown;
-  bool idle_logged = false;
-  std::string no_work_logged;
-  Backoff backoff;
-  auto idle_since = Clock::now();
-  for (;;) {
-    if (ctl.stopping()) {
-      logf("stopping (no job running)");
-      return 0;
-    }
-    if (opt.max_idle_s > 0 && secs_since(idle_since) >= opt.max_idle_s) {
-      logf("no work for %.0f s: exiting", opt.max_idle_s);
-      return 0;
-    }
-    v1::LeaseRequest req;
-    req.set_worker_host(host);
-    req.set_worker_id(worker_id);
-    req.set_code_version(granlab::kGitDescribe);
-    v1::LeaseResponse lease;
-    const grpc::Status s = (*client)->lease(req, &lease, kLeaseTimeout);
-    const Disposition d = classify(s);
-    if (d == Disposition::kOk) {
-      if (conn == Conn::kDown) logf("server %s reachable again", opt.server.c_str());
-      if (conn == Conn::kUnknown) logf("connected to %s", opt.server.c_str());
-      conn = Conn::kUp;
-      if (lease.has_job()) {
-        idle_logged = false;
-        no_work_logged.clear();
-        backoff.reset();
-        const std::optional<int> rc = serve_lease(**client, opt, lease, host, worker_id);
-        idle_since = Clock::now();
-        if (rc) return *rc;
-        continue;  // ask for the next job right away
-      }
-      if (!lease.no_work().empty()) {
-        // Jobs of another build are queued: they are not ours to run, and
-        // the queue will not change soon; say so once and poll slowly.
-        if (lease.no_work() != no_work_logged) logf("%s; polling every %.0f s", lease.no_work().c_str(), kNoWorkPollS);
-        no_work_logged = lease.no_work();
-        idle_logged = true;
-        ctl.sleep(opt.max_idle_s > 0 ? std::min(kNoWorkPollS, std::max(0.01, opt.max_idle_s - secs_since(idle_since)))
-                                     : kNoWorkPollS,
-                  [&] { return ctl.stopping(); });
-        continue;
-      }
-      if (!idle_logged) logf("no job queued; polling with backoff");
-      idle_logged = true;
-    } else if (d == Disposition::kAuth) {
-      logf("server %s refuses the worker credential (%s); check --token / GRANLAB_TOKEN", opt.server.c_str(),
-           describe(s).c_str());
-      return 3;
-    } else if (d == Disposition::kServerFault) {
-      // No cap here: the worker holds nothing, and the backoff (up to 10 s)
-      // keeps it from spinning on a server that waits for an administrator.
-      if (conn != Conn::kDown) logf("server %s cannot lease jobs (%s); retrying with backoff", opt.server.c_str(),
-                                    describe(s).c_str());
-      conn = Conn::kDown;
-      idle_logged = false;
-    } else {
-      if (conn != Conn::kDown) logf("server %s unreachable (%s); retrying with backoff", opt.server.c_str(), describe(s).c_str());
-      conn = Conn::kDown;
-      idle_logged = false;
-    }
-    double wait = backoff.next();
-    if (opt.max_idle_s > 0) wait = std::min(wait, std::max(0.01, opt.max_idle_s - secs_since(idle_since)));
-    ctl.sleep(wait, [&] { return ctl.stopping(); });
-  }
+  return loop.run();
 }
 
 }  // namespace granlab::serve

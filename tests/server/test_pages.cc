@@ -91,7 +91,9 @@ TEST(Pages, AJobOf20000StatesIsExportedWithAFlatServerMemoryProfile) {
   // 1000 rows hold a twentieth of it (the +2-3 MB measured are the store's
   // page cache filling up to its bound). Not under ASan, whose quarantine
   // keeps freed memory resident.
-  if (!kUnderAsan) EXPECT_LT(after_large - after_small, json_kb / 2) << "kB: the peak grew with the job";
+  if (!kUnderAsan) {
+    EXPECT_LT(after_large - after_small, json_kb / 2) << "kB: the peak grew with the job";
+  }
   std::printf("[pages] server peak RSS %ld kB; after 2,000 states %ld kB; after %d states (%ld kB of JSON, %d pages) "
               "%ld kB (+%ld)\n",
               start, after_small, kStates, json_kb, pages, after_large, after_large - after_small);

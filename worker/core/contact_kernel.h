@@ -60,6 +60,29 @@ GRANLAB_KERNEL double tangential_damping_tsuji(double ratio, double eta, double 
   return ratio * eta * q * xsdot;
 }
 
+// The two above by the scene's damping form, as both force kernels call
+// them: the normal force, with `q` = xi^(1/4) set for Tsuji's tangential
+// damping; then that damping.
+template <bool kTsuji>
+GRANLAB_KERNEL double normal_force_of(double sq, double xi, double xidot, double eta, double kn, double gamma_n,
+                                      double& q) {
+  if constexpr (kTsuji) {
+    q = tsuji_q(xi);
+    return normal_force_tsuji(sq, xi, q, xidot, eta, kn);
+  } else {
+    return normal_force_study(sq, xi, xidot, kn, gamma_n);
+  }
+}
+template <bool kTsuji>
+GRANLAB_KERNEL double tangential_damping_of(double sq, double gamma_s, double ratio, double eta, double q,
+                                            double xsdot) {
+  if constexpr (kTsuji) {
+    return tangential_damping_tsuji(ratio, eta, q, xsdot);
+  } else {
+    return tangential_damping_study(sq, gamma_s, xsdot);
+  }
+}
+
 // Tangential update (docs/physics.md, Contact law): advances the spring `xs`
 // by xsdot*dt, evaluates f = spring + damping, and applies the Coulomb limit
 // mu |F_n| with truncation of the spring so that sq k_s |xs| = mu |F_n|.

@@ -80,16 +80,9 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
       const double dvx = vx[j] - vxi, dvy = vy[j] - vyi;
       const double xidot = -(dvx * nx + dvy * ny);
       const double sq = std::sqrt(xi) * pr.sqrt_reff;  // sqrt(xi R_eff)
-      double fn;
       [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
-      if constexpr (F.tsuji) {
-        q = tsuji_q(xi);
-        fn = normal_force_tsuji(sq, xi, q, xidot, eta[k], kn);
-      } else {
-        fn = normal_force_study(sq, xi, xidot, kn, gn);
-      }
-      [[maybe_unused]] double wk = 1.0;
-      if constexpr (F.weighted) wk = pw[k];
+      const double fn = normal_force_of<F.tsuji>(sq, xi, xidot, F.tsuji ? eta[k] : 0.0, kn, gn, q);
+      [[maybe_unused]] const double wk = F.weighted ? pw[k] : 1.0;
       double Fx = fn * nx, Fy = fn * ny;  // on j
       if constexpr (F.weighted) {
         Fx *= wk;
@@ -99,8 +92,7 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
         const double tx = -ny, ty = nx;
         double xsdot = dvx * tx + dvy * ty;
         if constexpr (F.rotation) xsdot -= omi * ri + om[j] * r[j];
-        const double damp = F.tsuji ? tangential_damping_tsuji(ts_ratio, eta[k], q, xsdot)
-                                    : tangential_damping_study(sq, gs, xsdot);
+        const double damp = tangential_damping_of<F.tsuji>(sq, gs, ts_ratio, F.tsuji ? eta[k] : 0.0, q, xsdot);
         double f = tangential_force(hist[k], xsdot, dt, sq, damp, fn, ks, mu);
         if constexpr (F.weighted) f *= wk;
         Fx -= f * tx;

@@ -67,16 +67,9 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
     const double dvx = vx[j] - vx[i], dvy = vy[j] - vy[i];
     const double xidot = -(dvx * nx + dvy * ny);
     const double sq = std::sqrt(xi) * psqrt_reff[k];  // sqrt(xi R_eff)
-    double fn;
     [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
-    if constexpr (kTsuji) {
-      q = tsuji_q(xi);
-      fn = normal_force_tsuji(sq, xi, q, xidot, eta[k], kn);
-    } else {
-      fn = normal_force_study(sq, xi, xidot, kn, gn);
-    }
-    [[maybe_unused]] double wk = 1.0;
-    if constexpr (kWeighted) wk = pw[k];
+    const double fn = normal_force_of<kTsuji>(sq, xi, xidot, kTsuji ? eta[k] : 0.0, kn, gn, q);
+    [[maybe_unused]] const double wk = kWeighted ? pw[k] : 1.0;
     double Fx = fn * nx, Fy = fn * ny;  // on j
     if constexpr (kWeighted) {
       Fx *= wk;
@@ -86,8 +79,7 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
       const double tx = -ny, ty = nx;
       double xsdot = dvx * tx + dvy * ty;
       if constexpr (kRot) xsdot -= om[i] * r[i] + om[j] * r[j];
-      const double damp =
-          kTsuji ? tangential_damping_tsuji(ts_ratio, eta[k], q, xsdot) : tangential_damping_study(sq, gs, xsdot);
+      const double damp = tangential_damping_of<kTsuji>(sq, gs, ts_ratio, kTsuji ? eta[k] : 0.0, q, xsdot);
       double xs = hist[k];
       double f = tangential_force_select(xs, xsdot, dt, sq, damp, fn, ks, mu);
       hist[k] = touch ? xs : 0.0;  // contact open: history is removed

@@ -264,16 +264,9 @@ void set_coordination(StateMeasure& m, const std::vector<std::int32_t>& count,
   }
 }
 
-}  // namespace
-
-Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
-  const State& s = sys.state();
-  const ParticleArrays& p = s.p;
-  const Scene& sc = sys.scene();
-  const bool clumps = sc.clumps();
-  const double W = sys.width();
-  const double t = 2.0 * sc.r_av;
-  StateMeasure m;
+// Strain and sigma_yy from the pistons.
+Status set_piston_stress(const System& sys, const MeasureParams& prm, StateMeasure& m) {
+  const double W = sys.width(), t = 2.0 * sys.scene().r_av;
   m.height = sample_height(sys, &m.face_bottom, &m.face_top);
   if (!(m.height > 0)) return Status::Numerical("sample height is not positive: the pistons crossed");
   m.eps_yy = prm.h0 > 0 ? (prm.h0 - m.height) / prm.h0 : 0.0;
@@ -281,24 +274,25 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
   m.sigma_yy_bottom = -sys.piston_force(0) / (W * t);
   m.sigma_yy_top = sys.piston_force(1) / (W * t);
   m.sigma_yy = 0.5 * (m.sigma_yy_bottom + m.sigma_yy_top);
+  return Status::Ok();
+}
 
-  const std::size_t n_grains = clumps ? s.nb_sample : s.n_sample;
-  m.n_grains = static_cast<std::int64_t>(n_grains);
-  auto grain_of = [clumps](std::int32_t particle) { return clumps ? particle / 3 : particle; };
-  std::vector<std::int32_t> count(n_grains, 0);
+// What one pass over the contacts gathers for the state's measures.
+struct ContactPass {
+  std::vector<std::int32_t> count;                            // contacts per sample grain
   std::vector<std::pair<std::int32_t, std::int32_t>> links;  // sample grain, other grain (or -1 for a piston)
-  auto ah = AngleHistogram::make(prm.angle_bins);
-  if (!ah.ok()) return ah.status();
-  AngleHistogram hist = std::move(ah).value();
-  m.overlap_counts.assign(prm.overlap_bins, 0);
+  std::vector<double> cut_force;                              // x force across each cut
   LoveWeber lw;
   double ov_sum = 0;
-  // Cuts one Rmax-diameter apart (at least one, the study's x = W/2): their
-  // mean is the study's estimator with the noise of a single force-chain
-  // crossing averaged out, their scatter its error.
-  const std::int64_t cuts = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(W / (2.0 * sc.r_max()))));
-  std::vector<double> cut_force(static_cast<std::size_t>(cuts), 0.0);
+};
 
+Status pass_over_contacts(const System& sys, const MeasureParams& prm, StateMeasure& m, AngleHistogram& hist,
+                          ContactPass& cp) {
+  const State& s = sys.state();
+  const ParticleArrays& p = s.p;
+  const bool clumps = sys.scene().clumps();
+  const double W = sys.width();
+  auto grain_of = [clumps](std::int32_t particle) { return clumps ? particle / 3 : particle; };
   // Clumps: member contacts carry their weights (forces, stresses) and are
   // counted once per physical contact (Z, angles, overlaps); see clump_contacts.h.
   std::vector<double> weight;
@@ -318,13 +312,13 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     if (!clumps || counted[k]) {
       ++m.contacts;
       const double ratio = c.xi / pr.sumr;
-      ov_sum += ratio;
+      cp.ov_sum += ratio;
       count_overlap(m, prm, ratio);
-      if (Status st = hist.add_normal(c.nx, c.ny); !st.ok()) return st;
+      GL_TRY(hist.add_normal(c.nx, c.ny));
       const std::int32_t gi = grain_of(pr.i), gj = grain_of(pr.j);
-      if (i_s) ++count[gi];
-      if (j_s) ++count[gj];
-      links.emplace_back(i_s ? gi : gj, i_s && j_s ? gj : -1);
+      if (i_s) ++cp.count[gi];
+      if (j_s) ++cp.count[gj];
+      cp.links.emplace_back(i_s ? gi : gj, i_s && j_s ? gj : -1);
     }
 
     if (c.xi <= 0.0) continue;  // touching only: no force
@@ -337,21 +331,45 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
     // the force a rigid clump carries across the cut inside itself is lost:
     // 20-35% of sigma_xx at beta 0.25-0.9.) Body and members share one image.
     const double xa = clumps ? s.b.x[pr.i / 3] : p.x[pr.i], xb = clumps ? s.b.x[pr.j / 3] : p.x[pr.j];
-    add_cut_force(cut_force, W, xa, xb, pr.shift, Fx);
-    lw.add_contact(s, clumps, pr, c, Fx, Fy, i_s, j_s);
+    add_cut_force(cp.cut_force, W, xa, xb, pr.shift, Fx);
+    cp.lw.add_contact(s, clumps, pr, c, Fx, Fy, i_s, j_s);
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
+  const State& s = sys.state();
+  const Scene& sc = sys.scene();
+  const bool clumps = sc.clumps();
+  const double W = sys.width();
+  const double t = 2.0 * sc.r_av;
+  StateMeasure m;
+  GL_TRY(set_piston_stress(sys, prm, m));
+
+  const std::size_t n_grains = clumps ? s.nb_sample : s.n_sample;
+  m.n_grains = static_cast<std::int64_t>(n_grains);
+  GL_ASSIGN(AngleHistogram hist, AngleHistogram::make(prm.angle_bins));
+  m.overlap_counts.assign(prm.overlap_bins, 0);
+  ContactPass cp;
+  cp.count.assign(n_grains, 0);
+  // Cuts one Rmax-diameter apart (at least one, the study's x = W/2): their
+  // mean is the study's estimator with the noise of a single force-chain
+  // crossing averaged out, their scatter its error.
+  const std::int64_t cuts = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(W / (2.0 * sc.r_max()))));
+  cp.cut_force.assign(static_cast<std::size_t>(cuts), 0.0);
+  GL_TRY(pass_over_contacts(sys, prm, m, hist, cp));
+
   const double area = W * m.height;
-  set_line_stress(m, cut_force, t);
-  m.lw_xx = lw.xx / (area * t);
-  m.lw_yy = lw.yy / (area * t);
-  m.lw_xy = lw.xy / (area * t);
-  m.overlap_mean = m.contacts ? ov_sum / static_cast<double>(m.contacts) : 0.0;
-  if (Status st = set_angles(m, hist); !st.ok()) return st;
-
-  set_coordination(m, count, links);
-
+  set_line_stress(m, cp.cut_force, t);
+  m.lw_xx = cp.lw.xx / (area * t);
+  m.lw_yy = cp.lw.yy / (area * t);
+  m.lw_xy = cp.lw.xy / (area * t);
+  m.overlap_mean = m.contacts ? cp.ov_sum / static_cast<double>(m.contacts) : 0.0;
+  GL_TRY(set_angles(m, hist));
+  set_coordination(m, cp.count, cp.links);
   m.porosity = porosity(s, m, clumps ? clump_union_area(sc.angularity) / (3.0 * kPi) : 1.0, area);
-
   m.kinetic = sys.kinetic_energy();
   m.elastic = sys.elastic_energy();
   return m;
