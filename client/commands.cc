@@ -7,13 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <functional>
 #include <iostream>
 #include <map>
 #include <set>
 #include <sstream>
 
-#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 
 #include "client/args.h"
@@ -23,6 +21,7 @@
 #include "client/sweep_input.h"
 #include "client/table_format.h"
 #include "client/watch.h"
+#include "proto/plain_json.h"
 #include "core/scene.h"
 #include "core/version.h"
 
@@ -44,36 +43,6 @@ void emit(const std::string& text, const std::string& out, const std::string& wh
   f.close();
   if (!f) throw CommandError(kExitServerError, "writing '" + out + "' failed");
   std::cerr << "wrote " << what << " to " << out << "\n";
-}
-
-// JSON of a message with proto field names, int64 as numbers (not the
-// proto3 mapping's strings) and embedded JSON strings (scene_json,
-// base_scene_json) as objects.
-json to_plain_json(const google::protobuf::Message& m) {
-  std::string s;
-  google::protobuf::util::JsonPrintOptions o;
-  o.always_print_primitive_fields = true;
-  o.preserve_proto_field_names = true;
-  (void)google::protobuf::util::MessageToJsonString(m, &s, o);
-  json j = json::parse(s, nullptr, false);
-  static const std::set<std::string> kInt64 = {"id", "sweep_id", "seed", "states_done", "first_seed"};
-  static const std::set<std::string> kEmbedded = {"scene_json", "base_scene_json"};
-  std::function<void(json&)> fix = [&](json& x) {
-    if (!x.is_object()) return;
-    for (auto it = x.begin(); it != x.end(); ++it) {
-      if (kInt64.count(it.key()) && it->is_string()) {
-        std::int64_t v = 0;
-        if (parse_int64(it->get<std::string>(), v)) *it = v;
-      } else if (kEmbedded.count(it.key()) && it->is_string()) {
-        json inner = json::parse(it->get<std::string>(), nullptr, false);
-        if (!inner.is_discarded()) *it = inner;
-      } else if (it->is_object()) {
-        fix(*it);
-      }
-    }
-  };
-  fix(j);
-  return j;
 }
 
 std::string spec_axes(const pb::SweepSpec& s) {
@@ -327,13 +296,13 @@ int run_show(const Connection& c, const ShowOptions& o) {
     throw CommandError(kExitServerError, "no sweep or job " + std::to_string(id) + " (see: granlab list)");
   if (fmt == Format::kJson) {
     if (have_sweep) {
-      json j = to_plain_json(sweep);
+      json j = granlab::v1::plain_json(sweep);
       json jobs = json::array();
-      for (const auto& jb : client.list_jobs(id)) jobs.push_back(to_plain_json(jb));
+      for (const auto& jb : client.list_jobs(id)) jobs.push_back(granlab::v1::plain_json(jb));
       j["job_list"] = jobs;
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << to_plain_json(job).dump(2) << "\n";
+      std::cout << granlab::v1::plain_json(job).dump(2) << "\n";
     }
     return kExitOk;
   }

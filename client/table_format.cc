@@ -110,18 +110,6 @@ std::string format_text(const TextTable& t) {
   return out;
 }
 
-std::string csv_field(std::string_view cell) {
-  const bool quote = cell.find_first_of(",\"\r\n") != std::string_view::npos ||
-                     (!cell.empty() && (cell.front() == ' ' || cell.back() == ' '));
-  if (!quote) return std::string(cell);
-  std::string out = "\"";
-  for (char ch : cell) {
-    if (ch == '"') out += '"';
-    out += ch;
-  }
-  return out + "\"";
-}
-
 std::string format_csv(const TextTable& t) {
   std::string out;
   auto line = [&](const std::vector<std::string>& cells) {

@@ -71,20 +71,25 @@ Result<std::int64_t> Queue::new_lease_id() {
   }
 }
 
+namespace {
+
+// INVALID_ARGUMENT "FIELD: N bytes, at most LIMIT" for a field over its limit.
+Status check_size(const char* field, const std::string& value, std::size_t limit) {
+  if (value.size() <= limit) return Status::Ok();
+  return Status::InvalidArgument(std::string(field) + ": " + std::to_string(value.size()) + " bytes, at most " +
+                                 std::to_string(limit));
+}
+
+}  // namespace
+
 Result<LeaseGrant> Queue::lease(const std::string& worker_host, const std::string& worker_id,
                                 const std::string& leased_by, const std::string& code_version) {
   if (code_version.empty())
     return Status::InvalidArgument("code_version: empty; a worker says which build it is (granlab-worker sends its "
                                    "`git describe`) and is leased only jobs queued for that build");
-  if (code_version.size() > opt_.max_host_bytes)
-    return Status::InvalidArgument("code_version: " + std::to_string(code_version.size()) + " bytes, at most " +
-                                   std::to_string(opt_.max_host_bytes));
-  if (worker_host.size() > opt_.max_host_bytes)
-    return Status::InvalidArgument("worker_host: " + std::to_string(worker_host.size()) + " bytes, at most " +
-                                   std::to_string(opt_.max_host_bytes));
-  if (worker_id.size() > opt_.max_host_bytes)
-    return Status::InvalidArgument("worker_id: " + std::to_string(worker_id.size()) + " bytes, at most " +
-                                   std::to_string(opt_.max_host_bytes));
+  GL_TRY(check_size("code_version", code_version, opt_.max_host_bytes));
+  GL_TRY(check_size("worker_host", worker_host, opt_.max_host_bytes));
+  GL_TRY(check_size("worker_id", worker_id, opt_.max_host_bytes));
   GL_ASSIGN(const std::int64_t lease_id, new_lease_id());
   return store_.lease({worker_host, worker_id, leased_by, code_version, opt_.inline_checkpoint_bytes}, lease_id,
                       opt_.lease_seconds, clock_());
@@ -97,9 +102,7 @@ Result<bool> Queue::heartbeat(std::int64_t job_id, std::int64_t lease_id) {
 Status Queue::report(std::int64_t job_id, std::int64_t lease_id, ReportKind kind, std::int64_t index,
                      const std::string& json) {
   const size_t limit = kind == ReportKind::kSnapshot ? opt_.max_snapshot_bytes : opt_.max_report_bytes;
-  if (json.size() > limit)
-    return Status::InvalidArgument("json: " + std::to_string(json.size()) + " bytes, at most " +
-                                   std::to_string(limit));
+  GL_TRY(check_size("json", json, limit));
   if (index < 0) return Status::InvalidArgument("index = " + std::to_string(index) + ": must be >= 0");
   if (kind == ReportKind::kState) {
     auto c = parse_state_row(json, index);
@@ -128,12 +131,8 @@ Status Queue::checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_
 
 Status Queue::complete(std::int64_t job_id, std::int64_t lease_id, const std::string& job_json,
                        const std::string& profile_json) {
-  if (job_json.size() > opt_.max_report_bytes)
-    return Status::InvalidArgument("job_json: " + std::to_string(job_json.size()) + " bytes, at most " +
-                                   std::to_string(opt_.max_report_bytes));
-  if (profile_json.size() > opt_.max_report_bytes)
-    return Status::InvalidArgument("profile_json: " + std::to_string(profile_json.size()) + " bytes, at most " +
-                                   std::to_string(opt_.max_report_bytes));
+  GL_TRY(check_size("job_json", job_json, opt_.max_report_bytes));
+  GL_TRY(check_size("profile_json", profile_json, opt_.max_report_bytes));
   auto c = parse_job_row(job_json);
   if (!c.ok()) return Status::InvalidArgument("job_json: " + c.status().message());
   if (!profile_json.empty() && !nlohmann::json::accept(profile_json))
@@ -142,9 +141,7 @@ Status Queue::complete(std::int64_t job_id, std::int64_t lease_id, const std::st
 }
 
 Status Queue::fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error) {
-  if (error.size() > opt_.max_error_bytes)
-    return Status::InvalidArgument("error: " + std::to_string(error.size()) + " bytes, at most " +
-                                   std::to_string(opt_.max_error_bytes));
+  GL_TRY(check_size("error", error, opt_.max_error_bytes));
   return store_.fail(job_id, lease_id, error.empty() ? "worker reported a failure without a message" : error,
                      clock_());
 }

@@ -186,6 +186,27 @@ CREATE TABLE snapshots (
 ) WITHOUT ROWID;
 )SQL";
 
+// The CLI's `table states` and `table cycles` (and the dashboard's and the
+// Python reader's): one definition of their columns, booleans as text.
+static const char* kV5 = R"SQL(
+CREATE VIEW v_state_table AS
+SELECT job_id, idx, cycle, phase, mu, polydispersity, angularity,
+       CASE WHEN rotation THEN 'true' ELSE 'false' END AS rotation, seed, eps_yy, sigma_yy_mpa,
+       sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap,
+       max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s
+FROM v_states;
+
+CREATE VIEW v_cycle_table AS
+SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity,
+       j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation,
+       j.seed AS seed, c.mu_m AS mu_m,
+       c.cohesion_mpa AS cohesion_mpa, c.mu_m_c0 AS mu_m_c0, c.k_final_mpa AS k_final_mpa, c.k0_mpa AS k0_mpa,
+       c.a_mpa AS a_mpa, c.alpha AS alpha, c.coordination AS coordination, c.porosity AS porosity,
+       c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete,
+       CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary
+FROM cycles c JOIN jobs j ON j.id = c.job_id;
+)SQL";
+
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> kAll = {
       {1, "initial schema: users, tokens, sweeps, jobs, sweep_jobs, states, cycles, histograms, checkpoints, views",
@@ -201,6 +222,8 @@ const std::vector<Migration>& migrations() {
       {4, "jobs.confirmed and jobs.unheard_leases: leases whose reply was lost are not counted as attempts",
        "ALTER TABLE jobs ADD COLUMN confirmed INTEGER NOT NULL DEFAULT 0;"
        "ALTER TABLE jobs ADD COLUMN unheard_leases INTEGER NOT NULL DEFAULT 0;"},
+      {5, "v_state_table and v_cycle_table: the states and cycles tables as the CLI and the Python reader print them",
+       kV5},
   };
   return kAll;
 }

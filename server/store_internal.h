@@ -40,6 +40,21 @@ inline Status job_not_running(std::int64_t job_id, JobState status, const std::s
   return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " + job_state_name(status) + "; " + why);
 }
 
+// Steps `st` through one page of rows: add_row(st) takes a row and returns
+// the bytes it holds, until max_rows rows or, once a row is in, max_bytes
+// bytes. Returns whether rows are left after the page.
+template <class AddRow>
+Result<bool> read_page(Stmt& st, const PageRequest& page, AddRow&& add_row) {
+  std::size_t rows = 0, bytes = 0;
+  for (;;) {
+    GL_ASSIGN(bool row, st.step());
+    if (!row) return false;
+    if (rows >= page.max_rows || (rows > 0 && bytes >= page.max_bytes)) return true;
+    bytes += add_row(st);
+    ++rows;
+  }
+}
+
 inline std::string iso_time(double unix_s) {
   const auto t = static_cast<std::time_t>(unix_s);
   std::tm tm{};

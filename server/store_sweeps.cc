@@ -178,16 +178,11 @@ Result<std::vector<SweepRow>> Store::list_sweeps(std::optional<std::int64_t> own
   st.bind(1, page.after1);
   if (owner_id) st.bind(2, *owner_id);
   std::vector<SweepRow> out;
-  for (;;) {
-    GL_ASSIGN(bool row, st.step());
-    if (!row) break;
-    if (out.size() >= page.max_rows) {
-      if (end) end->more = true;
-      break;
-    }
-    out.push_back(read_sweep(st));
-    if (end) end->last1 = out.back().id;
-  }
+  GL_ASSIGN(const bool more, read_page(st, page, [&](const Stmt& row) {
+              out.push_back(read_sweep(row));
+              return std::size_t{0};
+            }));
+  if (end) *end = {more, out.empty() ? 0 : out.back().id};
   return out;
 }
 
@@ -223,17 +218,12 @@ Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f, const PageReque
   if (f.status) st.bind(i++, job_state_name(*f.status));
   if (f.changed_after > 0) st.bind(i++, f.changed_after);
   std::vector<JobRow> out;
-  for (;;) {
-    GL_ASSIGN(bool row, st.step());
-    if (!row) break;
-    if (out.size() >= page.max_rows) {
-      if (end) end->more = true;
-      break;
-    }
-    out.push_back(read_job(st));
-    if (f.sweep_id > 0) out.back().sweep_id = f.sweep_id;
-    if (end) end->last1 = out.back().id;
-  }
+  GL_ASSIGN(const bool more, read_page(st, page, [&](const Stmt& row) {
+              out.push_back(read_job(row));
+              if (f.sweep_id > 0) out.back().sweep_id = f.sweep_id;
+              return std::size_t{0};
+            }));
+  if (end) *end = {more, out.empty() ? 0 : out.back().id};
   for (JobRow& r : out) GL_TRY(refine_eta(rd.db(), r));
   return out;
 }

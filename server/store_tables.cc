@@ -56,26 +56,13 @@ Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id
                                   const PageRequest& page) {
   std::string sql;
   if (kind == "states") {
-    sql =
-        "SELECT job_id, idx, cycle, phase, mu, polydispersity, angularity, "
-        "CASE WHEN rotation THEN 'true' ELSE 'false' END AS rotation, seed, eps_yy, sigma_yy_mpa, "
-        "sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap, "
-        "max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s "
-        "FROM v_states WHERE ";
+    sql = "SELECT * FROM v_state_table WHERE ";
     sql += sweep_id > 0 ? "job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1)" : "job_id = ?1";
     sql += " AND (job_id > ?2 OR (job_id = ?2 AND idx > ?3)) ORDER BY job_id, idx";
   } else if (kind == "cycles") {
-    sql =
-        "SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity, "
-        "j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation, "
-        "j.seed AS seed, c.mu_m AS mu_m, "
-        "c.cohesion_mpa AS cohesion_mpa, c.mu_m_c0 AS mu_m_c0, c.k_final_mpa AS k_final_mpa, c.k0_mpa AS k0_mpa, "
-        "c.a_mpa AS a_mpa, c.alpha AS alpha, c.coordination AS coordination, c.porosity AS porosity, "
-        "c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete, "
-        "CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary "
-        "FROM cycles c JOIN jobs j ON j.id = c.job_id WHERE ";
-    sql += sweep_id > 0 ? "c.job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1)" : "c.job_id = ?1";
-    sql += " AND (c.job_id > ?2 OR (c.job_id = ?2 AND c.cycle > ?3)) ORDER BY c.job_id, c.cycle";
+    sql = "SELECT * FROM v_cycle_table WHERE ";
+    sql += sweep_id > 0 ? "job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1)" : "job_id = ?1";
+    sql += " AND (job_id > ?2 OR (job_id = ?2 AND cycle > ?3)) ORDER BY job_id, cycle";
   } else {
     return Status::InvalidArgument("raw table '" + kind + "': must be states or cycles");
   }
@@ -85,21 +72,15 @@ Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id
   st.bind(1, sweep_id > 0 ? sweep_id : job_id).bind(2, page.after1).bind(3, page.after2);
   TableData t;
   for (int c = 0; c < st.columns(); ++c) t.columns.push_back(st.column_name(c));
-  std::size_t bytes = 0;
-  for (;;) {
-    GL_ASSIGN(bool row, st.step());
-    if (!row) break;
-    if (t.rows.size() >= page.max_rows || (!t.rows.empty() && bytes >= page.max_bytes)) {
-      t.end.more = true;
-      break;
-    }
-    std::vector<std::string> cells;
-    cells.reserve(t.columns.size());
-    for (int c = 0; c < st.columns(); ++c) bytes += cells.emplace_back(cell(st, c)).size();
-    t.end.last1 = st.i64(0);
-    t.end.last2 = st.i64(1);
-    t.rows.push_back(std::move(cells));
-  }
+  GL_ASSIGN(t.end.more, read_page(st, page, [&](const Stmt& row) {
+              std::size_t bytes = 0;
+              std::vector<std::string>& cells = t.rows.emplace_back();
+              cells.reserve(t.columns.size());
+              for (int c = 0; c < row.columns(); ++c) bytes += cells.emplace_back(cell(row, c)).size();
+              t.end.last1 = row.i64(0);
+              t.end.last2 = row.i64(1);
+              return bytes;
+            }));
   return t;
 }
 
@@ -133,18 +114,11 @@ Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const 
   st.bind(1, job_id).bind(3, page.after1);
   if (!all && kind != "job") st.bind(2, index);
   std::vector<JsonRow> out;
-  std::size_t bytes = 0;
-  for (;;) {
-    GL_ASSIGN(bool row, st.step());
-    if (!row) break;
-    if (out.size() >= page.max_rows || (!out.empty() && bytes >= page.max_bytes)) {
-      if (end) end->more = true;
-      break;
-    }
-    out.push_back({st.i64(0), static_cast<int>(st.i64(1)), cell(st, 2), cell(st, 3)});
-    bytes += out.back().json.size() + out.back().label.size() + 16;
-    if (end) end->last1 = out.back().index;
-  }
+  GL_ASSIGN(const bool more, read_page(st, page, [&](const Stmt& row) {
+              out.push_back({row.i64(0), static_cast<int>(row.i64(1)), cell(row, 2), cell(row, 3)});
+              return out.back().json.size() + out.back().label.size() + 16;
+            }));
+  if (end) *end = {more, out.empty() ? 0 : out.back().index};
   return out;
 }
 

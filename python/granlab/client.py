@@ -21,6 +21,7 @@ import grpc
 import pandas as pd
 
 from . import _progress, _tables, _values
+from ._closeable import Closeable
 from ._stubs import pb, pb_grpc
 from .config import Connection, is_loopback, resolve_connection
 from .errors import GranlabError, UsageError, from_rpc_error
@@ -86,7 +87,7 @@ class SweepCounts(NamedTuple):
         return cls(s.jobs, s.queued, s.running, s.done, s.failed, s.cancelled)
 
 
-class Client:
+class Client(Closeable):
     """A connection to one granlab server. Use ``granlab.connect()``."""
 
     def __init__(self, connection: Connection):
@@ -115,11 +116,6 @@ class Client:
     def close(self) -> None:
         self._channel.close()
 
-    def __enter__(self) -> "Client":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # ------------------------------------------------------------------ calls
 

@@ -19,11 +19,11 @@ an unknown key) is a ``UsageError`` naming the file. As with ``--tls``,
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from typing import Mapping, Optional
 
+from ._json import json_object
 from .errors import UsageError
 
 DEFAULT_SERVER = "127.0.0.1:50551"
@@ -62,12 +62,7 @@ def _read_config(path: str) -> dict:
             text = f.read()
     except OSError:
         return {}  # a missing (or unreadable) file is no config, as in the CLI
-    try:
-        cfg = json.loads(text)
-    except ValueError as e:
-        raise UsageError(f"config file {path} is not valid JSON: {e}") from None
-    if not isinstance(cfg, dict):
-        raise UsageError(f"config file {path} must hold a JSON object")
+    cfg = json_object(text, f"config file {path}", UsageError)
     for k, v in cfg.items():
         if k == "tls":
             if not isinstance(v, bool):

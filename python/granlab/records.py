@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
 import pandas as pd
+
+from ._json import json_object
 
 # The overlap histogram covers [0, OVERLAP_HIST_MAX) of xi / (R_i + R_j);
 # larger overlaps are counted in `overlap_overflow` (worker/core/measure.h).
@@ -119,13 +120,7 @@ class Histograms:
 
 
 def parse_row(text: str, what: str) -> dict:
-    try:
-        row = json.loads(text)
-    except ValueError as e:
-        raise ValueError(f"{what}: the stored row is not JSON: {e}") from None
-    if not isinstance(row, dict):
-        raise ValueError(f"{what}: the stored row is not a JSON object")
-    return row
+    return json_object(text, f"{what}: the stored row")
 
 
 def pick_snapshot(heads: Sequence[dict], which, cycle: Optional[int], job_id: int) -> dict:

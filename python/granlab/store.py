@@ -32,6 +32,7 @@ from typing import Optional
 import pandas as pd
 
 from . import _tables
+from ._closeable import Closeable
 from .errors import UsageError
 from .records import Histograms, Snapshot, parse_row, pick_snapshot
 
@@ -39,26 +40,14 @@ __all__ = ["open", "Store", "KNOWN_SCHEMA_VERSION"]
 
 # The newest schema this reader knows (server/schema.cc); a newer file is read
 # as far as its tables and views are unchanged.
-KNOWN_SCHEMA_VERSION = 2
+KNOWN_SCHEMA_VERSION = 5
 
 _SUMMARY_SQL = (
     "SELECT job_id, status, mu, polydispersity, angularity, rotation, seed, mu_m, cohesion_mpa, k_final_mpa, "
     "alpha, coordination, porosity, entropy, limit_cycle FROM v_job_summary WHERE {where} ORDER BY job_id")
-_STATES_SQL = (
-    "SELECT job_id, idx, cycle, phase, mu, polydispersity, angularity, "
-    "CASE WHEN rotation THEN 'true' ELSE 'false' END AS rotation, seed, eps_yy, sigma_yy_mpa, "
-    "sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap, "
-    "max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s "
-    "FROM v_states WHERE {where} ORDER BY job_id, idx")
-_CYCLES_SQL = (
-    "SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity, "
-    "j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation, "
-    "j.seed AS seed, c.mu_m AS mu_m, "
-    "c.cohesion_mpa AS cohesion_mpa, c.mu_m_c0 AS mu_m_c0, c.k_final_mpa AS k_final_mpa, c.k0_mpa AS k0_mpa, "
-    "c.a_mpa AS a_mpa, c.alpha AS alpha, c.coordination AS coordination, c.porosity AS porosity, "
-    "c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete, "
-    "CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary "
-    "FROM cycles c JOIN jobs j ON j.id = c.job_id WHERE {where} ORDER BY c.job_id, c.cycle")
+# The CLI's tables, one definition in the store (server/schema.cc, version 5).
+_STATES_SQL = "SELECT * FROM v_state_table WHERE {where} ORDER BY job_id, idx"
+_CYCLES_SQL = "SELECT * FROM v_cycle_table WHERE {where} ORDER BY job_id, cycle"
 _SWEEPS_SQL = (
     "SELECT s.id, s.name, u.name, COUNT(sj.job_id), "
     "COALESCE(SUM(j.status = 'queued'), 0), COALESCE(SUM(j.status = 'running'), 0), "
@@ -103,7 +92,7 @@ class _Stat:
         return math.sqrt(max(0.0, (self.sum2 - self.n * m * m) / (self.n - 1)))
 
 
-class Store:
+class Store(Closeable):
     """A read-only view of one granlab SQLite store. Use ``granlab.store.open(path)``."""
 
     def __init__(self, path):
@@ -121,6 +110,11 @@ class Store:
             self._db.close()
             raise UsageError(f"'{self.path}' is not a granlab store (no schema_version, jobs, sweeps, views)")
         self.schema_version = self._db.execute("SELECT MAX(version) FROM schema_version").fetchone()[0]
+        if not {"v_state_table", "v_cycle_table"} <= names:
+            self._db.close()
+            raise UsageError(f"'{self.path}' has schema version {self.schema_version}, older than this reader's "
+                             f"{KNOWN_SCHEMA_VERSION}: start granlab-server on it once (it migrates the file, "
+                             "keeping every row), then read it")
 
     def __repr__(self) -> str:
         return f"<granlab.store.Store {self.path!r} schema {self.schema_version}>"
@@ -128,11 +122,6 @@ class Store:
     def close(self) -> None:
         self._db.close()
 
-    def __enter__(self) -> "Store":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # ------------------------------------------------------------ helpers
 
@@ -203,7 +192,7 @@ class Store:
 
     def cycles(self, sweep=None, job=None) -> pd.DataFrame:
         """Cycle rows of a sweep or job (``granlab table cycles``)."""
-        where, params = self._where("c.", sweep, job, "cycles")
+        where, params = self._where("", sweep, job, "cycles")
         cols, rows = self._rows(_CYCLES_SQL.format(where=where), params)
         return _tables.frame(cols, rows)
 

@@ -2,18 +2,10 @@
 
 #include <charconv>
 
+#include "core/csv_field.h"
+
 namespace granlab::server::http {
 namespace {
-
-std::string field(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + "\"";
-}
 
 std::string cell_text(const Json& v) {
   if (v.is_null()) return "";
@@ -34,7 +26,7 @@ std::string csv_line(const std::vector<std::string>& cells) {
   std::string out;
   for (size_t i = 0; i < cells.size(); ++i) {
     if (i) out += ',';
-    out += field(cells[i]);
+    out += csv_field(cells[i]);
   }
   return out + "\n";
 }

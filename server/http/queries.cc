@@ -10,6 +10,7 @@
 
 #include "core/remaining_time.h"
 #include "granlab.pb.h"
+#include "proto/plain_json.h"
 #include "server/store.h"
 
 namespace granlab::server::http {
@@ -61,25 +62,6 @@ Result<Page> run_page(Stmt& st, int limit, const std::function<Cursor(const Stmt
   return p;
 }
 
-// The CLI (client/commands.cc to_plain_json) prints int64 fields as numbers
-// and embedded scene JSON as objects; the same here, so one parser reads both.
-void plain_json(Json& x) {
-  static const std::set<std::string> kInt64 = {"id", "sweep_id", "seed", "states_done", "first_seed"};
-  static const std::set<std::string> kEmbedded = {"scene_json", "base_scene_json"};
-  if (!x.is_object()) return;
-  for (auto it = x.begin(); it != x.end(); ++it) {
-    std::int64_t v = 0;
-    if (kInt64.count(it.key()) && it->is_string() && parse_i64(it->get<std::string>(), v)) {
-      *it = v;
-    } else if (kEmbedded.count(it.key()) && it->is_string()) {
-      Json inner = Json::parse(it->get<std::string>(), nullptr, false);
-      if (!inner.is_discarded()) *it = std::move(inner);
-    } else if (it->is_object()) {
-      plain_json(*it);
-    }
-  }
-}
-
 // The stored spec through the proto, printed as the CLI prints it (every
 // field, defaults included).
 Json spec_json(const std::string& stored) {
@@ -87,14 +69,7 @@ Json spec_json(const std::string& stored) {
   google::protobuf::util::JsonParseOptions in;
   in.ignore_unknown_fields = true;
   if (!google::protobuf::util::JsonStringToMessage(stored, &spec, in).ok()) return nullptr;
-  std::string s;
-  google::protobuf::util::JsonPrintOptions out;
-  out.always_print_primitive_fields = true;
-  out.preserve_proto_field_names = true;
-  (void)google::protobuf::util::MessageToJsonString(spec, &s, out);
-  Json j = Json::parse(s, nullptr, false);
-  plain_json(j);
-  return j;
+  return granlab::v1::plain_json(spec);
 }
 
 constexpr const char* kSweepSelect =

@@ -41,25 +41,31 @@ bool wait_done(const std::string& db, double s) {
   return false;
 }
 
-// A sweep of two seeds submitted, a worker of our own on it, three states stored.
-void start_sweep(const TempDir& dir, ServerProc& server, const std::string& db, const char* name,
-                 v1::SubmitSweepResponse& sweep, Proc& worker) {
-  auto user = user_stub(server.address());
-  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep(name, 1, 2), &sweep).ok());
-  worker = start_worker(dir, server.address(), "w", 0.2);
-  ASSERT_TRUE(wait_states(db, 3, 60)) << worker.log();
-}
+// A server on `db` with a sweep of two seeds and a worker of our own on it.
+struct SweepUnderFault {
+  SweepUnderFault(const TempDir& dir, const std::string& db)
+      : server(dir, db, 0, {}, "a"), user(user_stub(server.address())) {}
+  ServerProc server;
+  std::unique_ptr<v1::Granlab::Stub> user;
+  v1::SubmitSweepResponse sweep;
+  Proc worker;
+
+  // Submits the sweep and waits for three stored states.
+  void start(const TempDir& dir, const std::string& db, const char* name) {
+    ASSERT_GT(server.port(), 0) << server.log();
+    ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep(name, 1, 2), &sweep).ok());
+    worker = start_worker(dir, server.address(), "w", 0.2);
+    ASSERT_TRUE(wait_states(db, 3, 60)) << worker.log();
+  }
+};
 
 TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
   const std::string db = dir.file("locked.db");
-  ServerProc server(dir, db, 0, {}, "a");
-  ASSERT_GT(server.port(), 0) << server.log();
-  auto user = user_stub(server.address());
-  v1::SubmitSweepResponse sweep;
-  Proc worker;
-  ASSERT_NO_FATAL_FAILURE(start_sweep(dir, server, db, "locked", sweep, worker));
+  SweepUnderFault run(dir, db);
+  ASSERT_NO_FATAL_FAILURE(run.start(dir, db, "locked"));
+  auto& [server, user, sweep, worker] = run;
 
   // The long write transaction, from this process (not the server's).
   sqlite3* h = nullptr;
@@ -151,12 +157,9 @@ TEST(FaultsStore, AFullDiskIsRefusedCleanlyAndTheWorkerWaitsWithItsRows) {
   Tmpfs fs(dir.file("small"), 16);
   if (!fs.ok()) GTEST_SKIP() << "cannot mount a small tmpfs here (" << fs.error() << "; needs root)";
   const std::string db = dir.file("small") + "/full.db";
-  ServerProc server(dir, db, 0, {}, "a");
-  ASSERT_GT(server.port(), 0) << server.log();
-  auto user = user_stub(server.address());
-  v1::SubmitSweepResponse sweep;
-  Proc worker;
-  ASSERT_NO_FATAL_FAILURE(start_sweep(dir, server, db, "full", sweep, worker));
+  SweepUnderFault run(dir, db);
+  ASSERT_NO_FATAL_FAILURE(run.start(dir, db, "full"));
+  auto& [server, user, sweep, worker] = run;
 
   const std::string filler = dir.file("small") + "/filler";
   const std::int64_t filled = fill(filler);

@@ -38,7 +38,8 @@ TEST(Store, MigratesAnEmptyFileToTheLatestSchemaInWalMode) {
     std::set<std::string> names;
     for (auto& r : tables->rows) names.insert(r[0]);
     for (const char* t : {"schema_version", "users", "tokens", "sweeps", "jobs", "sweep_jobs", "states", "cycles",
-                          "histograms", "checkpoints", "snapshots", "v_job_summary", "v_states"})
+                          "histograms", "checkpoints", "snapshots", "v_job_summary", "v_states", "v_state_table",
+                          "v_cycle_table"})
       EXPECT_TRUE(names.count(t)) << "missing " << t;
   }
   // Reopening applies nothing twice.
@@ -298,17 +299,8 @@ TEST(Store, TokensAreStoredAsHashesOnly) {
   EXPECT_EQ((*list)[0].sha256_prefix, token_sha256(*tok).substr(0, 12));
 }
 
-TEST(Auth, LoopbackAndListenPolicy) {
-  EXPECT_TRUE(is_loopback_address("127.0.0.1:50551"));
-  EXPECT_TRUE(is_loopback_address("127.1.2.3:0"));
-  EXPECT_TRUE(is_loopback_address("localhost:1"));
-  EXPECT_TRUE(is_loopback_address("[::1]:50551"));
-  EXPECT_TRUE(is_loopback_address("unix:/tmp/x.sock"));
-  EXPECT_FALSE(is_loopback_address("0.0.0.0:50551"));
-  EXPECT_FALSE(is_loopback_address("[::]:50551"));
-  EXPECT_FALSE(is_loopback_address("192.168.1.5:50551"));
-  EXPECT_FALSE(is_loopback_address("127.example.org:50551"));
-  EXPECT_FALSE(is_loopback_address("lab-server:50551"));
+// Which addresses count as loopback: tests/worker/test_address.cc.
+TEST(Auth, ListenPolicyAndBearerTokens) {
   auto r = check_listen_policy("0.0.0.0:50551", false, AuthMode::kAuto);
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(r.status().message().find("--tls-cert"), std::string::npos);

@@ -1,6 +1,5 @@
 // The one loopback rule (core/address.h) for the server's listen policy and
-// the CLI's and the worker's warning about a token sent without TLS. The
-// server's own cases are in tests/server/test_store.cc.
+// the CLI's and the worker's warning about a token sent without TLS.
 #include "core/address.h"
 
 #include <gtest/gtest.h>
@@ -21,6 +20,14 @@ TEST(Address, LoopbackFormsTheClientAndWorkerUse) {
   EXPECT_FALSE(is_loopback_address("[::1"));
   EXPECT_TRUE(is_loopback_address("localhost"));
   EXPECT_TRUE(is_loopback_address("unix:/run/granlab.sock"));  // the CLI's and the worker's copies said no
+}
+
+TEST(Address, TheServersListenAddresses) {
+  EXPECT_TRUE(is_loopback_address("127.1.2.3:0"));  // all of 127/8
+  EXPECT_TRUE(is_loopback_address("localhost:1"));
+  EXPECT_TRUE(is_loopback_address("[::1]:50551"));
+  EXPECT_FALSE(is_loopback_address("0.0.0.0:50551"));  // every interface
+  EXPECT_FALSE(is_loopback_address("192.168.1.5:50551"));
 }
 
 }  // namespace
