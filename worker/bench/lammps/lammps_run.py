@@ -182,17 +182,20 @@ def segments_for(prev, cur, steps, coeff, warnings, k):
     at the old dt and the rest at the new one, found from the simulated time."""
     dt0, dt1 = prev["dt"], cur["dt"]
     dtime = cur["sim_time"] - prev["sim_time"]
+    # granlab adds dt to its clock once a step: after n steps the clock may be
+    # off by up to n half-ulps of its value, which the difference inherits.
+    clock_err = steps * 1.2e-16 * max(abs(cur["sim_time"]), abs(prev["sim_time"]))
     if cur["steps_total"] - prev["steps_total"] != steps:
         raise RunError("state %d: %d steps in the JSON row but %d in the state dump"
                        % (k, steps, cur["steps_total"] - prev["steps_total"]))
     damp0, damp1 = prev["t_c"] / coeff, cur["t_c"] / coeff
     if dt0 == dt1 and prev["t_c"] == cur["t_c"]:
-        if abs(dtime - steps * dt1) > 1e-6 * dt1 + 1e-9 * dtime:
+        if abs(dtime - steps * dt1) > 1e-6 * dt1 + 1e-9 * dtime + clock_err:
             raise RunError("state %d: simulated time %.17g is not %d x dt" % (k, dtime, steps))
         return [(steps, dt1, damp1)]
     n_old = (dtime - steps * dt1) / (dt0 - dt1) if dt0 != dt1 else 0.0
     n = int(round(n_old))
-    if not (0 <= n <= steps) or abs(n_old - n) > 1e-3:
+    if not (0 <= n <= steps) or abs(n_old - n) > 1e-3 + clock_err / abs(dt0 - dt1):
         raise RunError("state %d: dt %.6g -> %.6g but the simulated time fits no split (%.4f steps)"
                        % (k, dt0, dt1, n_old))
     if cur["retries"] - prev["retries"] > 1:
