@@ -62,7 +62,8 @@ struct ExportOptions {
 
 struct PlotOptions {
   std::string kind;                 // see client/plot_kinds.h
-  std::string sweep, job, run_file; // exactly one source
+  std::string sweep, job;
+  std::vector<std::string> run_files;  // exactly one source: a sweep, a job or run files
   std::string out;                  // base name; default KIND-jobN / KIND-sweepN / KIND-<file stem>
   std::string size;                 // WIDTHxHEIGHT pixels
   std::string states;               // angles, rose: comma-separated state indices

@@ -258,11 +258,12 @@ std::string plot_footer() {
   std::string kinds;
   for (const auto& k : granlab::plot::plot_kinds())
     kinds += "  " + std::string(k.name) + std::string(24 - std::min<size_t>(22, std::string(k.name).size()), ' ') +
-             k.what + (k.sweep ? " [--sweep]" : "") + "\n";
+             k.what + (k.sweep ? " [--sweep or --run...]" : "") + "\n";
   return "Kinds:\n" + kinds +
          "\nExamples:\n  granlab plot packing --job 4 --colour coordination --forces\n"
          "  granlab plot loops --run rows.jsonl --out loops   # rows of `granlab-worker run --json`\n"
-         "  granlab plot sweep-mu-m --sweep 2 --size 800x600";
+         "  granlab plot sweep-mu-m --sweep 2 --size 800x600\n"
+         "  granlab plot sweep-mu-m --run a.jsonl --run b.jsonl   # standalone runs as one sweep";
 }
 
 Command add_plot(CLI::App& app) {
@@ -272,7 +273,10 @@ Command add_plot(CLI::App& app) {
   s->add_option("KIND", o->kind, "which picture (below)")->required();
   s->add_option("--sweep", o->sweep, "a sweep (sweep-* kinds)")->type_name("ID");
   s->add_option("--job", o->job, "a job of the server")->type_name("ID");
-  s->add_option("--run", o->run_file, "rows of `granlab-worker run --json` (no server needed)")->type_name("FILE");
+  s->add_option("--run", o->run_files,
+                 "rows of `granlab-worker run --json` (no server needed): one file for a job's picture, one per job "
+                 "for a sweep-* picture")
+      ->type_name("FILE");
   s->add_option("--out", o->out, "base name of the files (default KIND-jobN, KIND-sweepN or KIND-FILESTEM)")
       ->type_name("BASE");
   s->add_option("--size", o->size, "image size in pixels (default per kind)")->type_name("WxH");

@@ -131,24 +131,46 @@ std::vector<plot::SweepJob> fetch_sweep_jobs(Client& client, std::int64_t sweep,
   return jobs;
 }
 
+// Standalone runs as the jobs of one sweep: each file's scene row says
+// which parameters its rows are of.
+std::vector<plot::SweepJob> run_files_as_sweep(const std::vector<std::string>& paths) {
+  std::vector<plot::SweepJob> jobs;
+  for (const std::string& path : paths) {
+    auto rows = plot::read_run_file(path);
+    if (!rows.ok()) throw UsageError("--run: " + rows.status().message());
+    if (!rows->scene)
+      throw UsageError("--run: " + path + ": no scene row (the first row of `granlab-worker run --json`), so the "
+                                          "parameters of its rows are unknown");
+    auto sj = plot::sweep_job(*rows->scene, *rows);
+    if (!sj.ok()) throw UsageError("--run: " + path + ": " + sj.status().message());
+    jobs.push_back(std::move(sj).value());
+  }
+  return jobs;
+}
+
 }  // namespace
 
 int run_plot(const Connection& c, const PlotOptions& o) {
   const plot::KindInfo* kind = plot::find_kind(o.kind);
   if (!kind) throw UsageError("plot KIND: '" + o.kind + "' is not one of " + plot::kind_list());
-  const int sources = !o.sweep.empty() + !o.job.empty() + !o.run_file.empty();
+  const int sources = !o.sweep.empty() + !o.job.empty() + !o.run_files.empty();
   if (sources != 1) throw UsageError("plot: give exactly one of --sweep ID, --job ID, --run FILE");
-  if (kind->sweep && o.sweep.empty()) throw UsageError("plot " + o.kind + ": pictures a sweep; give --sweep ID");
+  if (kind->sweep && !o.job.empty()) throw UsageError("plot " + o.kind + ": pictures a sweep; give --sweep ID or --run FILE...");
   if (!kind->sweep && !o.sweep.empty())
     throw UsageError("plot " + o.kind + ": pictures one job; give --job ID or --run FILE");
+  if (!kind->sweep && o.run_files.size() > 1)
+    throw UsageError("plot " + o.kind + ": pictures one job; give one --run FILE");
   const plot::PlotRequest req = plot_request(o);
   std::string base = o.out;
   Result<std::vector<std::string>> files = std::vector<std::string>{};
   const double timeout = std::max(c.timeout_s, 300.0);
-  if (!o.run_file.empty()) {
-    auto rows = plot::read_run_file(o.run_file);
+  if (!o.run_files.empty() && kind->sweep) {
+    if (base.empty()) base = o.kind + "-runs";
+    files = plot::render_sweep_plot(req, run_files_as_sweep(o.run_files), base);
+  } else if (!o.run_files.empty()) {
+    auto rows = plot::read_run_file(o.run_files[0]);
     if (!rows.ok()) throw UsageError("--run: " + rows.status().message());
-    if (base.empty()) base = o.kind + "-" + std::filesystem::path(o.run_file).stem().string();
+    if (base.empty()) base = o.kind + "-" + std::filesystem::path(o.run_files[0]).stem().string();
     files = plot::render_job_plot(req, *rows, base);
   } else if (!o.job.empty()) {
     const std::int64_t job = parse_id("--job", o.job);

@@ -29,13 +29,17 @@ Status add_row(JobRows& rows, const json& row, const std::string& where) {
     rows.cycles.push_back(row);
   } else if (type == "job") {
     rows.job = row;
+  } else if (type == "scene") {
+    auto sc = row.find("scene");
+    if (sc == row.end() || !sc->is_object()) return Status::InvalidArgument(where + ": scene row without a 'scene' object");
+    rows.scene = *sc;
   } else if (type == "snapshot") {
     auto s = snapshot_from_json(row);
     if (!s.ok()) return Status::InvalidArgument(where + ": " + s.status().message());
     rows.snapshots.push_back(std::move(s).value());
   } else {
     return Status::InvalidArgument(where + ": key 'type' = '" + type.substr(0, 32) +
-                                   "': must be state, cycle, snapshot or job");
+                                   "': must be scene, state, cycle, snapshot or job");
   }
   return Status::Ok();
 }

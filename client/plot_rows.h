@@ -21,6 +21,7 @@ struct JobRows {
   std::vector<nlohmann::json> cycles;   // by cycle
   std::optional<nlohmann::json> job;    // the final "job" row, once the job is done
   std::vector<SnapshotRecord> snapshots;  // by state index
+  std::optional<nlohmann::json> scene;  // canonical scene: the "scene" row of a standalone run
 };
 
 // One row per line; a line that is not a JSON object of a known type is an

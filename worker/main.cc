@@ -180,6 +180,8 @@ int run_scene(const std::string& path, bool json, const std::string& checkpoint_
     std::cerr << "granlab-worker: " << scene.status().message() << "\n";
     return 2;
   }
+  // Before the deposit, which can take a while: the file says at once what it holds.
+  if (json) std::cout << scene_row(*scene).dump() << "\n" << std::flush;
   Result<Protocol> proto = Status::Internal("unset");
   if (!resume_in.empty()) {
     std::ifstream in(resume_in, std::ios::binary);

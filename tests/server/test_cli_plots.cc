@@ -108,5 +108,48 @@ TEST(CliPlots, AStandaloneRunsRowsNeedNoServer) {
   EXPECT_NE(r.err.find("missing.jsonl"), std::string::npos) << r.err;
 }
 
+// Standalone runs of two frictions, each file led by its scene row, make one
+// sweep picture; a file without that row is refused naming the file.
+TEST(CliPlots, StandaloneRunsMakeASweepPicture) {
+  testing::TempDir dir;
+  std::vector<std::string> rows;
+  for (const char* mu : {"0.1", "0.5"}) {
+    auto sc = nlohmann::json::parse(testing::tiny_scene());
+    sc["mu"] = std::stod(mu);
+    const std::string scene = dir.file(std::string("scene-") + mu + ".json");
+    rows.push_back(dir.file(std::string("rows-") + mu + ".jsonl"));
+    std::ofstream(scene) << sc.dump();
+    const std::string cmd = std::string(GRANLAB_WORKER_BIN) + " run " + scene + " --json --no-snapshots > " +
+                            rows.back() + " 2>/dev/null";
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    std::ifstream in(rows.back());
+    std::string first;
+    std::getline(in, first);
+    const auto row = nlohmann::json::parse(first);
+    EXPECT_EQ(row.value("type", ""), "scene");
+    EXPECT_EQ(row["scene"]["mu"].get<double>(), std::stod(mu));
+    EXPECT_EQ(row.value("scene_hash", "").size(), 64u);
+  }
+  const std::string out = dir.file("mu-m");
+  CliResult r = run_cli(dir, 1, "plot sweep-mu-m --run " + rows[0] + " --run " + rows[1] + " --size 500x300 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  expect_image(out, 500, 300, 2, 2);
+
+  const std::string bare = dir.file("bare.jsonl");
+  {
+    std::ifstream in(rows[0]);
+    std::ofstream o(bare);
+    std::string line;
+    std::getline(in, line);  // drop the scene row
+    while (std::getline(in, line)) o << line << "\n";
+  }
+  r = run_cli(dir, 1, "plot sweep-mu-m --run " + rows[0] + " --run " + bare);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bare.jsonl: no scene row"), std::string::npos) << r.err;
+  r = run_cli(dir, 1, "plot loops --run " + rows[0] + " --run " + rows[1]);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("one --run FILE"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace granlab::server

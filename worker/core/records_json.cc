@@ -140,4 +140,8 @@ nlohmann::json to_json(const JobRecord& r) {
   return j;
 }
 
+nlohmann::json scene_row(const Scene& sc) {
+  return {{"type", "scene"}, {"scene_hash", sc.hash()}, {"scene", sc.to_json()}};
+}
+
 }  // namespace granlab

@@ -13,5 +13,8 @@ namespace granlab {
 nlohmann::json to_json(const StateRecord& r);
 nlohmann::json to_json(const CycleRecord& r);
 nlohmann::json to_json(const JobRecord& r);
+// The first row of `granlab-worker run --json`: the canonical scene and its
+// hash, so that a file of rows says what it is the rows of.
+nlohmann::json scene_row(const Scene& sc);
 
 }  // namespace granlab

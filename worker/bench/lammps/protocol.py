@@ -311,8 +311,8 @@ def parse_args():
                     help="sample velocities after the ramp: those before it (granlab's: a strain step moves "
                          "positions only) or zero")
     ap.add_argument("--viscous-coeff", type=float, default=0.2,
-                    help="background drag -(coeff/t_c) m v in both codes (README: 0.05, granlab's default, "
-                         "leaves the states moving)")
+                    help="background drag -(coeff/t_c) m v in both codes (default 0.2; mu 1.0 without rotation "
+                         "needs 1.0: README.md, 'The whole protocol')")
     ap.add_argument("--relax-max-steps", type=int, default=400000)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="another scene key for granlab (JSON value), e.g. dt_safety=0.05; LAMMPS follows "
