@@ -1,6 +1,7 @@
 // A System's checkpoint: what is saved, restored and hashed. One field list
 // (checkpointed_fields) drives save and restore, so the two cannot drift
-// apart; the bytes are those of state version 2.
+// apart. Version 3 appends FIRE's state; version 2 bytes (written before
+// FIRE existed, always between relaxations) still restore, with FIRE idle.
 #include <cstring>
 
 #include "core/clump_contacts.h"
@@ -11,7 +12,8 @@
 namespace granlab {
 namespace {
 constexpr std::uint32_t kStateMagic = 0x474c5354;  // "GLST"
-constexpr std::uint32_t kStateVersion = 2;
+constexpr std::uint32_t kStateVersion = 3;
+constexpr std::uint32_t kOldestStateVersion = 2;
 
 // Every checkpointed field of a state, in the order of the bytes, then the
 // step sizes (System members, passed in). Vectors, scalars and the four
@@ -47,6 +49,15 @@ void checkpointed_fields(StateCore& s, double& dt, double& t_c, double& dt_overl
   v(dt_overlap);
 }
 
+template <class V>
+void fire_fields(FireState& f, V&& v) {
+  v(f.dt);
+  v(f.dt_max);
+  v(f.alpha);
+  v(f.n_pos);
+  v(f.steps);
+}
+
 struct SaveField {
   Writer& w;
   template <class T>
@@ -74,16 +85,17 @@ std::string System::save() const {
   StateCore& s = const_cast<State&>(s_);
   double dt = dt_, tc = t_c_, dto = dt_overlap_;
   checkpointed_fields(s, dt, tc, dto, SaveField{w});
+  fire_fields(s.fire, SaveField{w});
   return w.take();
 }
 
 namespace {
 
-Status read_saved_header(Reader& r, std::string_view scene_hash) {
-  std::uint32_t magic = 0, version = 0;
+Status read_saved_header(Reader& r, std::string_view scene_hash, std::uint32_t& version) {
+  std::uint32_t magic = 0;
   std::string hash;
   if (!r.get(magic) || magic != kStateMagic) return Status::InvalidArgument("checkpoint: not a granlab state");
-  if (!r.get(version) || version != kStateVersion)
+  if (!r.get(version) || version < kOldestStateVersion || version > kStateVersion)
     return Status::InvalidArgument("checkpoint: unsupported state version " + std::to_string(version));
   if (!r.get_str(hash) || hash != scene_hash)
     return Status::InvalidArgument("checkpoint: it belongs to a different scene (hash " + hash.substr(0, 12) + ")");
@@ -94,15 +106,18 @@ Status read_saved_header(Reader& r, std::string_view scene_hash) {
 
 Status System::check_saved_header(std::string_view bytes, std::string_view scene_hash) {
   Reader r(bytes);
-  return read_saved_header(r, scene_hash);
+  std::uint32_t version = 0;
+  return read_saved_header(r, scene_hash, version);
 }
 
 Status System::restore(std::string_view bytes) {
   Reader r(bytes);
-  if (Status st = read_saved_header(r, scene_.hash()); !st.ok()) return st;
+  std::uint32_t version = 0;
+  if (Status st = read_saved_header(r, scene_.hash(), version); !st.ok()) return st;
   StateCore s;
   double dt = 0, tc = 0, dto = 0;
   checkpointed_fields(s, dt, tc, dto, LoadField{r});
+  if (version >= 3) fire_fields(s.fire, LoadField{r});
   if (!r.ok()) return Status::InvalidArgument("checkpoint: truncated state");
   const std::size_t n = s.p.x.size();
   bool consistent = s.p.y.size() == n && s.p.r.size() == n && s.p.id.size() == n && s.n_sample <= s.n_bottom &&

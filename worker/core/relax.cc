@@ -10,8 +10,11 @@ double relax_criterion(const System& sys) {
     const auto fb = sys.force_balance();
     // No contacts: no force is out of balance, but a sample of free-flying
     // grains is a gas, not a static state.
-    if (fb.mean_contact <= 0) return fb.mean_net > 0 || sys.kinetic_energy() > 0 ? INFINITY : 0.0;
-    return fb.mean_net / fb.mean_contact;
+    // FIRE balances torques too (its degrees of freedom include the turns);
+    // the damped criterion stays as the study's, on forces alone.
+    const double net = sys.scene().relaxation == Relaxation::kFire ? fb.mean_net + fb.mean_torque : fb.mean_net;
+    if (fb.mean_contact <= 0) return net > 0 || sys.kinetic_energy() > 0 ? INFINITY : 0.0;
+    return net / fb.mean_contact;
   }
   const double ke = sys.kinetic_energy(), el = sys.elastic_energy();
   if (ke == 0.0) return 0.0;
@@ -23,10 +26,12 @@ Result<Relaxed> relax(System& sys) {
   // Contacts are softer at small overlap (Hertz stiffness ~ sqrt(xi)), so the
   // unloaded end of a cycle, where the steps go, runs at a larger fixed dt.
   if (sc.dt_adapt) sys.resize_dt(std::min(0.5, std::max(sc.dt_overlap_min, 2.0 * sys.max_overlap_ratio())));
+  const bool fire = sc.relaxation == Relaxation::kFire;
+  if (fire) sys.fire_begin();
   Relaxed r;
   while (r.steps < sc.relax_max_steps) {
     const std::int64_t n = std::min(sc.relax_check_every, sc.relax_max_steps - r.steps);
-    if (Status st = sys.run(n); !st.ok()) return st;
+    if (Status st = fire ? sys.run_fire(n) : sys.run(n); !st.ok()) return st;
     r.steps += n;
     r.criterion = relax_criterion(sys);
     if (r.criterion < sc.relax_tol) {

@@ -2,7 +2,8 @@
 // physics.md, "Relaxation criteria"): every relax_check_every steps,
 //   kinetic_ratio: kinetic / elastic energy of the sample < relax_tol, or
 //   force_ratio:   mean |net force| over sample grains / mean |F_n| over
-//                  contacts < relax_tol,
+//                  contacts < relax_tol (under FIRE, mean |torque|/lever
+//                  is added to the numerator),
 // with a cap of relax_max_steps. Kept apart from the protocol so that another
 // relaxation method has one place to go.
 #pragma once
@@ -24,7 +25,8 @@ struct Relaxed {
 // (a gas, not a static state).
 double relax_criterion(const System& sys);
 
-// Damped dynamics until the criterion holds or the cap is reached.
+// Damped dynamics, or FIRE (scene relaxation), until the criterion holds or
+// the cap is reached.
 Result<Relaxed> relax(System& sys);
 
 // Continuous loading: the pistons move by d_eps of the initial height h0 at

@@ -99,6 +99,11 @@ const std::vector<Field>& fields() {
        "cap on steps per relaxation; a state that hits it is stored with converged = false"},
       {"relax_check_every", &Scene::relax_check_every, "steps", 1, 1e6, false, false,
        "steps between checks of the relaxation criterion"},
+      {"relaxation", GL_ENUM(Relaxation, relaxation, "damped", "fire"), "", 0, 0, false, false,
+       "stepwise: damped (the scene's damped dynamics at fixed dt) or fire (FIRE 2.0 minimiser with contact "
+       "history; body damping off; criterion adds a torque term)"},
+      {"fire_dt_max", &Scene::fire_dt_max, "", 1, 100, false, false,
+       "relaxation = fire: largest FIRE step as a multiple of dt"},
       // protocol
       {"loading", GL_ENUM(LoadingMode, loading, "stepwise", "continuous"), "", 0, 0, false, false,
        "stepwise: strain step then relax (study); continuous: constant piston speed"},
@@ -184,6 +189,8 @@ Status Scene::validate() const {
                  "must be >= 4 clump radii = " + fmt_double(4.0 * bound) + " Rmax for angularity " +
                      fmt_double(angularity));
   }
+  if (relaxation == Relaxation::kFire && loading == LoadingMode::kContinuous)
+    return bad("relaxation", "\"fire\"", "relaxes stepwise states; continuous loading samples without relaxing");
   if (eps_min >= eps_max) return bad("eps_min", fmt_double(eps_min), "must be below eps_max");
   if (until_stationary && max_cycles < 2)
     return bad("max_cycles", std::to_string(max_cycles), "must be >= 2 for until_stationary");

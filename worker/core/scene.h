@@ -23,6 +23,7 @@ namespace granlab {
 enum class Damping { kNone = 0, kRestitution = 1, kCundall = 2, kViscous = 3 };
 enum class LoadingMode { kStepwise = 0, kContinuous = 1 };
 enum class RelaxCriterion { kKineticRatio = 0, kForceRatio = 1 };
+enum class Relaxation { kDamped = 0, kFire = 1 };
 
 struct Scene {
   // --- material (docs/physics.md, Contact law; Table I: quartz) ---
@@ -71,6 +72,10 @@ struct Scene {
   double relax_tol = 1e-4;          // mean force ratio (or KE/elastic energy)
   std::int64_t relax_max_steps = 400000;
   std::int64_t relax_check_every = 200;
+  // damped: the scene's damped dynamics at a fixed dt; fire: FIRE 2.0 with
+  // contact history (docs/physics.md, FIRE), steps up to fire_dt_max * dt.
+  Relaxation relaxation = Relaxation::kDamped;
+  double fire_dt_max = 10.0;
 
   // --- protocol (docs/physics.md, Protocol) ---
   LoadingMode loading = LoadingMode::kStepwise;

@@ -47,6 +47,16 @@ struct BodyArrays {  // clumps only
   std::size_t size() const { return x.size(); }
 };
 
+// FIRE's own state inside a relaxation (docs/physics.md, FIRE): part of the
+// checkpoint, so a relaxation interrupted mid-way resumes bit for bit.
+struct FireState {
+  double dt = 0;      // the step now (s)
+  double dt_max = 0;  // its ceiling (s), halved by a guard retry
+  double alpha = 0;   // velocity mixing
+  std::int64_t n_pos = 0;  // consecutive steps with P > 0
+  std::int64_t steps = 0;  // steps since the relaxation began (FIRE 2.0's initial delay)
+};
+
 // A State in three parts. StateCore is what a checkpoint saves and the
 // guard snapshots before each chunk of steps; StateCaches can be rebuilt
 // from the core at any time (System::refresh_caches); StateScratch is
@@ -73,6 +83,7 @@ struct StateCore {
   std::vector<double> x_ref, y_ref, theta_ref;  // per integrated unit (disk or clump)
   double piston_ref[2] = {0, 0};
   std::int64_t rebuilds = 0;
+  FireState fire;
 };
 
 struct StateCaches {

@@ -278,7 +278,9 @@ Status System::check_state(double e0, bool work_free) const {
   return Status::Ok();
 }
 
-Status System::run(std::int64_t steps) {
+Status System::run(std::int64_t steps) { return run_guarded(steps, false); }
+
+Status System::run_guarded(std::int64_t steps, bool fire) {
   int retries = 0;
   while (steps > 0) {
     const std::int64_t chunk = std::min(steps, kGuardEvery);
@@ -288,7 +290,7 @@ Status System::run(std::int64_t steps) {
     StateCore saved = s_;  // caches and scratch are rebuilt from it
     profile_.guards_s += seconds(tg0, Clock::now());
     std::int64_t done = 0;
-    const unsigned flags = steps_unguarded(chunk, done);
+    const unsigned flags = fire ? fire_steps_unguarded(chunk, done) : steps_unguarded(chunk, done);
     const auto tg1 = Clock::now();
     Status st;
     double observed = 0.0;
@@ -318,10 +320,15 @@ Status System::run(std::int64_t steps) {
     ++profile_.retries;
     static_cast<StateCore&>(s_) = std::move(saved);
     refresh_caches();
-    if (observed > 0.0) {
-      if (observed >= 0.5) return Status::Numerical(st.message() + ": beyond the Hertz law's range");
-      size_dt(std::min(0.5, 1.25 * observed));
-    } else {
+    if (observed >= 0.5) return Status::Numerical(st.message() + ": beyond the Hertz law's range");
+    if (observed > 0.0) size_dt(std::min(0.5, 1.25 * observed));
+    if (fire) {
+      // A deeper overlap re-sizes the base step (above) and FIRE's ceiling
+      // with it; any other failure halves the ceiling.
+      FireState& f = s_.fire;
+      f.dt_max = observed > 0.0 ? std::min(f.dt_max, scene_.fire_dt_max * dt_) : 0.5 * f.dt_max;
+      f.dt = std::min(f.dt, f.dt_max);
+    } else if (observed == 0.0) {
       dt_ *= 0.5;
       fctx_.dt = ictx_.dt = dt_;
     }
@@ -348,22 +355,62 @@ void System::displace(double max_disp, Move&& move) {
   move();
   if (feat_.tangential) {
     const double lim = fctx_.cp.mu * scene_.kn / scene_.ks;  // the law in force now (closing clumps: 0)
-    const bool spin = clumps;  // disks are never turned by a move (they have no angle)
+    // Disks turn only in a FIRE step-back (move_dth_); clumps by their angle.
+    const bool spin = clumps || !move_dth_.empty();
     for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
       const Pair& pr = s_.pairs[k];
       const double d0x = move_x0_[pr.j] - move_x0_[pr.i] + pr.shift, d0y = move_y0_[pr.j] - move_y0_[pr.i];
       const auto [d1x, d1y] = separation(p, pr);
       double turn = 0.0;
-      if (spin) {
+      if (spin && !clumps) {
+        turn = p.r[pr.i] * move_dth_[pr.i] + p.r[pr.j] * move_dth_[pr.j];
+      } else if (spin) {
         const std::size_t bi = static_cast<std::size_t>(pr.i) / 3, bj = static_cast<std::size_t>(pr.j) / 3;
         turn = p.r[pr.i] * (s_.b.theta[bi] - move_th0_[bi]) + p.r[pr.j] * (s_.b.theta[bj] - move_th0_[bj]);
       }
       s_.history[k] = spring_after_move(s_.history[k], d0x, d0y, d1x, d1y, pr.sumr, turn, lim);
     }
   }
+  move_dth_.clear();
   s_.disp_since_build = clumps ? clumps_displacement(s_, lever_) : disks_displacement(s_);
   if (wide || s_.disp_since_build > 0.5 * skin_) rebuild();
   refresh_forces();
+}
+
+void System::step_back(double h) {
+  ParticleArrays& p = s_.p;
+  BodyArrays& B = s_.b;
+  double reach = 0.0;
+  if (scene_.clumps()) {
+    for (std::size_t b = 0; b < s_.nb_sample; ++b)
+      reach = std::max(reach, h * (std::hypot(B.vx[b], B.vy[b]) + std::fabs(B.omega[b]) * lever_));
+  } else {
+    for (std::size_t i = 0; i < s_.n_sample; ++i) reach = std::max(reach, h * std::hypot(p.vx[i], p.vy[i]));
+    if (feat_.rotation && feat_.tangential) {
+      move_dth_.assign(p.size(), 0.0);
+      for (std::size_t i = 0; i < s_.n_sample; ++i) move_dth_[i] = -h * p.omega[i];
+    }
+  }
+  // Stopped inside the move, so the forces displace() evaluates at the end
+  // carry no velocity-dependent part, as FIRE's next kick expects.
+  displace(reach, [&] {
+    if (scene_.clumps()) {
+      for (std::size_t b = 0; b < s_.nb_sample; ++b) {
+        B.x[b] -= h * B.vx[b];
+        B.y[b] -= h * B.vy[b];
+        B.theta[b] -= h * B.omega[b];
+        B.vx[b] = B.vy[b] = B.omega[b] = 0.0;
+      }
+      clumps_scatter(s_, 0, s_.nb_sample, true);
+    } else {
+      for (std::size_t i = 0; i < s_.n_sample; ++i) {
+        p.x[i] -= h * p.vx[i];
+        p.y[i] -= h * p.vy[i];
+        p.vx[i] = p.vy[i] = 0.0;
+        if (feat_.rotation) p.omega[i] = 0.0;
+      }
+    }
+  });
 }
 
 void System::move_pistons(double dy_bottom, double dy_top) {
@@ -504,7 +551,14 @@ System::ForceBalance System::force_balance() const {
     fc += wk * hertz_force(std::sqrt(xi) * pr.sqrt_reff, xi, scene_.kn);
     nc += wk;
   }
+  double torque = 0;
+  if (scene_.clumps()) {
+    for (std::size_t b = 0; b < s_.nb_sample; ++b) torque += std::fabs(s_.b.torque[b]) / (lever_ + p.r[3 * b]);
+  } else if (feat_.rotation) {
+    for (std::size_t i = 0; i < s_.n_sample; ++i) torque += std::fabs(p.torque[i]) / p.r[i];
+  }
   fb.mean_net = nb ? net / static_cast<double>(nb) : 0.0;
+  fb.mean_torque = nb ? torque / static_cast<double>(nb) : 0.0;
   fb.mean_contact = nc > 0 ? fc / nc : 0.0;
   return fb;
 }

@@ -56,6 +56,14 @@ class System {
   // Advances `steps` steps of dt, guarding them (see class comment).
   Status run(std::int64_t steps);
 
+  // FIRE relaxation (fire.cc; docs/physics.md, FIRE): fire_begin starts one
+  // (FIRE's step at dt, its ceiling at fire_dt_max * dt, mixing at its start
+  // value); run_fire advances `steps` FIRE steps under the same guards, a
+  // failed chunk being retried with half the ceiling. Body damping is not
+  // applied: FIRE's velocity zeroing is the dissipation.
+  void fire_begin();
+  Status run_fire(std::int64_t steps);
+
   // Rigid piston displacement now (stepwise loading) and piston velocities
   // (continuous loading), along y; positive = upwards.
   void move_pistons(double dy_bottom, double dy_top);
@@ -84,8 +92,10 @@ class System {
   std::int64_t contacts() const;  // pairs with overlap > 0
   // Mean |net force| over sample bodies and mean elastic |F_n| over contacts
   // (the force-ratio relaxation criterion is their quotient).
+  // mean_torque: mean |torque| / lever (radius for disks, circumscribed
+  // radius for clumps) over sample bodies, 0 without rotation.
   struct ForceBalance {
-    double mean_net = 0, mean_contact = 0;
+    double mean_net = 0, mean_contact = 0, mean_torque = 0;
   };
   ForceBalance force_balance() const;
 
@@ -135,6 +145,12 @@ class System {
   unsigned compute_forces();  // zero, pair loop, gather
   void refresh_caches();      // StateCaches from StateCore (after a restore)
   unsigned steps_unguarded(std::int64_t n, std::int64_t& done);
+  unsigned fire_steps_unguarded(std::int64_t n, std::int64_t& done);
+  Status run_guarded(std::int64_t steps, bool fire);
+  // FIRE's correction on P <= 0: every sample unit goes back by h v and
+  // turns back by h omega, through displace (so the springs unload by the
+  // relative move), and stops.
+  void step_back(double h);
   Status check_state(double e0, bool work_free) const;
   void size_dt(double overlap_ratio);
   void shift_pistons(const double dy[2]);
@@ -159,6 +175,7 @@ class System {
   void (*kick_fn_)(State&, const IntegrateCtx&) = nullptr;
   Profile profile_;
   std::vector<double> move_x0_, move_y0_, move_th0_;  // displace(): positions before the move (scratch)
+  std::vector<double> move_dth_;  // displace(): turn of each disk in the move (rotating disks; else empty)
 };
 
 }  // namespace granlab
