@@ -82,6 +82,15 @@ StudyGrid default_grid() {
       {"loading",
        {{{"loading", "continuous"}, {"inertial_number", 1e-3}},
         {{"loading", "continuous"}, {"inertial_number", 1e-4}}}},
+      // Quasi-static accelerators (docs/accuracy.md, Relaxation methods):
+      // FIRE instead of damped dynamics, a finer or coarser check of the
+      // criterion, dt sized from the overlaps present.
+      {"accelerators",
+       {{{"relaxation", "fire"}},
+        {{"relaxation", "fire"}, {"relax_check_every", 50}},
+        {{"relax_check_every", 50}},
+        {{"relax_check_every", 1000}},
+        {{"dt_adapt", true}}}},
   };
   g.seeds = 3;
   g.boxes = {{28.0, 56.0}, {40.0, 80.0}};

@@ -24,8 +24,8 @@ struct Interrupted {
   std::vector<json> rows;
   int resumes = 0;
 };
-Interrupted run_interrupted(const std::function<bool(const Collector&)>& stop) {
-  const Scene sc = parse_or_die(kTiny);
+Interrupted run_interrupted(const std::function<bool(const Collector&)>& stop, const char* scene = kTiny) {
+  const Scene sc = parse_or_die(scene);
   Interrupted out;
   std::string bytes;
   for (int round = 0; round < 1000; ++round) {
@@ -86,6 +86,23 @@ TEST(ProtocolCheckpoint, ResumeAtACycleBoundaryReproducesTheRun) {
 TEST(ProtocolCheckpoint, ResumeAfterEveryStateReproducesTheRun) {
   const Collector& ref = tiny_reference();
   const Interrupted got = run_interrupted([](const Collector&) { return true; });
+  EXPECT_EQ(got.resumes, static_cast<int>(ref.states.size()) - 1);
+  EXPECT_EQ(dumps_without_wall(got.rows), dumps_without_wall(ref.rows));
+}
+
+// FIRE and the extrapolated guess carry state from one relaxed state to the
+// next (FIRE's counters, the last non-affine move): a run resumed after
+// every state is still the uninterrupted run.
+TEST(ProtocolCheckpoint, FireWithExtrapolatedGuessResumesAfterEveryState) {
+  const char* scene =
+      R"({"width_rmax": 10, "height_rmax": 30, "polydispersity": 0.5, "mu": 0.3, "rotation": true, "seed": 3,
+          "cycles": 2, "strain_step": 0.01, "eps_max": 0.05, "relax_max_steps": 40000,
+          "relaxation": "fire", "extrapolate_guess": true, "relax_check_every": 50})";
+  auto p = Protocol::create(parse_or_die(scene));
+  ASSERT_TRUE(p.ok());
+  Collector ref;
+  ASSERT_TRUE(p->run(ref).ok());
+  const Interrupted got = run_interrupted([](const Collector&) { return true; }, scene);
   EXPECT_EQ(got.resumes, static_cast<int>(ref.states.size()) - 1);
   EXPECT_EQ(dumps_without_wall(got.rows), dumps_without_wall(ref.rows));
 }

@@ -35,54 +35,94 @@ struct Dofs {
   const double* r;  // lever of unit i: r[i * r_stride] + r_add
   std::size_t n, r_stride;
   double r_add;
-  double lever(std::size_t i) const { return r[i * r_stride] + r_add; }
 };
 
 struct Sums {
   double power = 0, ff = 0;
 };
 
+// The loops below take the arrays as restrict locals and are instantiated
+// with and without rotation, so that each vectorises (see integrate.h).
+template <bool kRot>
 Sums sums(const Dofs& d) {
-  Sums s;
+  const double* __restrict fx = d.fx;
+  const double* __restrict fy = d.fy;
+  const double* __restrict vx = d.vx;
+  const double* __restrict vy = d.vy;
+  [[maybe_unused]] const double* __restrict tq = d.tq;
+  [[maybe_unused]] const double* __restrict om = d.om;
+  [[maybe_unused]] const double* __restrict r = d.r;
+  double power = 0, ff = 0;
   for (std::size_t i = 0; i < d.n; ++i) {
-    s.power += d.fx[i] * d.vx[i] + d.fy[i] * d.vy[i];
-    s.ff += d.fx[i] * d.fx[i] + d.fy[i] * d.fy[i];
-    if (d.om) {
-      const double t = d.tq[i] / d.lever(i);
-      s.power += d.tq[i] * d.om[i];
-      s.ff += t * t;
+    power += fx[i] * vx[i] + fy[i] * vy[i];
+    ff += fx[i] * fx[i] + fy[i] * fy[i];
+    if constexpr (kRot) {
+      const double t = tq[i] / (r[i * d.r_stride] + d.r_add);
+      power += tq[i] * om[i];
+      ff += t * t;
     }
   }
-  return s;
+  return {power, ff};
 }
 
 // v += dt F/m; returns |v|^2 after it.
+template <bool kRot>
 double kick(const Dofs& d, double dt) {
+  double* __restrict vx = d.vx;
+  double* __restrict vy = d.vy;
+  const double* __restrict fx = d.fx;
+  const double* __restrict fy = d.fy;
+  const double* __restrict im = d.im;
+  [[maybe_unused]] double* __restrict om = d.om;
+  [[maybe_unused]] const double* __restrict tq = d.tq;
+  [[maybe_unused]] const double* __restrict ii = d.ii;
+  [[maybe_unused]] const double* __restrict r = d.r;
   double vv = 0;
   for (std::size_t i = 0; i < d.n; ++i) {
-    d.vx[i] += dt * d.fx[i] * d.im[i];
-    d.vy[i] += dt * d.fy[i] * d.im[i];
-    vv += d.vx[i] * d.vx[i] + d.vy[i] * d.vy[i];
-    if (d.om) {
-      d.om[i] += dt * d.tq[i] * d.ii[i];
-      const double w = d.om[i] * d.lever(i);
+    vx[i] += dt * fx[i] * im[i];
+    vy[i] += dt * fy[i] * im[i];
+    vv += vx[i] * vx[i] + vy[i] * vy[i];
+    if constexpr (kRot) {
+      om[i] += dt * tq[i] * ii[i];
+      const double w = om[i] * (r[i * d.r_stride] + d.r_add);
       vv += w * w;
     }
   }
   return vv;
 }
 
-// v = (1 - alpha) v + alpha |v| F / |F| in the scaled coordinates.
-void mix(const Dofs& d, double alpha, double vnorm, double fnorm) {
-  if (!(fnorm > 0.0)) return;
-  const double keep = 1.0 - alpha, c = alpha * vnorm / fnorm;
+// v = keep v + c F in the scaled coordinates (FIRE's mixing with
+// keep = 1 - alpha, c = alpha |v| / |F|), then the disks' drift x += h v;
+// returns the largest squared displacement from the reference positions.
+template <bool kRot>
+double mix_drift_disks(const Dofs& d, double keep, double c, double h, double* __restrict x, double* __restrict y,
+                       const double* __restrict xr, const double* __restrict yr) {
+  double* __restrict vx = d.vx;
+  double* __restrict vy = d.vy;
+  const double* __restrict fx = d.fx;
+  const double* __restrict fy = d.fy;
+  [[maybe_unused]] double* __restrict om = d.om;
+  [[maybe_unused]] const double* __restrict tq = d.tq;
+  [[maybe_unused]] const double* __restrict r = d.r;
+  double d2 = 0;
   for (std::size_t i = 0; i < d.n; ++i) {
+    vx[i] = keep * vx[i] + c * fx[i];
+    vy[i] = keep * vy[i] + c * fy[i];
+    if constexpr (kRot) om[i] = keep * om[i] + c * tq[i] / (r[i] * r[i]);
+    x[i] += h * vx[i];
+    y[i] += h * vy[i];
+    const double dx = x[i] - xr[i], dy = y[i] - yr[i];
+    d2 = std::max(d2, dx * dx + dy * dy);
+  }
+  return d2;
+}
+
+void mix_bodies(const Dofs& d, double keep, double c) {
+  for (std::size_t i = 0; i < d.n; ++i) {
+    const double l = d.r[i * d.r_stride] + d.r_add;
     d.vx[i] = keep * d.vx[i] + c * d.fx[i];
     d.vy[i] = keep * d.vy[i] + c * d.fy[i];
-    if (d.om) {
-      const double l = d.lever(i);
-      d.om[i] = keep * d.om[i] + c * d.tq[i] / (l * l);
-    }
+    d.om[i] = keep * d.om[i] + c * d.tq[i] / (l * l);
   }
 }
 
@@ -114,7 +154,7 @@ unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
   FireState& f = s_.fire;
   for (std::int64_t k = 0; k < n; ++k) {
     const auto t0 = Clock::now();
-    Sums sm = sums(d);
+    Sums sm = d.om ? sums<true>(d) : sums<false>(d);
     if (sm.power > 0.0) {
       if (++f.n_pos > kDelay) {
         f.dt = std::min(f.dt * kIncrease, f.dt_max);
@@ -127,12 +167,15 @@ unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
         f.alpha = kAlphaStart;
       }
       step_back(0.5 * f.dt);  // the forces are now those at the corrected positions
-      sm = sums(d);
+      sm = d.om ? sums<true>(d) : sums<false>(d);
     }
-    const double vv = kick(d, f.dt);
-    mix(d, f.alpha, std::sqrt(vv), std::sqrt(sm.ff));
     const double h = f.dt;
+    const bool turns = d.om != nullptr;
+    const double vv = turns ? kick<true>(d, h) : kick<false>(d, h);
+    const double fnorm = std::sqrt(sm.ff);
+    const double keep = 1.0 - f.alpha, c = fnorm > 0.0 ? f.alpha * std::sqrt(vv) / fnorm : 0.0;
     if (clumps) {
+      mix_bodies(d, keep, c);
       for (std::size_t b = 0; b < s_.nb_sample; ++b) {
         B.x[b] += h * B.vx[b];
         B.y[b] += h * B.vy[b];
@@ -141,11 +184,11 @@ unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
       clumps_scatter(s_, 0, s_.nb_sample, true);
       s_.disp_since_build = clumps_displacement(s_, lever_);
     } else {
-      for (std::size_t i = 0; i < s_.n_sample; ++i) {
-        p.x[i] += h * p.vx[i];
-        p.y[i] += h * p.vy[i];
-      }
-      s_.disp_since_build = disks_displacement(s_);
+      const double d2 = turns ? mix_drift_disks<true>(d, keep, c, h, p.x.data(), p.y.data(), s_.x_ref.data(),
+                                                      s_.y_ref.data())
+                              : mix_drift_disks<false>(d, keep, c, h, p.x.data(), p.y.data(), s_.x_ref.data(),
+                                                       s_.y_ref.data());
+      s_.disp_since_build = std::sqrt(d2) + piston_displacement(s_);
     }
     const auto t1 = Clock::now();
     if (s_.disp_since_build > half_skin) {

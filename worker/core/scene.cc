@@ -104,6 +104,12 @@ const std::vector<Field>& fields() {
        "history; body damping off; criterion adds a torque term)"},
       {"fire_dt_max", &Scene::fire_dt_max, "", 1, 100, false, false,
        "relaxation = fire: largest FIRE step as a multiple of dt"},
+      {"mass_scaling", &Scene::mass_scaling, "", 0, 0, false, false,
+       "give every grain the mass (and inertia) of the largest, so light grains no longer set dt; quasi-static "
+       "only: times and kinetic energies become fictitious"},
+      {"extrapolate_guess", &Scene::extrapolate_guess, "", 0, 0, false, false,
+       "stepwise: start each relaxation from the strain step plus the non-affine move the last state's relaxation "
+       "made (while the strain keeps its direction); the springs load with the move"},
       // protocol
       {"loading", GL_ENUM(LoadingMode, loading, "stepwise", "continuous"), "", 0, 0, false, false,
        "stepwise: strain step then relax (study); continuous: constant piston speed"},

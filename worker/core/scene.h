@@ -76,6 +76,13 @@ struct Scene {
   // contact history (docs/physics.md, FIRE), steps up to fire_dt_max * dt.
   Relaxation relaxation = Relaxation::kDamped;
   double fire_dt_max = 10.0;
+  // Quasi-static mass scaling: every grain gets the mass of the largest
+  // (and the inertia that mass gives it); time and kinetic energy become
+  // fictitious, static states do not depend on masses.
+  bool mass_scaling = false;
+  // Stepwise: start each relaxation from the strain step plus the last
+  // state's non-affine move, when the strain goes the same way.
+  bool extrapolate_guess = false;
 
   // --- protocol (docs/physics.md, Protocol) ---
   LoadingMode loading = LoadingMode::kStepwise;
