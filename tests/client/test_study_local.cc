@@ -56,6 +56,7 @@ TEST(StudyLocal, TinyStudyWritesTableCsvAndPlotsAndReusesRuns) {
   const std::string cmd = std::string(GRANLAB_CLI_BIN) + " study accuracy --local --jobs 2 --worker " +
                           GRANLAB_WORKER_BIN +
                           " --set width_rmax=8 --set height_rmax=28 --set piston_rmax=4 --set strain_step=0.01"
+                          " --set relaxation=damped"
                           " --set eps_max=0.05 --set cycles=1 --set polydispersity=0.3"
                           " --axis dt_safety=0.1 --axis relax_tol=1e-3 --seeds 2 --boxes 10x32 --out " +
                           dir.string();
@@ -86,7 +87,8 @@ TEST(StudyLocal, TinyStudyWritesTableCsvAndPlotsAndReusesRuns) {
   EXPECT_GT(std::stod(ref[steps]), 0.0);
   const auto dt = cells(csv[2]);
   EXPECT_EQ(dt[1], "dt_safety=0.1");
-  // A larger time step takes fewer steps for the same protocol.
+  // A larger time step takes fewer steps for the same protocol (damped
+  // dynamics; FIRE's ceiling does not depend on dt).
   EXPECT_LT(std::stod(dt[steps]), std::stod(ref[steps]));
 
   for (const char* q : {"mu_m", "k_final", "alpha", "z", "porosity", "entropy"}) {

@@ -38,16 +38,37 @@ std::uint64_t hash_after_states(const Scene& s, int states) {
 
 Scene small(double mu, bool rotation, double angularity) { return testing::small_box(12, 32, mu, rotation, angularity); }
 
+// Damped dynamics with a check every 200 steps (the defaults until FIRE):
+// these pins have not moved since before FIRE existed.
+Scene damped(Scene s) {
+  s.relaxation = Relaxation::kDamped;
+  s.relax_check_every = 200;
+  return s;
+}
+
 TEST(PinnedDeterminism, NonRotatingDisks) {
-  EXPECT_EQ(hash_after_states(small(0.5, false, 0.0), 30), 0xf8af448f6fd2df8cull);
+  EXPECT_EQ(hash_after_states(damped(small(0.5, false, 0.0)), 30), 0xf8af448f6fd2df8cull);
 }
 
 TEST(PinnedDeterminism, RotatingDisks) {
-  EXPECT_EQ(hash_after_states(small(1.0, true, 0.0), 30), 0xdea7e7871b6e5f17ull);
+  EXPECT_EQ(hash_after_states(damped(small(1.0, true, 0.0)), 30), 0xdea7e7871b6e5f17ull);
 }
 
 TEST(PinnedDeterminism, Clumps) {
-  EXPECT_EQ(hash_after_states(small(0.5, true, 0.5), 6), 0xd373240ae1a5c71eull);
+  EXPECT_EQ(hash_after_states(damped(small(0.5, true, 0.5)), 6), 0xd373240ae1a5c71eull);
+}
+
+// FIRE, the default relaxation.
+TEST(PinnedDeterminism, NonRotatingDisksFire) {
+  EXPECT_EQ(hash_after_states(small(0.5, false, 0.0), 30), 0x5c4c9668e98235d9ull);
+}
+
+TEST(PinnedDeterminism, RotatingDisksFire) {
+  EXPECT_EQ(hash_after_states(small(1.0, true, 0.0), 30), 0xa0da4f7c6c9a9d00ull);
+}
+
+TEST(PinnedDeterminism, ClumpsFire) {
+  EXPECT_EQ(hash_after_states(small(0.5, true, 0.5), 6), 0xdfc6304e5ec861c7ull);
 }
 
 }  // namespace

@@ -206,14 +206,5 @@ TEST(Fire, CheckpointInsideARelaxationResumesBitForBit) {
   EXPECT_NE(a.state().fire.dt, a.dt()) << "FIRE never changed its step: the case tests nothing";
 }
 
-TEST(Fire, ContinuousLoadingRefusesFire) {
-  Scene s;
-  s.relaxation = Relaxation::kFire;
-  s.loading = LoadingMode::kContinuous;
-  const Status st = s.validate();
-  EXPECT_FALSE(st.ok());
-  EXPECT_NE(st.message().find("'relaxation'"), std::string::npos) << st.message();
-}
-
 }  // namespace
 }  // namespace granlab

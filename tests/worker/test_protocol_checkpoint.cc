@@ -90,14 +90,12 @@ TEST(ProtocolCheckpoint, ResumeAfterEveryStateReproducesTheRun) {
   EXPECT_EQ(dumps_without_wall(got.rows), dumps_without_wall(ref.rows));
 }
 
-// FIRE and the extrapolated guess carry state from one relaxed state to the
-// next (FIRE's counters, the last non-affine move): a run resumed after
-// every state is still the uninterrupted run.
-TEST(ProtocolCheckpoint, FireWithExtrapolatedGuessResumesAfterEveryState) {
+// A FIRE run resumed after every state is still the uninterrupted run.
+TEST(ProtocolCheckpoint, FireResumesAfterEveryState) {
   const char* scene =
       R"({"width_rmax": 10, "height_rmax": 30, "polydispersity": 0.5, "mu": 0.3, "rotation": true, "seed": 3,
           "cycles": 2, "strain_step": 0.01, "eps_max": 0.05, "relax_max_steps": 40000,
-          "relaxation": "fire", "extrapolate_guess": true, "relax_check_every": 50})";
+          "relaxation": "fire", "relax_check_every": 50})";
   auto p = Protocol::create(parse_or_die(scene));
   ASSERT_TRUE(p.ok());
   Collector ref;

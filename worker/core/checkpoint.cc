@@ -1,7 +1,7 @@
 // A System's checkpoint: what is saved, restored and hashed. One field list
 // (checkpointed_fields) drives save and restore, so the two cannot drift
-// apart. Version 3 appends FIRE's state and the extrapolated guess; version 2
-// bytes (written before either existed) still restore, with both idle.
+// apart. Version 3 appends FIRE's state; version 2 bytes (written before
+// FIRE existed) still restore, with FIRE idle.
 #include <cstring>
 
 #include "core/clump_contacts.h"
@@ -58,12 +58,6 @@ void fire_fields(FireState& f, V&& v) {
   v(f.steps);
 }
 
-template <class V>
-void guess_fields(GuessState& g, V&& v) {
-  v(g.direction);
-  for (auto* x : {&g.base_x, &g.base_y, &g.base_th, &g.dx, &g.dy, &g.dth}) v(*x);
-}
-
 struct SaveField {
   Writer& w;
   template <class T>
@@ -92,7 +86,6 @@ std::string System::save() const {
   double dt = dt_, tc = t_c_, dto = dt_overlap_;
   checkpointed_fields(s, dt, tc, dto, SaveField{w});
   fire_fields(s.fire, SaveField{w});
-  guess_fields(s.guess, SaveField{w});
   return w.take();
 }
 
@@ -124,10 +117,7 @@ Status System::restore(std::string_view bytes) {
   StateCore s;
   double dt = 0, tc = 0, dto = 0;
   checkpointed_fields(s, dt, tc, dto, LoadField{r});
-  if (version >= 3) {
-    fire_fields(s.fire, LoadField{r});
-    guess_fields(s.guess, LoadField{r});
-  }
+  if (version >= 3) fire_fields(s.fire, LoadField{r});
   if (!r.ok()) return Status::InvalidArgument("checkpoint: truncated state");
   const std::size_t n = s.p.x.size();
   bool consistent = s.p.y.size() == n && s.p.r.size() == n && s.p.id.size() == n && s.n_sample <= s.n_bottom &&

@@ -131,7 +131,14 @@ void mix_bodies(const Dofs& d, double keep, double c) {
 void System::fire_begin() {
   FireState& f = s_.fire;
   f.dt = dt_;
-  f.dt_max = scene_.fire_dt_max * dt_;
+  // The ceiling never passes the leapfrog's stability bound for the stiffest
+  // contact now present (omega dt < 2, i.e. dt < t_c / pi, with a margin):
+  // a step beyond it makes FIRE restart over and over instead of converging.
+  // Contact frequencies go as overlap^(1/4), so t_c at the present overlap
+  // follows from the t_c the step was sized for.
+  const double xi = std::max(max_overlap_ratio(), 1e-12);
+  const double stable = scene_.fire_dt_max * t_c_ * std::pow(dt_overlap_ / xi, 0.25);
+  f.dt_max = std::max(dt_, stable);
   f.alpha = kAlphaStart;
   f.n_pos = 0;
   f.steps = 0;

@@ -1,5 +1,5 @@
 // Every move made outside the integrator: a rigid piston jump, an affine
-// strain step, FIRE's step back and the extrapolated first guess of a state.
+// strain step, FIRE's step back.
 // All go through displace(), which loads the tangential springs with the
 // relative move each pair underwent (docs/physics.md, Moves outside the
 // integrator), so none of them loses or invents friction.
@@ -128,81 +128,6 @@ void System::strain_y(double d_eps, double yc) {
     }
     shift_pistons(dy);
   });
-}
-
-// The sample units (disks, or clump bodies) as arrays by stable id, so that a
-// move learnt in one state applies to the same grains after any re-sorting.
-namespace {
-struct Units {
-  double *x, *y, *th;  // th: clumps only
-  const std::int64_t* id;
-  std::size_t n;
-};
-Units sample_units(State& s, bool clumps) {
-  if (clumps) return {s.b.x.data(), s.b.y.data(), s.b.theta.data(), s.b.id.data(), s.nb_sample};
-  return {s.p.x.data(), s.p.y.data(), nullptr, s.p.id.data(), s.n_sample};
-}
-}  // namespace
-
-void System::guess_state(int direction) {
-  const bool clumps = scene_.clumps();
-  Units u = sample_units(s_, clumps);
-  GuessState& g = s_.guess;
-  std::int64_t top = 0;
-  for (std::size_t k = 0; k < u.n; ++k) top = std::max(top, u.id[k] + 1);
-  const auto size = static_cast<std::size_t>(top);
-  const bool again = direction == g.direction && g.dx.size() == size;
-  g.direction = direction;
-  g.base_x.assign(size, 0.0);
-  g.base_y.assign(size, 0.0);
-  g.base_th.assign(clumps ? size : 0, 0.0);
-  for (std::size_t k = 0; k < u.n; ++k) {
-    const auto i = static_cast<std::size_t>(u.id[k]);
-    g.base_x[i] = u.x[k];
-    g.base_y[i] = u.y[k];
-    if (clumps) g.base_th[i] = u.th[k];
-  }
-  if (!again) return;
-  double reach = 0.0;
-  for (std::size_t k = 0; k < u.n; ++k) {
-    const auto i = static_cast<std::size_t>(u.id[k]);
-    reach = std::max(reach, std::hypot(g.dx[i], g.dy[i]) + (clumps ? std::fabs(g.dth[i]) * lever_ : 0.0));
-  }
-  displace(reach, [&] {
-    for (std::size_t k = 0; k < u.n; ++k) {
-      const auto i = static_cast<std::size_t>(u.id[k]);
-      u.x[k] += g.dx[i];
-      u.y[k] += g.dy[i];
-      if (clumps) u.th[k] += g.dth[i];
-    }
-    if (clumps) clumps_scatter(s_, 0, s_.nb_sample, true);
-  });
-}
-
-void System::learn_guess() {
-  const bool clumps = scene_.clumps();
-  Units u = sample_units(s_, clumps);
-  GuessState& g = s_.guess;
-  const std::size_t size = g.base_x.size();
-  g.dx.assign(size, 0.0);
-  g.dy.assign(size, 0.0);
-  g.dth.assign(clumps ? size : 0, 0.0);
-  const ParticleArrays& p = s_.p;
-  for (std::size_t k = 0; k < u.n; ++k) {
-    const auto i = static_cast<std::size_t>(u.id[k]);
-    if (i >= size) continue;
-    double dx = u.x[k] - g.base_x[i];
-    dx -= width_ * std::round(dx / width_);  // a unit that crossed the periodic side
-    const double dy = u.y[k] - g.base_y[i];
-    // A unit that moved more than a tenth of its radius was rearranging or
-    // rattling, not following the packing's smooth response: it is
-    // extrapolated by at most that much, never into its neighbours.
-    const double r = clumps ? p.r[3 * k] + lever_ : p.r[k], cap = 0.1 * r, len = std::hypot(dx, dy);
-    const double scale = len > cap ? cap / len : 1.0;
-    g.dx[i] = scale * dx;
-    g.dy[i] = scale * dy;
-    if (clumps) g.dth[i] = std::clamp(u.th[k] - g.base_th[i], -cap / r, cap / r);
-  }
 }
 
 }  // namespace granlab

@@ -262,9 +262,7 @@ Result<System> System::from_layout(const Scene& scene, const Layout& layout) {
   allocate(s, order.size(), per, rot, clumps);
   for (std::size_t u = 0; u < order.size(); ++u) {
     const GrainSpec& g = layout.grains[order[u]];
-    // Mass scaling: every grain as heavy as the largest one, with the
-    // inertia that mass gives it, so the light grains no longer set dt.
-    const double md = sphere_mass(scene.mass_scaling ? rmax : g.r, scene.rho);
+    const double md = sphere_mass(g.r, scene.rho);
     if (!clumps) place_disk(s.p, u, g, order[u], rot, md);
     else place_clump(s, u, g, order[u], spacing, md);
   }

@@ -234,9 +234,7 @@ Status Protocol::run(ProtocolObserver& obs) {
         const double dy = 0.5 * sc.strain_step * mp_.h0 * sign;
         sys_.move_pistons(dy, -dy);
       }
-      if (sc.extrapolate_guess) sys_.guess_state(phase_ == Phase::kLoad ? 1 : -1);
       r = relax(sys_);
-      if (sc.extrapolate_guess && r.ok()) sys_.learn_guess();
     }
     if (!r.ok()) return r.status();
     const double wall = since(t0);

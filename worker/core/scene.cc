@@ -100,16 +100,12 @@ const std::vector<Field>& fields() {
       {"relax_check_every", &Scene::relax_check_every, "steps", 1, 1e6, false, false,
        "steps between checks of the relaxation criterion"},
       {"relaxation", GL_ENUM(Relaxation, relaxation, "damped", "fire"), "", 0, 0, false, false,
-       "stepwise: damped (the scene's damped dynamics at fixed dt) or fire (FIRE 2.0 minimiser with contact "
-       "history; body damping off; criterion adds a torque term)"},
-      {"fire_dt_max", &Scene::fire_dt_max, "", 1, 100, false, false,
-       "relaxation = fire: largest FIRE step as a multiple of dt"},
-      {"mass_scaling", &Scene::mass_scaling, "", 0, 0, false, false,
-       "give every grain the mass (and inertia) of the largest, so light grains no longer set dt; quasi-static "
-       "only: times and kinetic energies become fictitious"},
-      {"extrapolate_guess", &Scene::extrapolate_guess, "", 0, 0, false, false,
-       "stepwise: start each relaxation from the strain step plus the non-affine move the last state's relaxation "
-       "made (while the strain keeps its direction); the springs load with the move"},
+       "how stepwise states relax: fire (FIRE 2.0 minimiser with contact history; body damping off; the "
+       "criterion adds a torque term) or damped (the scene's damped dynamics at fixed dt); continuous loading "
+       "does not relax"},
+      {"fire_dt_max", &Scene::fire_dt_max, "", 0, 1.0 / kPi, true, true,
+       "relaxation = fire: ceiling of FIRE's step as a fraction of the contact period t_c at the largest overlap "
+       "present when the relaxation starts (the leapfrog is stable below 1/pi)"},
       // protocol
       {"loading", GL_ENUM(LoadingMode, loading, "stepwise", "continuous"), "", 0, 0, false, false,
        "stepwise: strain step then relax (study); continuous: constant piston speed"},
@@ -195,8 +191,6 @@ Status Scene::validate() const {
                  "must be >= 4 clump radii = " + fmt_double(4.0 * bound) + " Rmax for angularity " +
                      fmt_double(angularity));
   }
-  if (relaxation == Relaxation::kFire && loading == LoadingMode::kContinuous)
-    return bad("relaxation", "\"fire\"", "relaxes stepwise states; continuous loading samples without relaxing");
   if (eps_min >= eps_max) return bad("eps_min", fmt_double(eps_min), "must be below eps_max");
   if (until_stationary && max_cycles < 2)
     return bad("max_cycles", std::to_string(max_cycles), "must be >= 2 for until_stationary");

@@ -71,18 +71,13 @@ struct Scene {
   RelaxCriterion relax_criterion = RelaxCriterion::kForceRatio;
   double relax_tol = 1e-4;          // mean force ratio (or KE/elastic energy)
   std::int64_t relax_max_steps = 400000;
-  std::int64_t relax_check_every = 200;
-  // damped: the scene's damped dynamics at a fixed dt; fire: FIRE 2.0 with
-  // contact history (docs/physics.md, FIRE), steps up to fire_dt_max * dt.
-  Relaxation relaxation = Relaxation::kDamped;
-  double fire_dt_max = 10.0;
-  // Quasi-static mass scaling: every grain gets the mass of the largest
-  // (and the inertia that mass gives it); time and kinetic energy become
-  // fictitious, static states do not depend on masses.
-  bool mass_scaling = false;
-  // Stepwise: start each relaxation from the strain step plus the last
-  // state's non-affine move, when the strain goes the same way.
-  bool extrapolate_guess = false;
+  std::int64_t relax_check_every = 50;
+  // fire: FIRE 2.0 with contact history (docs/physics.md, FIRE), steps up to
+  // fire_dt_max t_c(present overlap); damped: the scene's damped dynamics at a fixed dt.
+  // FIRE and a check every 50 steps: the accuracy study's choice
+  // (docs/accuracy.md, Relaxation methods).
+  Relaxation relaxation = Relaxation::kFire;
+  double fire_dt_max = 0.15;  // of t_c at the present overlap
 
   // --- protocol (docs/physics.md, Protocol) ---
   LoadingMode loading = LoadingMode::kStepwise;

@@ -57,14 +57,6 @@ struct FireState {
   std::int64_t steps = 0;  // steps since the relaxation began (FIRE 2.0's initial delay)
 };
 
-// The extrapolated first guess (System::guess_state): by unit id, where the
-// units stood right after the last strain step (base) and how far the
-// relaxation then moved them (d); direction = the sign of that strain step.
-struct GuessState {
-  int direction = 0;
-  std::vector<double> base_x, base_y, base_th, dx, dy, dth;
-};
-
 // A State in three parts. StateCore is what a checkpoint saves and the
 // guard snapshots before each chunk of steps; StateCaches can be rebuilt
 // from the core at any time (System::refresh_caches); StateScratch is
@@ -92,7 +84,6 @@ struct StateCore {
   double piston_ref[2] = {0, 0};
   std::int64_t rebuilds = 0;
   FireState fire;
-  GuessState guess;
 };
 
 struct StateCaches {

@@ -76,15 +76,6 @@ class System {
   // tangential springs with the displacement they impose (see displace).
   void strain_y(double d_eps, double y_centre);
 
-  // The extrapolated first guess of a stepwise state (moves.cc): after the
-  // strain step in `direction` (+1 loading, -1 unloading), guess_state moves
-  // every sample unit on by the non-affine move the last relaxation made
-  // after its own strain step, if that step went the same way (through
-  // displace, so the springs load); learn_guess, after the relaxation,
-  // records this state's move for the next.
-  void guess_state(int direction);
-  void learn_guess();
-
   // Measurements on the current, synchronised state.
   double kinetic_energy() const;  // translational + rotational, sample only
   double elastic_energy() const;  // Hertz + Mindlin springs
