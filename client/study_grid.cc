@@ -55,7 +55,11 @@ StudyGrid default_grid() {
                  {"relax_criterion", "force_ratio"},
                  {"relax_tol", 1e-5},
                  {"strain_step", 0.00125},
-                 {"relax_max_steps", 1000000}};
+                 {"relax_max_steps", 1000000},
+                 // The reference is damped dynamics, the conventional
+                 // quasi-static DEM, so FIRE (the default) is judged against it.
+                 {"relaxation", "damped"},
+                 {"relax_check_every", 200}};
   // "tighter": one value beyond the reference on each convergence axis. They
   // are never chosen (they cost more); their deviations from the reference
   // measure the numerical noise floor — how far a result moves when the
@@ -86,8 +90,9 @@ StudyGrid default_grid() {
       // FIRE instead of damped dynamics, a finer or coarser check of the
       // criterion, dt sized from the overlaps present.
       {"accelerators",
-       {{{"relaxation", "fire"}},
-        {{"relaxation", "fire"}, {"relax_check_every", 50}},
+       {{{"relaxation", "fire"}, {"relax_check_every", 50}},
+        {{"relaxation", "fire"}, {"relax_check_every", 50}, {"fire_dt_max", 0.05}},
+        {{"relaxation", "fire"}, {"relax_check_every", 50}, {"fire_dt_max", 0.3}},
         {{"relax_check_every", 50}},
         {{"relax_check_every", 1000}},
         {{"dt_adapt", true}}}},

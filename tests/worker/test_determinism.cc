@@ -60,15 +60,15 @@ TEST(PinnedDeterminism, Clumps) {
 
 // FIRE, the default relaxation.
 TEST(PinnedDeterminism, NonRotatingDisksFire) {
-  EXPECT_EQ(hash_after_states(small(0.5, false, 0.0), 30), 0x5c4c9668e98235d9ull);
+  EXPECT_EQ(hash_after_states(small(0.5, false, 0.0), 30), 0x8f8284b611a9cf4full);
 }
 
 TEST(PinnedDeterminism, RotatingDisksFire) {
-  EXPECT_EQ(hash_after_states(small(1.0, true, 0.0), 30), 0xa0da4f7c6c9a9d00ull);
+  EXPECT_EQ(hash_after_states(small(1.0, true, 0.0), 30), 0xaec59dd7ac7c40cdull);
 }
 
 TEST(PinnedDeterminism, ClumpsFire) {
-  EXPECT_EQ(hash_after_states(small(0.5, true, 0.5), 6), 0xdfc6304e5ec861c7ull);
+  EXPECT_EQ(hash_after_states(small(0.5, true, 0.5), 6), 0xaebe97b37e515233ull);
 }
 
 }  // namespace

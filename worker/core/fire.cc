@@ -4,7 +4,8 @@
 //
 // - The degrees of freedom are (v_x, v_y, l omega) with forces (F_x, F_y,
 //   tau / l), l the unit's lever (disk radius, clump circumscribed radius),
-//   so P = F.v + tau omega and the mixing treats a turn like a slide.
+//   so P = F.v + tau omega and the mixing treats a turn like a slide. The
+//   mixing is capped so that it never raises the kinetic energy.
 // - The Mindlin springs are loaded by the force kernel with the relative
 //   velocity the drift just used times the step the drift just used (fctx_.dt
 //   is set to FIRE's dt around the force call), which is the relative move
@@ -37,8 +38,12 @@ struct Dofs {
   double r_add;
 };
 
+// Per step, in the scaled coordinates v' = (v, l omega), F' = (F, tau/l):
+// the power, |F'|^2, and two mass-weighted sums the kinetic-energy cap of
+// the mixing needs (mix_scale): with g = (F, tau/l^2) the change the mixing
+// makes per unit c, sum m v.g and sum m g^2 (I for the turns).
 struct Sums {
-  double power = 0, ff = 0;
+  double power = 0, ff = 0, mvg = 0, mgg = 0;
 };
 
 // The loops below take the arrays as restrict locals and are instantiated
@@ -49,25 +54,35 @@ Sums sums(const Dofs& d) {
   const double* __restrict fy = d.fy;
   const double* __restrict vx = d.vx;
   const double* __restrict vy = d.vy;
+  const double* __restrict im = d.im;
   [[maybe_unused]] const double* __restrict tq = d.tq;
   [[maybe_unused]] const double* __restrict om = d.om;
+  [[maybe_unused]] const double* __restrict ii = d.ii;
   [[maybe_unused]] const double* __restrict r = d.r;
-  double power = 0, ff = 0;
+  double power = 0, ff = 0, mvg = 0, mgg = 0;
   for (std::size_t i = 0; i < d.n; ++i) {
+    const double f2 = fx[i] * fx[i] + fy[i] * fy[i];
     power += fx[i] * vx[i] + fy[i] * vy[i];
-    ff += fx[i] * fx[i] + fy[i] * fy[i];
+    ff += f2;
+    mvg += (fx[i] * vx[i] + fy[i] * vy[i]) / im[i];
+    mgg += f2 / im[i];
     if constexpr (kRot) {
-      const double t = tq[i] / (r[i * d.r_stride] + d.r_add);
+      const double l = r[i * d.r_stride] + d.r_add, g = tq[i] / (l * l);
       power += tq[i] * om[i];
-      ff += t * t;
+      ff += tq[i] * g;
+      mvg += om[i] * g / ii[i];
+      mgg += g * g / ii[i];
     }
   }
-  return {power, ff};
+  return {power, ff, mvg, mgg};
 }
 
-// v += dt F/m; returns |v|^2 after it.
+// v += dt F/m; returns |v'|^2 after it and twice the kinetic energy.
+struct Kicked {
+  double vv = 0, ke2 = 0;
+};
 template <bool kRot>
-double kick(const Dofs& d, double dt) {
+Kicked kick(const Dofs& d, double dt) {
   double* __restrict vx = d.vx;
   double* __restrict vy = d.vy;
   const double* __restrict fx = d.fx;
@@ -77,18 +92,32 @@ double kick(const Dofs& d, double dt) {
   [[maybe_unused]] const double* __restrict tq = d.tq;
   [[maybe_unused]] const double* __restrict ii = d.ii;
   [[maybe_unused]] const double* __restrict r = d.r;
-  double vv = 0;
+  double vv = 0, ke2 = 0;
   for (std::size_t i = 0; i < d.n; ++i) {
     vx[i] += dt * fx[i] * im[i];
     vy[i] += dt * fy[i] * im[i];
-    vv += vx[i] * vx[i] + vy[i] * vy[i];
+    const double v2 = vx[i] * vx[i] + vy[i] * vy[i];
+    vv += v2;
+    ke2 += v2 / im[i];
     if constexpr (kRot) {
       om[i] += dt * tq[i] * ii[i];
       const double w = om[i] * (r[i * d.r_stride] + d.r_add);
       vv += w * w;
+      ke2 += om[i] * om[i] / ii[i];
     }
   }
-  return vv;
+  return {vv, ke2};
+}
+
+// The mixing v <- keep v + c g redirects the velocity; with unequal masses
+// it could also raise the kinetic energy, which FIRE's dynamics must not
+// gain from nowhere (the energy guard would rightly stop it). The kinetic
+// energy after it, from the sums (v after the kick is v + dt F/m, so
+// sum m v.g grows by dt |F'|^2), is capped at the one before by scaling both
+// coefficients.
+double mix_scale(const Sums& s, const Kicked& k, double dt, double keep, double c) {
+  const double after = keep * keep * k.ke2 + 2.0 * keep * c * (s.mvg + dt * s.ff) + c * c * s.mgg;
+  return after > k.ke2 && after > 0.0 ? std::sqrt(k.ke2 / after) : 1.0;
 }
 
 // v = keep v + c F in the scaled coordinates (FIRE's mixing with
@@ -178,9 +207,12 @@ unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
     }
     const double h = f.dt;
     const bool turns = d.om != nullptr;
-    const double vv = turns ? kick<true>(d, h) : kick<false>(d, h);
+    const Kicked kk = turns ? kick<true>(d, h) : kick<false>(d, h);
     const double fnorm = std::sqrt(sm.ff);
-    const double keep = 1.0 - f.alpha, c = fnorm > 0.0 ? f.alpha * std::sqrt(vv) / fnorm : 0.0;
+    double keep = 1.0 - f.alpha, c = fnorm > 0.0 ? f.alpha * std::sqrt(kk.vv) / fnorm : 0.0;
+    const double scale = mix_scale(sm, kk, h, keep, c);
+    keep *= scale;
+    c *= scale;
     if (clumps) {
       mix_bodies(d, keep, c);
       for (std::size_t b = 0; b < s_.nb_sample; ++b) {
