@@ -38,11 +38,13 @@ std::uint64_t hash_after_states(const Scene& s, int states) {
 
 Scene small(double mu, bool rotation, double angularity) { return testing::small_box(12, 32, mu, rotation, angularity); }
 
-// Damped dynamics with a check every 200 steps (the defaults until FIRE):
-// these pins have not moved since before FIRE existed.
+// Damped dynamics with a check every 200 steps to a force ratio of 1e-4
+// (the defaults until FIRE): these pins have not moved since before FIRE
+// existed.
 Scene damped(Scene s) {
   s.relaxation = Relaxation::kDamped;
   s.relax_check_every = 200;
+  s.relax_tol = 1e-4;
   return s;
 }
 
@@ -60,15 +62,15 @@ TEST(PinnedDeterminism, Clumps) {
 
 // FIRE, the default relaxation.
 TEST(PinnedDeterminism, NonRotatingDisksFire) {
-  EXPECT_EQ(hash_after_states(small(0.5, false, 0.0), 30), 0x8f8284b611a9cf4full);
+  EXPECT_EQ(hash_after_states(small(0.5, false, 0.0), 30), 0xfc717b6e46fb7b6dull);
 }
 
 TEST(PinnedDeterminism, RotatingDisksFire) {
-  EXPECT_EQ(hash_after_states(small(1.0, true, 0.0), 30), 0xaec59dd7ac7c40cdull);
+  EXPECT_EQ(hash_after_states(small(1.0, true, 0.0), 30), 0xc12aae787bfc5331ull);
 }
 
 TEST(PinnedDeterminism, ClumpsFire) {
-  EXPECT_EQ(hash_after_states(small(0.5, true, 0.5), 6), 0xaebe97b37e515233ull);
+  EXPECT_EQ(hash_after_states(small(0.5, true, 0.5), 6), 0xc991675f4b419b0bull);
 }
 
 }  // namespace

@@ -59,7 +59,9 @@ struct Scene {
   // cheapest values within tolerance of a converged reference in the
   // accuracy study (docs/accuracy.md, `granlab study accuracy`);
   // relax_tol from the check at full size (10,728 grains), where 1e-3 leaves
-  // the pistons up to 5% out of balance and K_final 4% off.
+  // the pistons up to 5% out of balance and K_final 4% off; 3e-5 since FIRE,
+  // the cheapest FIRE tolerance within every tolerance at W = 50 with and
+  // without rotation and at mu = 1 (docs/accuracy.md, Relaxation methods).
   double dt_safety = 0.1;           // dt = dt_safety * t_c (t_c = 2 pi / omega_max); stable below 1/pi
   double dt_overlap = 0.10;         // xi/(R_i+R_j) the step is sized for
   bool dt_adapt = false;            // protocol: re-size dt before each relaxation from the overlaps present
@@ -69,7 +71,7 @@ struct Scene {
 
   // --- relaxation (docs/physics.md, Relaxation criteria) ---
   RelaxCriterion relax_criterion = RelaxCriterion::kForceRatio;
-  double relax_tol = 1e-4;          // mean force ratio (or KE/elastic energy)
+  double relax_tol = 3e-5;          // mean force ratio (or KE/elastic energy)
   std::int64_t relax_max_steps = 400000;
   std::int64_t relax_check_every = 50;
   // fire: FIRE 2.0 with contact history (docs/physics.md, FIRE), steps up to
