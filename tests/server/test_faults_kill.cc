@@ -258,10 +258,9 @@ void server_kill_trials(int want, std::uint64_t seed) {
   auto user = user_stub(server->address());
   v1::SubmitSweepResponse sweep;
   // The sweep must outlast 5 kills 0.5-1.5 s apart plus restarts (~10 s on
-  // 2 loaded cores): damped dynamics with the tight relaxation of the
-  // pre-study defaults (dt safety 0.05, KE/EE < 1e-6) keeps the tiny jobs
-  // running that long; at the default numerics (FIRE) they end in well
-  // under a second and most kills would miss them.
+  // 2 loaded cores): damped dynamics at the pre-study numerics (dt safety
+  // 0.05, KE/EE < 1e-6) keeps the tiny jobs running that long; under FIRE
+  // they end in well under a second and most kills would miss them.
   nlohmann::json slow = nlohmann::json::parse(tiny_scene());
   slow["relaxation"] = "damped";
   slow["relax_check_every"] = 200;
