@@ -47,10 +47,13 @@ def scene_for(case, args, seed):
     sc = {"width_rmax": args.width_rmax, "height_rmax": args.height_rmax, "polydispersity": 0.5, "r_av": R_AV,
             "seed": seed, "mu": case["mu"], "rotation": case["rot"], "damping": "viscous",
             "viscous_coeff": args.viscous_coeff, "gamma_n": 0, "gamma_s": 0,
-            "cycles": args.cycles, "relax_max_steps": args.relax_max_steps}
+            "cycles": args.cycles, "relax_max_steps": args.relax_max_steps,
+            # LAMMPS replays granlab's damped dynamics step for step; FIRE
+            # (granlab's default) has no counterpart there.
+            "relaxation": "damped", "relax_check_every": 200, "relax_tol": 1e-4}
     for kv in args.set:
         k, v = kv.split("=", 1)
-        if k in ("gamma_n", "gamma_s", "damping", "loading", "angularity", "r_av", "strain_step"):
+        if k in ("gamma_n", "gamma_s", "damping", "loading", "angularity", "r_av", "strain_step", "relaxation"):
             die("--set %s: the LAMMPS side assumes the script's value" % k)
         try:
             sc[k] = json.loads(v)
@@ -316,7 +319,7 @@ def parse_args():
     ap.add_argument("--relax-max-steps", type=int, default=400000)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="another scene key for granlab (JSON value), e.g. dt_safety=0.05; LAMMPS follows "
-                         "granlab's dt and steps (not: the damping model, gamma, loading, clumps, r_av, strain_step)")
+                         "granlab's dt and steps (not: the damping model, gamma, loading, clumps, r_av, strain_step, relaxation)")
     ap.add_argument("--tol-state", type=float, default=0.02)
     ap.add_argument("--tol-cycle", type=float, default=0.03)
     ap.add_argument("--diverged-rav", type=float, default=0.01,
