@@ -323,10 +323,11 @@ Status System::run_guarded(std::int64_t steps, bool fire) {
     if (observed >= 0.5) return Status::Numerical(st.message() + ": beyond the Hertz law's range");
     if (observed > 0.0) size_dt(std::min(0.5, 1.25 * observed));
     if (fire) {
-      // A deeper overlap re-sizes the base step (above) and FIRE's ceiling
-      // with it; any other failure halves the ceiling.
+      // A deeper overlap re-sizes t_c (above) and FIRE's ceiling with it, by
+      // fire_begin's rule (fire_dt_max t_c, at least dt); any other failure
+      // halves the ceiling.
       FireState& f = s_.fire;
-      f.dt_max = observed > 0.0 ? std::min(f.dt_max, scene_.fire_dt_max * dt_) : 0.5 * f.dt_max;
+      f.dt_max = observed > 0.0 ? std::min(f.dt_max, std::max(dt_, scene_.fire_dt_max * t_c_)) : 0.5 * f.dt_max;
       f.dt = std::min(f.dt, f.dt_max);
     } else if (observed == 0.0) {
       dt_ *= 0.5;
