@@ -3,7 +3,8 @@
 // Workers: granlab-worker processes serve a server with a 1 s lease and
 // checkpoint every 0.2 s; the test SIGKILLs a random worker at random
 // moments, counting the kills that hit a worker holding a running job, and
-// starts a replacement each time. The server requeues each killed job when
+// starts a replacement each time (every third kill picks a worker whose job
+// already has a stored checkpoint). The server requeues each killed job when
 // its lease expires, another worker resumes it from the last checkpoint, and
 // every job's stored rows must equal, row by row, an uninterrupted
 // standalone run of the same scene (every field except wall_s, compared as
@@ -18,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <optional>
 
 #include "fault_util.h"
 
@@ -66,10 +68,28 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   const std::string host = hostname();
   const auto deadline = Clock::now() + std::chrono::seconds(60 + 6 * want);
   std::uniform_real_distribution<double> pause(0.15, 1.0);
+  auto wid_of = [&](size_t i) { return host + ":" + std::to_string(workers[i].pid()); };
+  // The worker holding a running job that already has a stored checkpoint,
+  // if one appears within 5 s. On a slow build (sanitizers) random kills
+  // mostly land before a job's first checkpoint, so every third kill waits
+  // for one: the resume path is then exercised whatever the machine's speed.
+  auto holder_of_checkpointed_job = [&]() -> std::optional<size_t> {
+    const auto until = Clock::now() + std::chrono::seconds(5);
+    while (Clock::now() < until) {
+      const auto r = sql_rows(db, "SELECT j.worker_id FROM jobs j JOIN checkpoints c ON c.job_id = j.id "
+                                  "WHERE j.status = 'running' LIMIT 1");
+      for (size_t i = 0; !r.empty() && i < workers.size(); ++i)
+        if (wid_of(i) == r[0][0]) return i;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return std::nullopt;
+  };
   while (k.mid_job < want && Clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::duration<double>(pause(rng)));
-    const size_t i = std::uniform_int_distribution<size_t>(0, workers.size() - 1)(rng);
-    const std::string wid = host + ":" + std::to_string(workers[i].pid());
+    size_t i = std::uniform_int_distribution<size_t>(0, workers.size() - 1)(rng);
+    if (k.kills % 3 == 2)
+      if (auto h = holder_of_checkpointed_job()) i = *h;
+    const std::string wid = wid_of(i);
     // Kill first, then ask which job it held: the answer cannot change after the kill.
     workers[i].kill9();
     ++k.kills;
