@@ -40,6 +40,21 @@ struct KillCounts {
   std::int64_t rows = 0;
 };
 
+// The worker id holding a running job that already has a stored checkpoint,
+// if one appears within 5 s. On a slow build (sanitizers) random kills
+// mostly land before a job's first checkpoint, so every third kill waits for
+// one: the resume path is then exercised whatever the machine's speed.
+std::optional<std::string> holder_of_checkpointed_job(const std::string& db) {
+  const auto until = Clock::now() + std::chrono::seconds(5);
+  while (Clock::now() < until) {
+    const auto r = sql_rows(db, "SELECT j.worker_id FROM jobs j JOIN checkpoints c ON c.job_id = j.id "
+                                "WHERE j.status = 'running' LIMIT 1");
+    if (!r.empty()) return r[0][0];
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return std::nullopt;
+}
+
 // SIGKILLs random workers until `want` kills hit a running job.
 KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   KillCounts k;
@@ -69,26 +84,11 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   const auto deadline = Clock::now() + std::chrono::seconds(60 + 6 * want);
   std::uniform_real_distribution<double> pause(0.15, 1.0);
   auto wid_of = [&](size_t i) { return host + ":" + std::to_string(workers[i].pid()); };
-  // The worker holding a running job that already has a stored checkpoint,
-  // if one appears within 5 s. On a slow build (sanitizers) random kills
-  // mostly land before a job's first checkpoint, so every third kill waits
-  // for one: the resume path is then exercised whatever the machine's speed.
-  auto holder_of_checkpointed_job = [&]() -> std::optional<size_t> {
-    const auto until = Clock::now() + std::chrono::seconds(5);
-    while (Clock::now() < until) {
-      const auto r = sql_rows(db, "SELECT j.worker_id FROM jobs j JOIN checkpoints c ON c.job_id = j.id "
-                                  "WHERE j.status = 'running' LIMIT 1");
-      for (size_t i = 0; !r.empty() && i < workers.size(); ++i)
-        if (wid_of(i) == r[0][0]) return i;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return std::nullopt;
-  };
   while (k.mid_job < want && Clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::duration<double>(pause(rng)));
     size_t i = std::uniform_int_distribution<size_t>(0, workers.size() - 1)(rng);
-    if (k.kills % 3 == 2)
-      if (auto h = holder_of_checkpointed_job()) i = *h;
+    if (auto w = k.kills % 3 == 2 ? holder_of_checkpointed_job(db) : std::nullopt)
+      for (size_t c = 0; c < workers.size(); ++c) i = wid_of(c) == *w ? c : i;
     const std::string wid = wid_of(i);
     // Kill first, then ask which job it held: the answer cannot change after the kill.
     workers[i].kill9();

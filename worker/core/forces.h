@@ -20,6 +20,38 @@ struct ForceCtx {
   double overlap_limit = 0;             // guard: xi/(R_i+R_j) the step is sized for
 };
 
+// One contact's force on j (docs/physics.md, Contact law) and its signed
+// tangential magnitude f (torques are f R): n = (nx, ny) from i to j, `sq` =
+// sqrt(xi R_eff), (dvx, dvy) = v_j - v_i, `spin_i` = R_i omega_i, *omj and *rj
+// are j's omega and R.
+// Loads the spring *xs. `wk` weights a clump's sub-contact.
+struct PairForce {
+  double fx, fy, f;
+};
+template <Features F>
+[[gnu::always_inline]] inline PairForce contact_force(const ForceCtx& c, double nx, double ny, double xi, double sq,
+                                                      double dvx, double dvy, double spin_i, const double* omj,
+                                                      const double* rj, double* xs, double eta, double wk) {
+  const double xidot = -(dvx * nx + dvy * ny);
+  [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
+  const double fn = normal_force_of<F.tsuji>(sq, xi, xidot, eta, c.cp.kn, c.cp.gamma_n, q);
+  PairForce out{fn * nx, fn * ny, 0.0};
+  if constexpr (F.weighted) {
+    out.fx *= wk;
+    out.fy *= wk;
+  }
+  if constexpr (F.tangential) {
+    const double tx = -ny, ty = nx;
+    double xsdot = dvx * tx + dvy * ty;
+    if constexpr (F.rotation) xsdot -= spin_i + *omj * *rj;
+    const double damp = tangential_damping_of<F.tsuji>(sq, c.cp.gamma_s, c.tsuji_tangential_ratio, eta, q, xsdot);
+    out.f = tangential_force(*xs, xsdot, c.dt, sq, damp, fn, c.cp.ks, c.cp.mu);
+    if constexpr (F.weighted) out.f *= wk;
+    out.fx -= out.f * tx;
+    out.fy -= out.f * ty;
+  }
+  return out;
+}
 
 template <Features F>
 unsigned compute_pair_forces(State& s, const ForceCtx& c) {
@@ -37,10 +69,8 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
   [[maybe_unused]] const double* __restrict eta = F.tsuji ? s.eta.data() : nullptr;
   [[maybe_unused]] const double* __restrict pw = F.weighted ? s.pair_w.data() : nullptr;
   const Pair* __restrict pairs = s.pairs.data();
-  const double kn = c.cp.kn, gn = c.cp.gamma_n;
-  [[maybe_unused]] const double ks = c.cp.ks, gs = c.cp.gamma_s, mu = c.cp.mu, dt = c.dt;
-  [[maybe_unused]] const double ts_ratio = c.tsuji_tangential_ratio;
   const double lim_ratio = c.overlap_limit;
+  const ForceCtx cc = c;  // a local copy, which stores to fx/fy cannot alias
   unsigned flags = 0;
 
   // Row by row: i's force and torque accumulate in registers and are stored
@@ -51,11 +81,7 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
     const std::int32_t b = row[i], e = row[i + 1];
     if (b == e) continue;
     const double xi_ = x[i], yi = y[i], vxi = vx[i], vyi = vy[i];
-    [[maybe_unused]] double omi = 0, ri = 0;
-    if constexpr (F.rotation) {
-      omi = om[i];
-      ri = r[i];
-    }
+    [[maybe_unused]] const double ri = F.rotation ? r[i] : 0.0, spin_i = F.rotation ? om[i] * ri : 0.0;
     double fxi = 0, fyi = 0;
     [[maybe_unused]] double tqi = 0;
     for (std::int32_t k = b; k < e; ++k) {
@@ -77,30 +103,14 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
       const double nx = dx * inv_d, ny = dy * inv_d;
       const double xi = pr.sumr - d;
       if (xi > lim_ratio * pr.sumr) [[unlikely]] flags |= kOverlapExceeded;
-      const double dvx = vx[j] - vxi, dvy = vy[j] - vyi;
-      const double xidot = -(dvx * nx + dvy * ny);
-      const double sq = std::sqrt(xi) * pr.sqrt_reff;  // sqrt(xi R_eff)
-      [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
-      const double fn = normal_force_of<F.tsuji>(sq, xi, xidot, F.tsuji ? eta[k] : 0.0, kn, gn, q);
-      [[maybe_unused]] const double wk = F.weighted ? pw[k] : 1.0;
-      double Fx = fn * nx, Fy = fn * ny;  // on j
-      if constexpr (F.weighted) {
-        Fx *= wk;
-        Fy *= wk;
-      }
-      if constexpr (F.tangential) {
-        const double tx = -ny, ty = nx;
-        double xsdot = dvx * tx + dvy * ty;
-        if constexpr (F.rotation) xsdot -= omi * ri + om[j] * r[j];
-        const double damp = tangential_damping_of<F.tsuji>(sq, gs, ts_ratio, F.tsuji ? eta[k] : 0.0, q, xsdot);
-        double f = tangential_force(hist[k], xsdot, dt, sq, damp, fn, ks, mu);
-        if constexpr (F.weighted) f *= wk;
-        Fx -= f * tx;
-        Fy -= f * ty;
-        if constexpr (F.rotation) {
-          tqi += f * ri;
-          tq[j] += f * r[j];
-        }
+      const PairForce pf = contact_force<F>(cc, nx, ny, xi, std::sqrt(xi) * pr.sqrt_reff, vx[j] - vxi, vy[j] - vyi,
+                                            spin_i, F.rotation ? &om[j] : nullptr, F.rotation ? &r[j] : nullptr,
+                                            F.tangential ? &hist[k] : nullptr, F.tsuji ? eta[k] : 0.0,
+                                            F.weighted ? pw[k] : 1.0);
+      const double Fx = pf.fx, Fy = pf.fy;
+      if constexpr (F.rotation && F.tangential) {
+        tqi += pf.f * ri;
+        tq[j] += pf.f * r[j];
       }
       fx[j] += Fx;
       fy[j] += Fy;
@@ -158,8 +168,7 @@ void pair_forces_pass2(State& s, const double* __restrict ofx, const double* __r
 
 // The two-pass kernel with an ISA-specific pass 1 (forces_args.h).
 template <Features F>
-unsigned compute_pair_forces_two_pass(State& s, const ForceCtx& c,
-                                      unsigned (*pass1)(unsigned, const PairKernelArgs&)) {
+unsigned compute_pair_forces_two_pass(State& s, const ForceCtx& c, unsigned (*pass1)(unsigned, const PairKernelArgs&)) {
   const std::size_t m = s.pairs.size();
   constexpr bool kTorque = F.rotation && F.tangential;
   if (s.pair_fx.size() < m) {
