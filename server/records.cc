@@ -108,6 +108,22 @@ Status get_index(const json& j, const char* key, std::int64_t& v, std::int64_t l
 
 }  // namespace
 
+// A state row's measured numbers: the parser reads them, and
+// state_columns_json writes them back, from this one list.
+const struct {
+  const char* key;
+  std::optional<double> StateColumns::*m;
+} kStateNums[] = {{"eps_yy", &StateColumns::eps_yy},
+                  {"sigma_yy_mpa", &StateColumns::sigma_yy_mpa},
+                  {"sigma_xx_mpa", &StateColumns::sigma_xx_mpa},
+                  {"sigma_xx_lw_mpa", &StateColumns::sigma_xx_lw_mpa},
+                  {"coordination", &StateColumns::coordination},
+                  {"coordination_no_rattlers", &StateColumns::coordination_no_rattlers},
+                  {"porosity", &StateColumns::porosity},
+                  {"entropy", &StateColumns::entropy},
+                  {"mean_overlap", &StateColumns::mean_overlap},
+                  {"max_overlap", &StateColumns::max_overlap}};
+
 Result<StateColumns> parse_state_row(std::string_view text, std::int64_t expected_index) {
   GL_ASSIGN(const json j, parse_object(text, "state"));
   StateColumns c;
@@ -119,20 +135,7 @@ Result<StateColumns> parse_state_row(std::string_view text, std::int64_t expecte
   if (ph == j.end() || !ph->is_string() || (*ph != "load" && *ph != "unload"))
     return bad("phase", "must be \"load\" or \"unload\"");
   c.phase = ph->get<std::string>();
-  struct {
-    const char* key;
-    std::optional<double> StateColumns::*m;
-  } nums[] = {{"eps_yy", &StateColumns::eps_yy},
-              {"sigma_yy_mpa", &StateColumns::sigma_yy_mpa},
-              {"sigma_xx_mpa", &StateColumns::sigma_xx_mpa},
-              {"sigma_xx_lw_mpa", &StateColumns::sigma_xx_lw_mpa},
-              {"coordination", &StateColumns::coordination},
-              {"coordination_no_rattlers", &StateColumns::coordination_no_rattlers},
-              {"porosity", &StateColumns::porosity},
-              {"entropy", &StateColumns::entropy},
-              {"mean_overlap", &StateColumns::mean_overlap},
-              {"max_overlap", &StateColumns::max_overlap}};
-  for (const auto& n : nums)
+  for (const auto& n : kStateNums)
     if (Status s = get_num(j, n.key, c.*(n.m)); !s.ok()) return s;
   if (Status s = get_int(j, "steps", c.steps, 0, std::numeric_limits<std::int64_t>::max()); !s.ok()) return s;
   if (Status s = get_bool(j, "converged", c.converged); !s.ok()) return s;
@@ -187,21 +190,12 @@ std::string state_columns_json(const StateColumns& c) {
             {"index", c.idx},
             {"cycle", c.cycle},
             {"phase", c.phase},
-            {"eps_yy", opt(c.eps_yy)},
-            {"sigma_yy_mpa", opt(c.sigma_yy_mpa)},
-            {"sigma_xx_mpa", opt(c.sigma_xx_mpa)},
-            {"sigma_xx_lw_mpa", opt(c.sigma_xx_lw_mpa)},
-            {"coordination", opt(c.coordination)},
-            {"coordination_no_rattlers", opt(c.coordination_no_rattlers)},
-            {"porosity", opt(c.porosity)},
-            {"entropy", opt(c.entropy)},
-            {"mean_overlap", opt(c.mean_overlap)},
-            {"max_overlap", opt(c.max_overlap)},
             {"steps", c.steps},
             {"converged", c.converged},
             {"wall_s", c.wall_s},
             {"angle_counts", json::parse(c.angle_counts_json.empty() ? "[]" : c.angle_counts_json)},
             {"overlap_counts", json::parse(c.overlap_counts_json.empty() ? "[]" : c.overlap_counts_json)}};
+  for (const auto& n : kStateNums) j[n.key] = opt(c.*(n.m));
   return j.dump();
 }
 

@@ -176,30 +176,41 @@ grpc::Status Core::worker(ServerContext* ctx, Identity& out) {
   return grpc::Status::OK;
 }
 
-grpc::Status Core::visible_sweep(const Identity& who, std::int64_t id, SweepRow& out) {
-  if (auto s = positive_id("sweep_id", id); !s.ok()) return s;
-  auto r = store.get_sweep(id);
+namespace {
+// A row by its id: INVALID_ARGUMENT naming `field` unless the id is
+// positive, NOT_FOUND naming `what` if no such row exists.
+template <class Row, class Get>
+grpc::Status lookup(const char* field, const char* what, std::int64_t id, Get get, std::optional<Row>& out) {
+  if (auto s = positive_id(field, id); !s.ok()) return s;
+  auto r = get(id);
   if (!r.ok()) return to_grpc(r.status());
-  if (!*r) return not_found("sweep " + std::to_string(id) + " does not exist");
-  if (!who.is_admin() && (*r)->owner_id != who.user_id)
+  if (!*r) return not_found(std::string(what) + " " + std::to_string(id) + " does not exist");
+  out = std::move(*r);
+  return grpc::Status::OK;
+}
+}  // namespace
+
+grpc::Status Core::visible_sweep(const Identity& who, std::int64_t id, SweepRow& out) {
+  std::optional<SweepRow> r;
+  if (auto s = lookup("sweep_id", "sweep", id, [&](std::int64_t i) { return store.get_sweep(i); }, r); !s.ok())
+    return s;
+  if (!who.is_admin() && r->owner_id != who.user_id)
     return denied("sweep " + std::to_string(id) + " belongs to another user");
-  out = **r;
+  out = *r;
   return grpc::Status::OK;
 }
 
 grpc::Status Core::visible_job(const Identity& who, std::int64_t id, JobRow& out) {
-  if (auto s = positive_id("job_id", id); !s.ok()) return s;
-  auto r = store.get_job(id);
-  if (!r.ok()) return to_grpc(r.status());
-  if (!*r) return not_found("job " + std::to_string(id) + " does not exist");
+  std::optional<JobRow> r;
+  if (auto s = lookup("job_id", "job", id, [&](std::int64_t i) { return store.get_job(i); }, r); !s.ok()) return s;
   if (!who.is_admin()) {
     auto sweeps = store.job_sweeps(id);
     if (!sweeps.ok()) return to_grpc(sweeps.status());
     auto mine = std::find_if(sweeps->begin(), sweeps->end(), [&](const auto& p) { return p.second == who.user_id; });
     if (mine == sweeps->end()) return denied("job " + std::to_string(id) + " belongs to another user's sweep");
-    (*r)->sweep_id = mine->first;  // report the job under the caller's own sweep
+    r->sweep_id = mine->first;  // report the job under the caller's own sweep
   }
-  out = **r;
+  out = *r;
   return grpc::Status::OK;
 }
 

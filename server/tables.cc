@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <iterator>
 #include <map>
 #include <tuple>
 
@@ -38,28 +39,24 @@ struct Quantity {
   const char* name;
   Q member;
 };
-const Quantity kMohrFirst[] = {{"mu_m", &JobSummary::mu_m},
-                               {"cohesion_mpa", &JobSummary::cohesion_mpa},
-                               {"k_final_mpa", &JobSummary::k_final_mpa},
-                               {"alpha", &JobSummary::alpha},
-                               {"coordination", &JobSummary::coordination},
-                               {"porosity", &JobSummary::porosity},
-                               {"entropy", &JobSummary::entropy},
-                               {"limit_cycle", &JobSummary::limit_cycle}};
-const Quantity kBulkFirst[] = {{"k_final_mpa", &JobSummary::k_final_mpa},
-                               {"alpha", &JobSummary::alpha},
-                               {"mu_m", &JobSummary::mu_m},
-                               {"cohesion_mpa", &JobSummary::cohesion_mpa},
-                               {"coordination", &JobSummary::coordination},
-                               {"porosity", &JobSummary::porosity},
-                               {"entropy", &JobSummary::entropy},
-                               {"limit_cycle", &JobSummary::limit_cycle}};
+const Quantity kQuantities[] = {{"mu_m", &JobSummary::mu_m},
+                                {"cohesion_mpa", &JobSummary::cohesion_mpa},
+                                {"k_final_mpa", &JobSummary::k_final_mpa},
+                                {"alpha", &JobSummary::alpha},
+                                {"coordination", &JobSummary::coordination},
+                                {"porosity", &JobSummary::porosity},
+                                {"entropy", &JobSummary::entropy},
+                                {"limit_cycle", &JobSummary::limit_cycle}};
+constexpr int kNq = std::size(kQuantities);
+// The Mohr table leads with mu_M and cohesion, the bulk table with K and alpha.
+constexpr int kMohrOrder[kNq] = {0, 1, 2, 3, 4, 5, 6, 7};
+constexpr int kBulkOrder[kNq] = {2, 3, 0, 1, 4, 5, 6, 7};
 
 Result<TableData> summary(Store& store, bool mohr, std::int64_t sweep_id, std::int64_t job_id) {
   auto rows = store.job_summaries(sweep_id, job_id);
   if (!rows.ok()) return rows.status();
-  const Quantity* qs = mohr ? kMohrFirst : kBulkFirst;
-  constexpr int kNq = 8;
+  Quantity qs[kNq];
+  for (int q = 0; q < kNq; ++q) qs[q] = kQuantities[(mohr ? kMohrOrder : kBulkOrder)[q]];
   struct Point {
     int total = 0, done = 0;
     Stat stats[kNq];

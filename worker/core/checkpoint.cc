@@ -58,20 +58,6 @@ void fire_fields(FireState& f, V&& v) {
   v(f.steps);
 }
 
-struct SaveField {
-  Writer& w;
-  template <class T>
-  void operator()(std::vector<T>& x) { w.put_vec(x); }
-  template <class T>
-  void operator()(T& x) { w.put(x); }
-};
-struct LoadField {
-  Reader& r;
-  template <class T>
-  void operator()(std::vector<T>& x) { r.get_vec(x); }
-  template <class T>
-  void operator()(T& x) { r.get(x); }
-};
 static_assert(sizeof(std::size_t) == sizeof(std::uint64_t), "range ends are stored as 64-bit");
 
 }  // namespace
@@ -84,8 +70,8 @@ std::string System::save() const {
   // The visitor takes non-const references; saving modifies nothing.
   StateCore& s = const_cast<State&>(s_);
   double dt = dt_, tc = t_c_, dto = dt_overlap_;
-  checkpointed_fields(s, dt, tc, dto, SaveField{w});
-  fire_fields(s.fire, SaveField{w});
+  checkpointed_fields(s, dt, tc, dto, [&w](auto& x) { w.put(x); });
+  fire_fields(s.fire, [&w](auto& x) { w.put(x); });
   return w.take();
 }
 
@@ -116,8 +102,8 @@ Status System::restore(std::string_view bytes) {
   if (Status st = read_saved_header(r, scene_.hash(), version); !st.ok()) return st;
   StateCore s;
   double dt = 0, tc = 0, dto = 0;
-  checkpointed_fields(s, dt, tc, dto, LoadField{r});
-  if (version >= 3) fire_fields(s.fire, LoadField{r});
+  checkpointed_fields(s, dt, tc, dto, [&r](auto& x) { r.get(x); });
+  if (version >= 3) fire_fields(s.fire, [&r](auto& x) { r.get(x); });
   if (!r.ok()) return Status::InvalidArgument("checkpoint: truncated state");
   const std::size_t n = s.p.x.size();
   bool consistent = s.p.y.size() == n && s.p.r.size() == n && s.p.id.size() == n && s.n_sample <= s.n_bottom &&

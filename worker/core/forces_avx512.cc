@@ -2,22 +2,8 @@
 // -march=x86-64-v4 -mprefer-vector-width=512 (worker/CMakeLists.txt) when the
 // compiler can; otherwise GRANLAB_AVX512_KERNEL is undefined and the scalar
 // kernel is the only one.
-#include "core/forces_args.h"
-
+#define GRANLAB_PASS1_NAME pair_forces_pass1_avx512
 #if defined(GRANLAB_AVX512_KERNEL)
-#include <utility>
-
-#include "core/forces_simd.h"
+#define GRANLAB_PASS1_VECTOR 1
 #endif
-
-namespace granlab {
-
-#if defined(GRANLAB_AVX512_KERNEL)
-unsigned pair_forces_pass1_avx512(unsigned bits, const PairKernelArgs& a) {
-  return pass1_dispatch(bits, a, std::make_integer_sequence<unsigned, 16>{});
-}
-#else
-unsigned pair_forces_pass1_avx512(unsigned, const PairKernelArgs&) { return 0; }
-#endif
-
-}  // namespace granlab
+#include "core/forces_pass1.inc"

@@ -28,6 +28,11 @@ class Writer {
     put<std::uint64_t>(v.size());
     if (!v.empty()) out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
+  // A vector as its length and elements, so one visitor writes any field.
+  template <class T>
+  void put(const std::vector<T>& v) {
+    put_vec(v);
+  }
   void put_str(std::string_view s) {
     put<std::uint64_t>(s.size());
     out_.append(s.data(), s.size());
@@ -57,6 +62,10 @@ class Reader {
     if (n) std::memcpy(v.data(), in_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
     return true;
+  }
+  template <class T>
+  bool get(std::vector<T>& v) {
+    return get_vec(v);
   }
   bool get_str(std::string& s) {
     std::uint64_t n = 0;
