@@ -41,12 +41,7 @@ class GranlabService final : public v1::Granlab::Service {
   }
 
   grpc::Status GetSweep(ServerContext* ctx, const v1::GetSweepRequest* req, v1::Sweep* resp) override {
-    Identity who;
-    if (auto s = c_.user(ctx, who); !s.ok()) return s;
-    SweepRow row;
-    if (auto s = c_.visible_sweep(who, req->sweep_id(), row); !s.ok()) return s;
-    fill_sweep(row, resp);
-    return grpc::Status::OK;
+    return get_one(ctx, req->sweep_id(), &Core::visible_sweep, &fill_sweep, resp);
   }
 
   grpc::Status ListSweeps(ServerContext* ctx, const v1::ListSweepsRequest* req,
@@ -66,12 +61,7 @@ class GranlabService final : public v1::Granlab::Service {
   }
 
   grpc::Status GetJob(ServerContext* ctx, const v1::GetJobRequest* req, v1::Job* resp) override {
-    Identity who;
-    if (auto s = c_.user(ctx, who); !s.ok()) return s;
-    JobRow row;
-    if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
-    fill_job(row, resp);
-    return grpc::Status::OK;
+    return get_one(ctx, req->job_id(), &Core::visible_job, &fill_job, resp);
   }
 
   grpc::Status ListJobs(ServerContext* ctx, const v1::ListJobsRequest* req, v1::ListJobsResponse* resp) override {
@@ -252,6 +242,19 @@ class GranlabService final : public v1::Granlab::Service {
   }
 
  private:
+  // GetSweep, GetJob: one row the caller may see, by its id.
+  template <class Row, class Msg>
+  grpc::Status get_one(ServerContext* ctx, std::int64_t id,
+                       grpc::Status (Core::*visible)(const Identity&, std::int64_t, Row&),
+                       void (*fill)(const Row&, Msg*), Msg* resp) {
+    Identity who;
+    if (auto s = c_.user(ctx, who); !s.ok()) return s;
+    Row row;
+    if (auto s = (c_.*visible)(who, id, row); !s.ok()) return s;
+    fill(row, resp);
+    return grpc::Status::OK;
+  }
+
   Core& c_;
 };
 

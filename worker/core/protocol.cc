@@ -105,6 +105,15 @@ void Protocol::emit_snapshot(ProtocolObserver& obs, const char* label) {
   obs.on_snapshot(take_snapshot(sys_, cycle_, index_ - 1, phase_ == Phase::kLoad, label));
 }
 
+namespace {
+// A fit's value, or the reason it failed (cycle rows carry either).
+template <class T>
+void fit_or_reason(Result<T> r, std::optional<T>& value, std::string& reason) {
+  if (r.ok()) value = std::move(r).value();
+  else reason = r.status().message();
+}
+}  // namespace
+
 Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   const Scene& sc = sys_.scene();
   CycleRecord c;
@@ -124,17 +133,13 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
       ms.push_back({cycle_load_[k].sigma_yy, cycle_load_[k].sigma_xx});
       ms_lw.push_back({cycle_load_[k].sigma_yy, cycle_load_lw_xx_[k]});
     }
-  if (auto f = fit_mohr_coulomb(ms); f.ok()) c.mohr = f.value();
-  else c.mohr_error = f.status().message();
-  if (auto f = fit_mohr_coulomb(ms_lw); f.ok()) c.mohr_lw = f.value();
-  else c.mohr_lw_error = f.status().message();
-  if (auto f = fit_mohr_coulomb_no_cohesion(ms); f.ok()) c.mohr_c0 = f.value();
-  else c.mohr_c0_error = f.status().message();
+  fit_or_reason(fit_mohr_coulomb(ms), c.mohr, c.mohr_error);
+  fit_or_reason(fit_mohr_coulomb(ms_lw), c.mohr_lw, c.mohr_lw_error);
+  fit_or_reason(fit_mohr_coulomb_no_cohesion(ms), c.mohr_c0, c.mohr_c0_error);
   std::vector<BulkLoadingState> bs;
   for (const auto& s : cycle_load_)
     if (s.sigma_yy > floor) bs.push_back(s);
-  if (auto b = analyze_bulk_modulus(bs); b.ok()) c.bulk = b.value();
-  else c.bulk_error = b.status().message();
+  fit_or_reason(analyze_bulk_modulus(bs), c.bulk, c.bulk_error);
   c.coordination = final_load_.coordination;
   c.porosity = final_load_.porosity;
   c.entropy = final_load_.entropy;
