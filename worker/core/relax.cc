@@ -3,18 +3,42 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/contact_kernel.h"
+
 namespace granlab {
+
+namespace {
+// The no-load scale of the force-ratio criterion: the Hertz force and energy
+// of a contact between two grains of radius R_av at an overlap of
+// relax_floor_overlap R_av (docs/physics.md, Relaxation criteria). Below it,
+// contact forces are round-off: the deposit's touching contacts, or a sample
+// below jamming, where a strain step is taken up by rearrangement and the
+// ratio of net to contact force is one of two numbers of order 1e-15 N.
+struct NoLoad {
+  double force = 0, energy = 0;  // energy: for every sample grain
+};
+NoLoad no_load(const System& sys) {
+  const Scene& sc = sys.scene();
+  const double xi = sc.relax_floor_overlap * sc.r_av, sqrt_reff = std::sqrt(0.5 * sc.r_av);
+  return {sc.kn * sqrt_reff * xi * std::sqrt(xi),
+          static_cast<double>(sys.scene().clumps() ? sys.state().nb_sample : sys.state().n_sample) * hertz_energy(sqrt_reff, xi, sc.kn)};
+}
+}  // namespace
 
 double relax_criterion(const System& sys) {
   if (sys.scene().relax_criterion == RelaxCriterion::kForceRatio) {
     const auto fb = sys.force_balance();
-    // No contacts: no force is out of balance, but a sample of free-flying
-    // grains is a gas, not a static state.
     // FIRE balances torques too (its degrees of freedom include the turns);
     // the damped criterion stays as the study's, on forces alone.
     const double net = sys.scene().relaxation == Relaxation::kFire ? fb.mean_net + fb.mean_torque : fb.mean_net;
-    if (fb.mean_contact <= 0) return net > 0 || sys.kinetic_energy() > 0 ? INFINITY : 0.0;
-    return net / fb.mean_contact;
+    const NoLoad floor = no_load(sys);
+    if (fb.mean_contact > floor.force && fb.mean_contact > 0) return net / fb.mean_contact;
+    // No load: no force is out of balance that matters, but grains moving
+    // fast enough to load a contact past the floor are a gas, not a static
+    // state.
+    if (sys.kinetic_energy() > floor.energy) return INFINITY;
+    if (floor.force == 0) return net > 0 ? INFINITY : 0.0;
+    return net / floor.force;
   }
   const double ke = sys.kinetic_energy(), el = sys.elastic_energy();
   if (ke == 0.0) return 0.0;

@@ -99,6 +99,10 @@ const std::vector<Field>& fields() {
        "cap on steps per relaxation; a state that hits it is stored with converged = false"},
       {"relax_check_every", &Scene::relax_check_every, "steps", 1, 1e6, false, false,
        "steps between checks of the relaxation criterion"},
+      {"relax_floor_overlap", &Scene::relax_floor_overlap, "R_av", 0, 1e-3, false, false,
+       "force_ratio: a state whose mean contact force is below the Hertz force at this overlap carries no load "
+       "and is static once its kinetic energy is below the elastic energy of such contacts (0: only a state "
+       "without contacts)"},
       {"relaxation", GL_ENUM(Relaxation, relaxation, "damped", "fire"), "", 0, 0, false, false,
        "how stepwise states relax: fire (FIRE 2.0 minimiser with contact history; body damping off; the "
        "criterion adds a torque term) or damped (the scene's damped dynamics at fixed dt); continuous loading "

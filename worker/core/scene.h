@@ -74,6 +74,10 @@ struct Scene {
   double relax_tol = 3e-5;          // mean force ratio (or KE/elastic energy)
   std::int64_t relax_max_steps = 400000;
   std::int64_t relax_check_every = 50;
+  // force_ratio: contacts whose mean force is below that of an overlap of
+  // relax_floor_overlap R_av carry no load; such a state is static once the
+  // grains are at rest (docs/physics.md, Relaxation criteria).
+  double relax_floor_overlap = 1e-9;
   // fire: FIRE 2.0 with contact history (docs/physics.md, FIRE), steps up to
   // fire_dt_max t_c(present overlap); damped: the scene's damped dynamics at a fixed dt.
   // FIRE and a check every 50 steps: the accuracy study's choice
