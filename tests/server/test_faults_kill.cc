@@ -3,8 +3,8 @@
 // Workers: granlab-worker processes serve a server with a 1 s lease and
 // checkpoint every 0.2 s; the test SIGKILLs a random worker at random
 // moments, counting the kills that hit a worker holding a running job, and
-// starts a replacement each time (every third kill picks a worker whose job
-// already has a stored checkpoint). The server requeues each killed job when
+// starts a replacement each time (each kill picks a worker holding a job,
+// every third one a job with a stored checkpoint). The server requeues each killed job when
 // its lease expires, another worker resumes it from the last checkpoint, and
 // every job's stored rows must equal, row by row, an uninterrupted
 // standalone run of the same scene (every field except wall_s, compared as
@@ -40,16 +40,24 @@ struct KillCounts {
   std::int64_t rows = 0;
 };
 
-// The worker id holding a running job that already has a stored checkpoint,
-// if one appears within 5 s. On a slow build (sanitizers) random kills
-// mostly land before a job's first checkpoint, so every third kill waits for
-// one: the resume path is then exercised whatever the machine's speed.
-std::optional<std::string> holder_of_checkpointed_job(const std::string& db) {
+// A live worker holding a running job (one that already has a stored
+// checkpoint if `checkpointed`), once there is one, waiting at most 5 s.
+// Tiny jobs take a fraction of a second, so a kill at a random moment mostly
+// finds its worker idle; and on a slow build (sanitizers) it mostly lands
+// before a job's first checkpoint. So each kill picks a worker that holds a
+// job, and every third one a job with a checkpoint: the resume path is
+// exercised whatever the machine's speed.
+std::optional<size_t> live_holder(const std::string& db, bool checkpointed,
+                                  const std::function<std::string(size_t)>& wid_of, size_t n_workers) {
+  const std::string sql = std::string("SELECT j.worker_id FROM jobs j ") +
+                          (checkpointed ? "JOIN checkpoints c ON c.job_id = j.id " : "") +
+                          "WHERE j.status = 'running'";
   const auto until = Clock::now() + std::chrono::seconds(5);
   while (Clock::now() < until) {
-    const auto r = sql_rows(db, "SELECT j.worker_id FROM jobs j JOIN checkpoints c ON c.job_id = j.id "
-                                "WHERE j.status = 'running' LIMIT 1");
-    if (!r.empty()) return r[0][0];
+    // A killed worker's job stays running until its lease expires: only live holders count.
+    for (const auto& r : sql_rows(db, sql))
+      for (size_t i = 0; i < n_workers; ++i)
+        if (wid_of(i) == r[0]) return i;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return std::nullopt;
@@ -87,8 +95,7 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   while (k.mid_job < want && Clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::duration<double>(pause(rng)));
     size_t i = std::uniform_int_distribution<size_t>(0, workers.size() - 1)(rng);
-    if (auto w = k.kills % 3 == 2 ? holder_of_checkpointed_job(db) : std::nullopt)
-      for (size_t c = 0; c < workers.size(); ++c) i = wid_of(c) == *w ? c : i;
+    if (auto h = live_holder(db, k.kills % 3 == 2, wid_of, workers.size())) i = *h;
     const std::string wid = wid_of(i);
     // Kill first, then ask which job it held: the answer cannot change after the kill.
     workers[i].kill9();
