@@ -47,8 +47,7 @@ struct KillCounts {
 // before a job's first checkpoint. So each kill picks a worker that holds a
 // job, and every third one a job with a checkpoint: the resume path is
 // exercised whatever the machine's speed.
-std::optional<size_t> live_holder(const std::string& db, bool checkpointed,
-                                  const std::function<std::string(size_t)>& wid_of, size_t n_workers) {
+std::optional<size_t> live_holder(const std::string& db, bool checkpointed, const std::vector<std::string>& live) {
   const std::string sql = std::string("SELECT j.worker_id FROM jobs j ") +
                           (checkpointed ? "JOIN checkpoints c ON c.job_id = j.id " : "") +
                           "WHERE j.status = 'running'";
@@ -56,8 +55,8 @@ std::optional<size_t> live_holder(const std::string& db, bool checkpointed,
   while (Clock::now() < until) {
     // A killed worker's job stays running until its lease expires: only live holders count.
     for (const auto& r : sql_rows(db, sql))
-      for (size_t i = 0; i < n_workers; ++i)
-        if (wid_of(i) == r[0]) return i;
+      for (size_t i = 0; i < live.size(); ++i)
+        if (live[i] == r[0]) return i;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return std::nullopt;
@@ -95,7 +94,9 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   while (k.mid_job < want && Clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::duration<double>(pause(rng)));
     size_t i = std::uniform_int_distribution<size_t>(0, workers.size() - 1)(rng);
-    if (auto h = live_holder(db, k.kills % 3 == 2, wid_of, workers.size())) i = *h;
+    std::vector<std::string> live;
+    for (size_t c = 0; c < workers.size(); ++c) live.push_back(wid_of(c));
+    if (auto h = live_holder(db, k.kills % 3 == 2, live)) i = *h;
     const std::string wid = wid_of(i);
     // Kill first, then ask which job it held: the answer cannot change after the kill.
     workers[i].kill9();

@@ -19,9 +19,10 @@ struct NoLoad {
 };
 NoLoad no_load(const System& sys) {
   const Scene& sc = sys.scene();
+  const State& st = sys.state();
   const double xi = sc.relax_floor_overlap * sc.r_av, sqrt_reff = std::sqrt(0.5 * sc.r_av);
-  return {sc.kn * sqrt_reff * xi * std::sqrt(xi),
-          static_cast<double>(sys.scene().clumps() ? sys.state().nb_sample : sys.state().n_sample) * hertz_energy(sqrt_reff, xi, sc.kn)};
+  const auto grains = static_cast<double>(sc.clumps() ? st.nb_sample : st.n_sample);
+  return {hertz_force(sqrt_reff * std::sqrt(xi), xi, sc.kn), grains * hertz_energy(sqrt_reff, xi, sc.kn)};
 }
 }  // namespace
 
