@@ -2,29 +2,9 @@
 
 #include <grpcpp/support/status.h>
 
-namespace granlab::cli {
+#include "proto/status_names.h"
 
-std::string grpc_code_name(int code) {
-  static const char* const kNames[] = {"OK",
-                                       "CANCELLED",
-                                       "UNKNOWN",
-                                       "INVALID_ARGUMENT",
-                                       "DEADLINE_EXCEEDED",
-                                       "NOT_FOUND",
-                                       "ALREADY_EXISTS",
-                                       "PERMISSION_DENIED",
-                                       "RESOURCE_EXHAUSTED",
-                                       "FAILED_PRECONDITION",
-                                       "ABORTED",
-                                       "OUT_OF_RANGE",
-                                       "UNIMPLEMENTED",
-                                       "INTERNAL",
-                                       "UNAVAILABLE",
-                                       "DATA_LOSS",
-                                       "UNAUTHENTICATED"};
-  if (code >= 0 && code < static_cast<int>(sizeof kNames / sizeof kNames[0])) return kNames[code];
-  return "code " + std::to_string(code);
-}
+namespace granlab::cli {
 
 int exit_code_for_grpc(int code) {
   switch (static_cast<grpc::StatusCode>(code)) {
@@ -64,7 +44,7 @@ std::string describe_failure(int code, const std::string& message, const std::st
     case grpc::StatusCode::UNIMPLEMENTED:
       return "the server at " + server + " does not support this request (" + message +
              "); it may be an older version";
-    default: return "server error (" + grpc_code_name(code) + "): " + message;
+    default: return "server error (" + granlab::v1::grpc_code_name(code) + "): " + message;
   }
 }
 

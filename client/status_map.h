@@ -33,9 +33,6 @@ int exit_code_for_grpc(int grpc_code);
 std::string describe_failure(const grpc::Status& st, const std::string& server, bool tls = false);
 std::string describe_failure(int grpc_code, const std::string& message, const std::string& server, bool tls = false);
 
-// "INVALID_ARGUMENT" for 3, etc.
-std::string grpc_code_name(int grpc_code);
-
 // An error the command wants to end with: printed as "granlab: <message>", exits `code`.
 struct CommandError : std::runtime_error {
   CommandError(int c, const std::string& message) : std::runtime_error(message), code(c) {}

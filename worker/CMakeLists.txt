@@ -45,7 +45,7 @@ target_link_libraries(granlab-worker PRIVATE granlab_core CLI11::CLI11)
 # if(TARGET granlab_proto) here would still be false, so test the option.
 if(NOT GRANLAB_CORE_ONLY)
   add_library(granlab_worker_serve STATIC serve.cc serve_control.cc job_run.cc rpc_client.cc)
-  target_include_directories(granlab_worker_serve PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(granlab_worker_serve PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(granlab_worker_serve PUBLIC granlab_core PRIVATE granlab_proto Threads::Threads)
   target_link_libraries(granlab-worker PRIVATE granlab_worker_serve)
   target_compile_definitions(granlab-worker PRIVATE GRANLAB_WITH_SERVE=1)

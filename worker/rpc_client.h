@@ -40,7 +40,6 @@ enum class Disposition {
 // that passes by itself, short of a lease (30 s) so the job is requeued soon.
 inline constexpr int kServerFaultRetries = 5;
 Disposition classify(const grpc::Status& s);
-const char* code_name(grpc::StatusCode c);
 std::string describe(const grpc::Status& s);  // "UNAVAILABLE: connection refused"
 
 class WorkerClient {

@@ -18,6 +18,7 @@
 #include "client/status_map.h"
 #include "client/sweep_input.h"
 #include "client/table_format.h"
+#include "proto/status_names.h"
 
 namespace granlab::cli {
 namespace {
@@ -362,7 +363,9 @@ TEST(ExitCodes, FailureTextKeepsServerMessage) {
   EXPECT_TRUE(contains(down, "--server")) << down;
   const std::string auth = describe_failure(grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "bad token"), "h:1");
   EXPECT_TRUE(contains(auth, "bad token") && contains(auth, "GRANLAB_TOKEN")) << auth;
-  EXPECT_EQ(grpc_code_name(3), "INVALID_ARGUMENT");
+  EXPECT_EQ(granlab::v1::grpc_code_name(3), "INVALID_ARGUMENT");
+  EXPECT_EQ(granlab::v1::grpc_code_name(16), "UNAUTHENTICATED");
+  EXPECT_EQ(granlab::v1::grpc_code_name(17), "code 17");
   const std::string cert = describe_failure(
       grpc::Status(grpc::StatusCode::UNAVAILABLE, "Ssl handshake failed: certificate verify failed"), "h:1", true);
   EXPECT_TRUE(contains(cert, "--ca-cert")) << cert;
