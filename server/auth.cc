@@ -4,6 +4,7 @@
 #include <openssl/sha.h>
 
 #include <algorithm>
+#include <utility>
 #include <cctype>
 
 namespace granlab::server {
@@ -28,19 +29,20 @@ bool iequals(std::string_view a, std::string_view b) {
 
 }  // namespace
 
+namespace {
+// Printing and parsing read this one list; the store keeps the names.
+constexpr std::pair<Role, const char*> kRoles[] = {{Role::kUser, "user"}, {Role::kAdmin, "admin"}, {Role::kWorker, "worker"}};
+}  // namespace
+
 const char* role_name(Role r) {
-  switch (r) {
-    case Role::kUser: return "user";
-    case Role::kAdmin: return "admin";
-    case Role::kWorker: return "worker";
-  }
+  for (const auto& [role, name] : kRoles)
+    if (role == r) return name;
   return "user";
 }
 
 Result<Role> parse_role(std::string_view name) {
-  if (name == "user") return Role::kUser;
-  if (name == "admin") return Role::kAdmin;
-  if (name == "worker") return Role::kWorker;
+  for (const auto& [role, n] : kRoles)
+    if (name == n) return role;
   return Status::InvalidArgument("role '" + std::string(name) + "': must be user, admin or worker");
 }
 
