@@ -238,39 +238,29 @@ int token_revoke(const std::string& db, const std::string& name) {
 
 CLI::App* add_serve_command(CLI::App& app, ServeArgs& sa) {
   auto* serve_cmd = app.add_subcommand("serve", "run the server");
+  // A whole-number option that shows its default and refuses values outside [lo, hi].
+  auto bounded = [serve_cmd](const char* name, auto& value, const char* help, auto lo, auto hi) {
+    serve_cmd->add_option(name, value, help)->capture_default_str()->check(CLI::Range(lo, hi));
+  };
   serve_cmd->add_option("--listen", sa.listen, "address to listen on; port 0 picks a free port")
       ->capture_default_str();
   serve_cmd->add_option("--db", sa.db, "SQLite database file (created and migrated if needed)")->capture_default_str();
-  serve_cmd->add_option("--workers", sa.workers, "local worker processes (0 = none)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 4096));
+  bounded("--workers", sa.workers, "local worker processes (0 = none)", 0, 4096);
   serve_cmd->add_option("--worker-bin", sa.worker_bin, "granlab-worker executable (default: next to granlab-server)");
-  serve_cmd->add_option("--lease-seconds", sa.lease_seconds, "a job's lease without heartbeat (workers heartbeat every third of it; 1-2 s only for fault tests)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 86400));
-  serve_cmd->add_option("--max-attempts", sa.max_attempts, "expired leases before a job is FAILED")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 1000));
-  serve_cmd->add_option("--max-jobs-per-sweep", sa.max_jobs, "largest sweep accepted")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 10000000));
-  serve_cmd->add_option("--max-watches", sa.max_watches,
-                        "concurrent Watch streams; one more gets RESOURCE_EXHAUSTED (clients retry)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 100000));
-  serve_cmd->add_option("--max-watches-per-user", sa.max_watches_per_user,
-                        "of those, how many one user may hold; one more gets RESOURCE_EXHAUSTED")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 100000));
-  serve_cmd->add_option("--max-memory-mib", sa.max_memory_mib,
-                        "memory the gRPC transport may hold for all calls together, MiB; beyond it reading slows "
-                        "and calls are refused (bounds what huge bodies can pin on plaintext ports)")
-      ->capture_default_str()
-      ->check(CLI::Range(64, 1 << 20));
-  serve_cmd->add_option("--max-threads", sa.max_threads,
-                        "threads serving calls; one call more gets RESOURCE_EXHAUSTED (0 = --max-watches + 128)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 1 << 20));
+  bounded("--lease-seconds", sa.lease_seconds,
+          "a job's lease without heartbeat (workers heartbeat every third of it; 1-2 s only for fault tests)", 1, 86400);
+  bounded("--max-attempts", sa.max_attempts, "expired leases before a job is FAILED", 1, 1000);
+  bounded("--max-jobs-per-sweep", sa.max_jobs, "largest sweep accepted", 1, 10000000);
+  bounded("--max-watches", sa.max_watches,
+          "concurrent Watch streams; one more gets RESOURCE_EXHAUSTED (clients retry)", 1, 100000);
+  bounded("--max-watches-per-user", sa.max_watches_per_user,
+          "of those, how many one user may hold; one more gets RESOURCE_EXHAUSTED", 1, 100000);
+  bounded("--max-memory-mib", sa.max_memory_mib,
+          "memory the gRPC transport may hold for all calls together, MiB; beyond it reading slows and calls are "
+          "refused (bounds what huge bodies can pin on plaintext ports)",
+          64, 1 << 20);
+  bounded("--max-threads", sa.max_threads,
+          "threads serving calls; one call more gets RESOURCE_EXHAUSTED (0 = --max-watches + 128)", 0, 1 << 20);
   auto* cert = serve_cmd->add_option("--tls-cert", sa.tls_cert, "PEM certificate chain (enables TLS)");
   auto* key = serve_cmd->add_option("--tls-key", sa.tls_key, "PEM private key");
   cert->needs(key);
@@ -281,9 +271,7 @@ CLI::App* add_serve_command(CLI::App& app, ServeArgs& sa) {
   serve_cmd->add_option("--port-file", sa.port_file, "write the bound port to this file once serving");
   serve_cmd->add_option("--http", sa.http,
                         "serve the dashboard (pages and /api/v1) on HOST:PORT; non-loopback needs --tls-cert/--tls-key");
-  serve_cmd->add_option("--http-threads", sa.http_threads, "concurrent dashboard requests")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 1024));
+  bounded("--http-threads", sa.http_threads, "concurrent dashboard requests", 1, 1024);
   serve_cmd->add_option("--http-port-file", sa.http_port_file, "write the dashboard's bound port to this file");
   serve_cmd->add_option("--log-level", sa.log_level, "trace, debug, info, warn, error")
       ->capture_default_str()
