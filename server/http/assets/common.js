@@ -66,6 +66,11 @@ const GL = (() => {
     return e;
   }
 
+  // Every page draws into <main id="main">, replacing what stood there.
+  const showPage = (...children) => document.getElementById('main').replaceChildren(...children);
+  // A link to the CSV form of an /api/v1 resource ('jobs/7/states').
+  const csvLink = (resource, text) => el('a', { href: `/api/v1/${resource}?format=csv` }, text);
+
   function num(v, digits) {
     if (v === null || v === undefined || v === '') return '';
     if (typeof v !== 'number') return String(v);
@@ -191,5 +196,5 @@ const GL = (() => {
     };
   }
 
-  return { page, api, pages, poll, el, num, onOff, duration, statusName, table, progress, showError, clearError, chart, color };
+  return { page, api, pages, poll, el, showPage, csvLink, num, onOff, duration, statusName, table, progress, showError, clearError, chart, color };
 })();

@@ -4,11 +4,10 @@
 'use strict';
 (() => {
   const ids = GL.page.jobs.split(',');
-  const { el } = GL;
-  const main = document.getElementById('main');
+  const { el, showPage } = GL;
   const charts = el('div', { class: 'charts', id: 'charts' });
   const params = el('div', { id: 'params' });
-  main.replaceChildren(el('h1', {}, 'Compare jobs ' + ids.join(', ')), charts, el('h2', {}, 'Scene parameters'), params);
+  showPage(el('h1', {}, 'Compare jobs ' + ids.join(', ')), charts, el('h2', {}, 'Scene parameters'), params);
   const loops = GL.chart(charts, 'σ_yy – ε_yy (all cycles)', 'ε_yy', 'σ_yy / MPa', { radius: 1 });
   const mu = GL.chart(charts, 'μ_M per cycle', 'cycle', 'μ_M');
   const tokens = ids.map(() => '');

@@ -4,14 +4,12 @@
 'use strict';
 (() => {
   const id = GL.page.id;
-  const { el } = GL;
-  const main = document.getElementById('main');
+  const { el, showPage, csvLink } = GL;
   const facts = el('div', { id: 'job-facts' });
   const charts = el('div', { class: 'charts', id: 'charts' });
   const snapBox = el('div', { id: 'snapshot' });
-  main.replaceChildren(el('h1', {}, 'Job ' + id), facts, charts,
-    el('h2', {}, 'Rows ', el('a', { href: `/api/v1/jobs/${id}/states?format=csv` }, 'states CSV'), ' ',
-      el('a', { href: `/api/v1/jobs/${id}/cycles?format=csv` }, 'cycles CSV')),
+  showPage(el('h1', {}, 'Job ' + id), facts, charts,
+    el('h2', {}, 'Rows ', csvLink(`jobs/${id}/states`, 'states CSV'), ' ', csvLink(`jobs/${id}/cycles`, 'cycles CSV')),
     el('div', { id: 'cycles' }), el('h2', {}, 'Packing'), snapBox);
   const loops = GL.chart(charts, 'σ_yy – ε_yy loops', 'ε_yy', 'σ_yy / MPa', { radius: 1.5 });
   const muChart = GL.chart(charts, 'μ_M per cycle', 'cycle', 'μ_M');

@@ -3,19 +3,17 @@
 'use strict';
 (() => {
   const id = GL.page.id;
-  const { el } = GL;
-  const main = document.getElementById('main');
+  const { el, showPage, csvLink } = GL;
   const head = el('div', { id: 'sweep-head' });
   const filters = el('div', { class: 'filters', id: 'filters' });
   const charts = el('div', { class: 'charts', id: 'charts' });
   const mohrBox = el('div', { id: 'mohr' }), bulkBox = el('div', { id: 'bulk' }), jobsBox = el('div', { id: 'jobs' });
-  main.replaceChildren(el('h1', {}, 'Sweep ' + id), head, filters, charts,
-    el('h2', {}, 'Mohr-Coulomb table ', el('a', { href: `/api/v1/sweeps/${id}/mohr?format=csv` }, 'CSV')), mohrBox,
-    el('h2', {}, 'Bulk modulus table ', el('a', { href: `/api/v1/sweeps/${id}/bulk?format=csv` }, 'CSV')), bulkBox,
+  showPage(el('h1', {}, 'Sweep ' + id), head, filters, charts,
+    el('h2', {}, 'Mohr-Coulomb table ', csvLink(`sweeps/${id}/mohr`, 'CSV')), mohrBox,
+    el('h2', {}, 'Bulk modulus table ', csvLink(`sweeps/${id}/bulk`, 'CSV')), bulkBox,
     el('h2', {}, 'Jobs ', el('span', { id: 'job-count', class: 'muted' }), ' ',
-      el('a', { href: `/api/v1/sweeps/${id}/jobs?format=csv` }, 'CSV'), ' ',
-      el('a', { href: `/api/v1/sweeps/${id}/states?format=csv` }, 'states CSV'), ' ',
-      el('a', { href: `/api/v1/sweeps/${id}/cycles?format=csv` }, 'cycles CSV'), ' ',
+      csvLink(`sweeps/${id}/jobs`, 'CSV'), ' ', csvLink(`sweeps/${id}/states`, 'states CSV'), ' ',
+      csvLink(`sweeps/${id}/cycles`, 'cycles CSV'), ' ',
       el('button', { id: 'compare' }, 'compare selected')), jobsBox,
     el('p', {}, el('button', { id: 'prev' }, '← previous'), ' ', el('button', { id: 'next' }, 'next →')));
 

@@ -1,10 +1,9 @@
 // / : every sweep the caller may see, with status counts and progress.
 'use strict';
 (() => {
-  const main = document.getElementById('main');
   const filter = GL.el('input', { type: 'search', id: 'filter', placeholder: 'name or owner', size: 24 });
   const onlyActive = GL.el('input', { type: 'checkbox', id: 'active' });
-  main.replaceChildren(GL.el('h1', {}, 'Sweeps'),
+  GL.showPage(GL.el('h1', {}, 'Sweeps'),
     GL.el('div', { class: 'filters' }, GL.el('label', {}, 'filter ', filter), GL.el('label', {}, onlyActive, ' queued or running only')),
     GL.el('div', { id: 'sweeps' }));
   const box = document.getElementById('sweeps');
