@@ -18,6 +18,8 @@
 namespace granlab {
 namespace {
 
+using testing::Bodies;
+using testing::bodies_name;
 using testing::make;
 using testing::undamped_scene;
 
@@ -227,19 +229,11 @@ void expect_same_springs(const std::map<PairKey, double>& got, const std::map<Pa
   EXPECT_GE(loaded, min_loaded);
 }
 
-struct Case {
-  const char* name;
-  bool rotation;
-  double angularity;
-  double mu;
-};
-
-class StrainStep : public ::testing::TestWithParam<Case> {};
+class StrainStep : public ::testing::TestWithParam<Bodies> {};
 
 TEST_P(StrainStep, LoadsEverySpringAsDynamicsDoes) {
-  const Case cs = GetParam();
-  Scene s = undamped_scene(cs.mu, cs.rotation);
-  s.angularity = cs.angularity;
+  const Bodies cs = GetParam();
+  Scene s = cs.scene();
   const double r = 1e-3;
   // Clumps of beta = 0.4 reach 1.46 r from their centre.
   Layout l = cs.angularity > 0 ? block(8, 8, r, 3, 1.3, 1.0) : block(8, 8, r, 3, 0.98, 0.97, 0.3);
@@ -259,9 +253,9 @@ TEST_P(StrainStep, LoadsEverySpringAsDynamicsDoes) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Bodies, StrainStep,
-                         ::testing::Values(Case{"disks", false, 0.0, 0.5}, Case{"rotating", true, 0.0, 0.5},
-                                           Case{"sliding", false, 0.0, 0.02}, Case{"clumps", true, 0.4, 0.5}),
-                         [](const auto& i) { return std::string(i.param.name); });
+                         ::testing::Values(Bodies{"disks", 0.5, false, 0.0}, Bodies{"rotating", 0.5, true, 0.0},
+                                           Bodies{"sliding", 0.02, false, 0.0}, Bodies{"clumps", 0.5, true, 0.4}),
+                         bodies_name);
 
 TEST(PistonJump, LoadsThePistonContactsAndThoseItCloses) {
   // A jump of the top piston larger than half the Verlet skin: contacts the

@@ -12,6 +12,8 @@
 namespace granlab {
 namespace {
 
+using testing::Bodies;
+using testing::bodies_name;
 using testing::make;
 using testing::undamped_scene;
 
@@ -32,25 +34,15 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
 }
 
-struct Composition {
-  const char* name;
-  double mu;
-  bool rotation;
-  Damping damping;
-  double angularity;
-};
-
-class ForceKernels : public ::testing::TestWithParam<Composition> {};
+class ForceKernels : public ::testing::TestWithParam<Bodies> {};
 
 TEST_P(ForceKernels, EveryAvailableKernelGivesTheScalarLoopsBits) {
   const auto kernels = available_force_kernels();
   ASSERT_FALSE(kernels.empty());
   ASSERT_EQ(kernels.front(), ForceKernel::kScalar);
   if (kernels.size() == 1) GTEST_SKIP() << "only the scalar kernel runs on this CPU/build";
-  const Composition c = GetParam();
-  Scene s = undamped_scene(c.mu, c.rotation);
-  s.damping = c.damping;
-  s.angularity = c.angularity;
+  const Bodies c = GetParam();
+  Scene s = c.scene();
   s.gamma_n = 2e-7;  // the study's viscous terms, so they are exercised too
   s.gamma_s = 2e-7;
   const Layout l = agitated_layout(16, 16, 1e-3, 7);
@@ -83,16 +75,16 @@ TEST_P(ForceKernels, EveryAvailableKernelGivesTheScalarLoopsBits) {
 
 INSTANTIATE_TEST_SUITE_P(
     Compositions, ForceKernels,
-    ::testing::Values(Composition{"frictionless", 0.0, false, Damping::kNone, 0.0},
-                      Composition{"frictionless_rotating", 0.0, true, Damping::kNone, 0.0},
-                      Composition{"nonrotating", 0.5, false, Damping::kNone, 0.0},
-                      Composition{"rotating", 0.5, true, Damping::kNone, 0.0},
-                      Composition{"rotating_restitution", 0.5, true, Damping::kRestitution, 0.0},
-                      Composition{"nonrotating_restitution", 0.3, false, Damping::kRestitution, 0.0},
-                      Composition{"rotating_cundall", 0.5, true, Damping::kCundall, 0.0},
-                      Composition{"clumps", 0.5, true, Damping::kNone, 0.5},
-                      Composition{"clumps_restitution", 0.5, true, Damping::kRestitution, 0.5}),
-    [](const ::testing::TestParamInfo<Composition>& i) { return std::string(i.param.name); });
+    ::testing::Values(Bodies{"frictionless", 0.0, false, 0.0},
+                      Bodies{"frictionless_rotating", 0.0, true, 0.0},
+                      Bodies{"nonrotating", 0.5, false, 0.0},
+                      Bodies{"rotating", 0.5, true, 0.0},
+                      Bodies{"rotating_restitution", 0.5, true, 0.0, Damping::kRestitution},
+                      Bodies{"nonrotating_restitution", 0.3, false, 0.0, Damping::kRestitution},
+                      Bodies{"rotating_cundall", 0.5, true, 0.0, Damping::kCundall},
+                      Bodies{"clumps", 0.5, true, 0.5},
+                      Bodies{"clumps_restitution", 0.5, true, 0.5, Damping::kRestitution}),
+    bodies_name);
 
 TEST(ForceKernels, TheDefaultIsTheBestAvailableAndNamedInThePipeline) {
   System sys = make(undamped_scene(0.3, true), agitated_layout(6, 6, 1e-3, 1));

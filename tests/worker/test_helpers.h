@@ -21,6 +21,24 @@ inline Scene undamped_scene(double mu, bool rotation) {
   return s;
 }
 
+// A named composition of bodies for parameterised tests, on the undamped
+// material above; the name is the test's.
+struct Bodies {
+  const char* name;
+  double mu;
+  bool rotation;
+  double angularity;
+  Damping damping = Damping::kNone;
+
+  Scene scene() const {
+    Scene s = undamped_scene(mu, rotation);
+    s.angularity = angularity;
+    s.damping = damping;
+    return s;
+  }
+};
+inline std::string bodies_name(const ::testing::TestParamInfo<Bodies>& i) { return i.param.name; }
+
 // A small box of the default material and damping, seed 7.
 inline Scene small_box(double width_rmax, double height_rmax, double mu, bool rotation, double angularity) {
   Scene s;
