@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include <sstream>
+#include <vector>
 
 #include "fault_util.h"
 #include "server/store_fault.h"
@@ -21,31 +22,27 @@ namespace v1 = granlab::v1;
 using namespace testing;
 
 TEST(StoreErrors, SqliteCodesFallInClassesThatSayWhetherRetryingHelps) {
+  // Each class with result codes that fall in it, primary and extended.
   struct Case {
-    int rc;
     StatusCode code;
     const char* tag;
+    std::vector<int> rcs;
   };
   const Case cases[] = {
-      {SQLITE_BUSY, StatusCode::kUnavailable, "store busy"},
-      {SQLITE_LOCKED, StatusCode::kUnavailable, "store busy"},
-      {SQLITE_FULL, StatusCode::kResourceExhausted, "store full"},
-      {SQLITE_READONLY, StatusCode::kIoError, "store read-only"},
-      {SQLITE_READONLY_DBMOVED, StatusCode::kIoError, "store read-only"},
-      {SQLITE_IOERR_WRITE, StatusCode::kIoError, "store I/O error"},
-      {SQLITE_IOERR_FSYNC, StatusCode::kIoError, "store I/O error"},
-      {SQLITE_CANTOPEN, StatusCode::kIoError, "store cannot be opened"},
-      {SQLITE_CORRUPT, StatusCode::kDataLoss, "store damaged"},
-      {SQLITE_CORRUPT_INDEX, StatusCode::kDataLoss, "store damaged"},
-      {SQLITE_NOTADB, StatusCode::kDataLoss, "store damaged"},
-      {SQLITE_ERROR, StatusCode::kInternal, "store error"},
-      {SQLITE_CONSTRAINT_UNIQUE, StatusCode::kInternal, "store error"},
+      {StatusCode::kUnavailable, "store busy", {SQLITE_BUSY, SQLITE_LOCKED}},
+      {StatusCode::kResourceExhausted, "store full", {SQLITE_FULL}},
+      {StatusCode::kIoError, "store read-only", {SQLITE_READONLY, SQLITE_READONLY_DBMOVED}},
+      {StatusCode::kIoError, "store I/O error", {SQLITE_IOERR_WRITE, SQLITE_IOERR_FSYNC, SQLITE_NOLFS}},
+      {StatusCode::kIoError, "store cannot be opened", {SQLITE_CANTOPEN, SQLITE_PERM, SQLITE_AUTH}},
+      {StatusCode::kDataLoss, "store damaged", {SQLITE_CORRUPT, SQLITE_CORRUPT_INDEX, SQLITE_NOTADB}},
+      {StatusCode::kInternal, "store error", {SQLITE_ERROR, SQLITE_CONSTRAINT_UNIQUE}},
   };
-  for (const Case& c : cases) {
-    const Status s = sqlite_error(c.rc, "INSERT INTO states ... in /srv/granlab.db");
-    EXPECT_EQ(s.code(), c.code) << "rc " << c.rc << ": " << s.ToString();
-    EXPECT_EQ(s.message().rfind(c.tag, 0), 0u) << "rc " << c.rc << ": " << s.message();
-  }
+  for (const Case& c : cases)
+    for (int rc : c.rcs) {
+      const Status s = sqlite_error(rc, "INSERT INTO states ... in /srv/granlab.db");
+      EXPECT_EQ(s.code(), c.code) << "rc " << rc << ": " << s.ToString();
+      EXPECT_EQ(s.message().rfind(c.tag, 0), 0u) << "rc " << rc << ": " << s.message();
+    }
 }
 
 std::string error_id(const std::string& message) {
@@ -66,8 +63,9 @@ TEST(StoreErrors, ClientsGetTheClassAndAnIdWhileTheLogKeepsTheSqlAndPath) {
     EXPECT_NE(log.text().find(detail), std::string::npos) << log.text();
   }
   const ClientError ro = client_error(sqlite_error(SQLITE_READONLY, detail));
-  EXPECT_EQ(ro.message.rfind("store read-only: the server's store cannot be written; nothing was stored; an "
-                             "administrator must fix it", 0), 0u) << ro.message;
+  EXPECT_EQ(ro.message.rfind("store read-only: the server's store cannot be written (file permissions, a read-only "
+                             "mount); nothing was stored; an administrator must fix it (error id ", 0), 0u)
+      << ro.message;
   // The request's own faults keep their message: it names the field.
   const ClientError bad = client_error(Status::InvalidArgument("index = -1: must be >= 0"));
   EXPECT_EQ(bad.message, "index = -1: must be >= 0");
