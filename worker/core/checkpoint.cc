@@ -63,9 +63,7 @@ static_assert(sizeof(std::size_t) == sizeof(std::uint64_t), "range ends are stor
 }  // namespace
 
 std::string System::save() const {
-  Writer w;
-  w.put(kStateMagic);
-  w.put(kStateVersion);
+  Writer w(kStateMagic, kStateVersion);
   w.put_str(scene_.hash());
   // The visitor takes non-const references; saving modifies nothing.
   StateCore& s = const_cast<State&>(s_);

@@ -28,19 +28,6 @@ std::uint64_t fnv1a(std::string_view b) {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-template <class T>
-void put_opt(Writer& w, const std::optional<T>& v) {
-  w.put<std::uint8_t>(v.has_value());
-  w.put<T>(v.value_or(T{}));
-}
-template <class T>
-bool get_opt(Reader& r, std::optional<T>& v) {
-  std::uint8_t has = 0;
-  T x{};
-  if (!r.get(has) || !r.get(x)) return false;
-  v = has ? std::optional<T>(x) : std::nullopt;
-  return true;
-}
 
 bool changed_within(double prev, double cur, double tol) {
   const double scale = std::fabs(prev) > 0 ? std::fabs(prev) : 1.0;
@@ -89,13 +76,16 @@ Status Protocol::emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r
   if (phase == Phase::kLoad) {
     cycle_load_.push_back({rec.m.eps_yy, rec.m.sigma_yy, rec.m.sigma_xx_line});
     cycle_load_lw_xx_.push_back(rec.m.lw_xx);
-    final_load_ = FinalLoad{rec.m.coordination, rec.m.porosity, rec.m.entropy, rec.m.angle_counts};
-    ++load_states_;
+    cycle_tally_.coordination = rec.m.coordination;
+    cycle_tally_.porosity = rec.m.porosity;
+    cycle_tally_.entropy = rec.m.entropy;
+    cycle_tally_.angle_counts = rec.m.angle_counts;
+    ++cycle_tally_.load_states;
   } else {
-    ++unload_states_;
+    ++cycle_tally_.unload_states;
   }
-  cycle_steps_ += r.steps;
-  job_steps_ += r.steps;
+  cycle_tally_.steps += r.steps;
+  job_tally_.steps += r.steps;
   obs.on_state(rec);
   return Status::Ok();
 }
@@ -116,11 +106,9 @@ void fit_or_reason(Result<T> r, std::optional<T>& value, std::string& reason) {
 
 Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   const Scene& sc = sys_.scene();
-  CycleRecord c;
+  CycleRecord c = cycle_tally_;
   c.cycle = cycle_;
   c.complete = complete;
-  c.load_states = load_states_;
-  c.unload_states = unload_states_;
   // States that carry no stress (the deposit: round-off of ~1e-13 Pa) would
   // make sigma0 of the K fit meaningless; fits use states above 1e-6 of the
   // cycle's peak stress.
@@ -140,12 +128,6 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   for (const auto& s : cycle_load_)
     if (s.sigma_yy > floor) bs.push_back(s);
   fit_or_reason(analyze_bulk_modulus(bs), c.bulk, c.bulk_error);
-  c.coordination = final_load_.coordination;
-  c.porosity = final_load_.porosity;
-  c.entropy = final_load_.entropy;
-  c.angle_counts = final_load_.angle_counts;
-  c.steps = cycle_steps_;
-  c.wall_s = cycle_wall_;
   // Stationarity against the previous cycle (docs/physics.md, Cycles).
   if (c.mohr && prev_mu_ && prev_porosity_ && prev_z_) {
     c.stationary = changed_within(*prev_mu_, c.mohr->mu, sc.stationary_mu_tol) &&
@@ -174,22 +156,20 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   ++cycle_;
   phase_ = Phase::kLoad;
   cycle_index_ = 1;
-  load_states_ = unload_states_ = 0;
+  cycle_tally_.load_states = cycle_tally_.unload_states = 0;
   cycle_load_.assign(1, BulkLoadingState{last_eps_, last_sigma_yy_, last_sigma_xx_});
   cycle_load_lw_xx_.assign(1, last_lw_xx_);
-  cycle_steps_ = 0;
-  cycle_wall_ = 0;
+  cycle_tally_.steps = 0;
+  cycle_tally_.wall_s = 0;
   return Status::Ok();
 }
 
 void Protocol::finish_job(ProtocolObserver& obs) {
   const Scene& sc = sys_.scene();
-  JobRecord j;
+  JobRecord j = job_tally_;
   j.cycles = cycle_;
   j.limit_cycle = limit_cycle_;
-  j.steps = job_steps_;
   j.states = index_;
-  j.wall_s = job_wall_;
   std::vector<double> probs;
   if (auto h = AngleHistogram::from_counts(last_angles_); h.ok() && h->total() > 0) probs = *h->probabilities();
   if (probs.empty()) {
@@ -212,8 +192,8 @@ void Protocol::finish_job(ProtocolObserver& obs) {
 Status Protocol::run(ProtocolObserver& obs) {
   const Scene& sc = sys_.scene();
   auto account = [&](double w) {
-    cycle_wall_ += w;
-    job_wall_ += w;
+    cycle_tally_.wall_s += w;
+    job_tally_.wall_s += w;
   };
   if (!started_) {
     // The deposited packing is the first loading state: touching contacts,
@@ -264,41 +244,35 @@ Status Protocol::run(ProtocolObserver& obs) {
   return Status::Ok();
 }
 
+// The order of the bytes of protocol version 3.
+template <class P, class V>
+void Protocol::checkpointed_fields(P& p, V&& v) {
+  v(p.mp_.h0);
+  v(p.cycle_);
+  v(p.phase_);
+  for (auto* x : {&p.index_, &p.cycle_index_}) v(*x);
+  for (auto* x : {&p.started_, &p.finished_}) v(*x);
+  for (auto* x : {&p.cycle_tally_.load_states, &p.cycle_tally_.unload_states}) v(*x);
+  v(p.cycle_load_);
+  v(p.cycle_load_lw_xx_);
+  // The latest state, then the cycle's final loading state.
+  for (auto* x : {&p.last_lw_xx_, &p.last_eps_, &p.last_sigma_yy_, &p.last_sigma_xx_, &p.cycle_tally_.coordination,
+                  &p.cycle_tally_.porosity, &p.cycle_tally_.entropy})
+    v(*x);
+  v(p.cycle_tally_.angle_counts);
+  for (auto* x : {&p.prev_mu_, &p.prev_porosity_, &p.prev_z_}) v(*x);
+  v(p.limit_cycle_);
+  v(p.last_mu_m_);
+  v(p.have_mu_m_);
+  v(p.last_angles_);
+  for (auto* x : {&p.job_tally_.steps, &p.cycle_tally_.steps}) v(*x);
+  for (auto* x : {&p.cycle_tally_.wall_s, &p.job_tally_.wall_s}) v(*x);
+}
+
 std::string Protocol::checkpoint() const {
-  Writer w;
-  w.put(kProtoMagic);
-  w.put(kProtoVersion);
+  Writer w(kProtoMagic, kProtoVersion);
   w.put_str(sys_.save());
-  w.put(mp_.h0);
-  w.put(cycle_);
-  w.put(static_cast<std::int32_t>(phase_));
-  w.put(index_);
-  w.put(cycle_index_);
-  w.put<std::uint8_t>(started_);
-  w.put<std::uint8_t>(finished_);
-  w.put(load_states_);
-  w.put(unload_states_);
-  w.put_vec(cycle_load_);
-  w.put_vec(cycle_load_lw_xx_);
-  w.put(last_lw_xx_);
-  w.put(last_eps_);
-  w.put(last_sigma_yy_);
-  w.put(last_sigma_xx_);
-  w.put(final_load_.coordination);
-  w.put(final_load_.porosity);
-  w.put(final_load_.entropy);
-  w.put_vec(final_load_.angle_counts);
-  put_opt(w, prev_mu_);
-  put_opt(w, prev_porosity_);
-  put_opt(w, prev_z_);
-  put_opt(w, limit_cycle_);
-  w.put(last_mu_m_);
-  w.put<std::uint8_t>(have_mu_m_);
-  w.put_vec(last_angles_);
-  w.put(job_steps_);
-  w.put(cycle_steps_);
-  w.put(cycle_wall_);
-  w.put(job_wall_);
+  checkpointed_fields(*this, [&w](const auto& x) { w.put(x); });
   std::string out = w.take();
   const std::uint64_t sum = fnv1a(out);
   out.append(reinterpret_cast<const char*>(&sum), sizeof sum);
@@ -352,44 +326,9 @@ Result<Protocol> Protocol::resume(const Scene& scene, std::string_view all) {
   if (!built.ok()) return built.status();
   Protocol p = std::move(built).value();
   if (Status st = p.sys_.restore(sys_bytes); !st.ok()) return st;
-  std::int32_t phase = 0;
-  std::uint8_t started = 0, finished = 0, have_mu = 0;
-  r.get(p.mp_.h0);
-  r.get(p.cycle_);
-  r.get(phase);
-  r.get(p.index_);
-  r.get(p.cycle_index_);
-  r.get(started);
-  r.get(finished);
-  r.get(p.load_states_);
-  r.get(p.unload_states_);
-  r.get_vec(p.cycle_load_);
-  r.get_vec(p.cycle_load_lw_xx_);
-  r.get(p.last_lw_xx_);
-  r.get(p.last_eps_);
-  r.get(p.last_sigma_yy_);
-  r.get(p.last_sigma_xx_);
-  r.get(p.final_load_.coordination);
-  r.get(p.final_load_.porosity);
-  r.get(p.final_load_.entropy);
-  r.get_vec(p.final_load_.angle_counts);
-  get_opt(r, p.prev_mu_);
-  get_opt(r, p.prev_porosity_);
-  get_opt(r, p.prev_z_);
-  get_opt(r, p.limit_cycle_);
-  r.get(p.last_mu_m_);
-  r.get(have_mu);
-  r.get_vec(p.last_angles_);
-  r.get(p.job_steps_);
-  r.get(p.cycle_steps_);
-  r.get(p.cycle_wall_);
-  r.get(p.job_wall_);
+  checkpointed_fields(p, [&r](auto& x) { r.get(x); });
   if (!r.ok() || !r.at_end()) return Status::InvalidArgument("checkpoint: truncated or trailing bytes");
-  if (phase != 0 && phase != 1) return Status::InvalidArgument("checkpoint: bad phase");
-  p.phase_ = static_cast<Phase>(phase);
-  p.started_ = started;
-  p.finished_ = finished;
-  p.have_mu_m_ = have_mu;
+  if (p.phase_ != Phase::kLoad && p.phase_ != Phase::kUnload) return Status::InvalidArgument("checkpoint: bad phase");
   return p;
 }
 

@@ -129,24 +129,27 @@ class Protocol {
   Phase phase_ = Phase::kLoad;
   std::int64_t index_ = 0, cycle_index_ = 0;
   bool started_ = false, finished_ = false;
-  int load_states_ = 0, unload_states_ = 0;
   // Accumulated for the cycle's analysis: its loading states, and the last
   // state (the first of the next cycle).
   std::vector<BulkLoadingState> cycle_load_;
   std::vector<double> cycle_load_lw_xx_;  // Love–Weber sigma_xx of the same states
   double last_eps_ = 0, last_sigma_yy_ = 0, last_sigma_xx_ = 0, last_lw_xx_ = 0;  // the latest state
-  struct FinalLoad {
-    double coordination = 0, porosity = 0, entropy = 0;
-    std::vector<std::uint64_t> angle_counts;
-  } final_load_;  // the cycle's final loading state
+  // What the cycle's and the job's records gather as states come: the state
+  // counts, steps and wall time, and the cycle's final loading state. The
+  // fits and the job's totals are added when each ends.
+  CycleRecord cycle_tally_;
+  JobRecord job_tally_;
   // Stationarity and the job.
   std::optional<double> prev_mu_, prev_porosity_, prev_z_;
   std::optional<int> limit_cycle_;
   double last_mu_m_ = 0;
   bool have_mu_m_ = false;
   std::vector<std::uint64_t> last_angles_;
-  std::int64_t job_steps_ = 0, cycle_steps_ = 0;
-  double cycle_wall_ = 0, job_wall_ = 0;
+
+  // Every checkpointed field, in the order of the bytes (P: Protocol or
+  // const Protocol), so that checkpoint() and resume() read one list.
+  template <class P, class V>
+  static void checkpointed_fields(P& p, V&& v);
 };
 
 }  // namespace granlab

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -17,6 +18,12 @@ namespace granlab {
 
 class Writer {
  public:
+  Writer() = default;
+  // A checkpoint's opening: what it is and its format's version.
+  Writer(std::uint32_t magic, std::uint32_t version) {
+    put(magic);
+    put(version);
+  }
   template <class T>
   void put(const T& v) {
     static_assert(std::is_trivially_copyable_v<T>);
@@ -32,6 +39,12 @@ class Writer {
   template <class T>
   void put(const std::vector<T>& v) {
     put_vec(v);
+  }
+  // An optional as a presence byte and its value (T{} when absent).
+  template <class T>
+  void put(const std::optional<T>& v) {
+    put<std::uint8_t>(v.has_value());
+    put<T>(v.value_or(T{}));
   }
   void put_str(std::string_view s) {
     put<std::uint64_t>(s.size());
@@ -66,6 +79,21 @@ class Reader {
   template <class T>
   bool get(std::vector<T>& v) {
     return get_vec(v);
+  }
+  template <class T>
+  bool get(std::optional<T>& v) {
+    std::uint8_t has = 0;
+    T x{};
+    if (!get(has) || !get(x)) return false;
+    v = has ? std::optional<T>(x) : std::nullopt;
+    return true;
+  }
+  // A bool as the byte put<bool> wrote; any byte but 0 reads as true.
+  bool get(bool& b) {
+    std::uint8_t v = 0;
+    if (!get(v)) return false;
+    b = v != 0;
+    return true;
   }
   bool get_str(std::string& s) {
     std::uint64_t n = 0;
