@@ -46,32 +46,25 @@ struct Sums {
   double power = 0, ff = 0, mvg = 0, mgg = 0;
 };
 
-// The loops below take the arrays as restrict locals and are instantiated
-// with and without rotation, so that each vectorises (see integrate.h).
+// The loops below that write take the arrays as restrict locals, and all
+// are instantiated with and without rotation, so that each vectorises (see
+// integrate.h). This one only reads, so aliasing cannot stop it.
 template <bool kRot>
 Sums sums(const Dofs& d) {
-  const double* __restrict fx = d.fx;
-  const double* __restrict fy = d.fy;
-  const double* __restrict vx = d.vx;
-  const double* __restrict vy = d.vy;
-  const double* __restrict im = d.im;
-  [[maybe_unused]] const double* __restrict tq = d.tq;
-  [[maybe_unused]] const double* __restrict om = d.om;
-  [[maybe_unused]] const double* __restrict ii = d.ii;
-  [[maybe_unused]] const double* __restrict r = d.r;
   double power = 0, ff = 0, mvg = 0, mgg = 0;
   for (std::size_t i = 0; i < d.n; ++i) {
-    const double f2 = fx[i] * fx[i] + fy[i] * fy[i];
-    power += fx[i] * vx[i] + fy[i] * vy[i];
+    const double fx = d.fx[i], fy = d.fy[i], vx = d.vx[i], vy = d.vy[i], im = d.im[i];
+    const double f2 = fx * fx + fy * fy;
+    power += fx * vx + fy * vy;
     ff += f2;
-    mvg += (fx[i] * vx[i] + fy[i] * vy[i]) / im[i];
-    mgg += f2 / im[i];
+    mvg += (fx * vx + fy * vy) / im;
+    mgg += f2 / im;
     if constexpr (kRot) {
-      const double l = r[i * d.r_stride] + d.r_add, g = tq[i] / (l * l);
-      power += tq[i] * om[i];
-      ff += tq[i] * g;
-      mvg += om[i] * g / ii[i];
-      mgg += g * g / ii[i];
+      const double tq = d.tq[i], l = d.r[i * d.r_stride] + d.r_add, g = tq / (l * l);
+      power += tq * d.om[i];
+      ff += tq * g;
+      mvg += d.om[i] * g / d.ii[i];
+      mgg += g * g / d.ii[i];
     }
   }
   return {power, ff, mvg, mgg};
