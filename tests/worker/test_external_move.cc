@@ -18,10 +18,7 @@
 namespace granlab {
 namespace {
 
-using testing::Bodies;
-using testing::bodies_name;
-using testing::make;
-using testing::undamped_scene;
+using namespace testing;  // granlab::testing, the core tests' builders
 
 constexpr double kKn = 191.3e9, kKs = 183.32e9;
 

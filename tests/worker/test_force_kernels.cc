@@ -12,10 +12,7 @@
 namespace granlab {
 namespace {
 
-using testing::Bodies;
-using testing::bodies_name;
-using testing::make;
-using testing::undamped_scene;
+using namespace testing;  // granlab::testing, the core tests' builders
 
 // A compressed, jittered arrangement with random velocities and spins large
 // enough that contacts slide, open and close and the list is rebuilt.
