@@ -3,8 +3,7 @@
 // job runs, only rows stored since the last poll are fetched.
 'use strict';
 (() => {
-  const id = GL.page.id;
-  const { el, showPage, csvLink } = GL;
+  const { el, showPage, csvLink, page: { id } } = GL;
   const facts = el('div', { id: 'job-facts' });
   const charts = el('div', { class: 'charts', id: 'charts' });
   const snapBox = el('div', { id: 'snapshot' });

@@ -2,8 +2,7 @@
 // per (delta, beta, rotation)), the mohr and bulk tables, the job list.
 'use strict';
 (() => {
-  const id = GL.page.id;
-  const { el, showPage, csvLink } = GL;
+  const { el, showPage, csvLink, page: { id } } = GL;
   const head = el('div', { id: 'sweep-head' });
   const filters = el('div', { class: 'filters', id: 'filters' });
   const charts = el('div', { class: 'charts', id: 'charts' });
