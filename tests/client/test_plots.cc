@@ -14,6 +14,7 @@
 #include "client/plot_job.h"
 #include "client/plot_kinds.h"
 #include "client/plot_sweep.h"
+#include "core/math_constants.h"
 #include "core/protocol.h"
 #include "core/records_json.h"
 #include "core/sliding_theory.h"
@@ -24,7 +25,6 @@ namespace granlab::plot {
 namespace {
 
 using nlohmann::json;
-constexpr double kPi = 3.14159265358979323846;
 
 std::string tiny_scene(double mu, int seed, int cycles) {
   json j = json::parse(R"({"width_rmax": 10, "height_rmax": 30, "polydispersity": 0.5, "rotation": false,

@@ -20,12 +20,12 @@
 #include <vector>
 
 #include "core/deposition.h"
+#include "core/math_constants.h"
 #include "core/rng.h"
 
 namespace granlab {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kTol = 1e-9;  // relative: overlap and tangency
 
 // docs/physics.md, Grains: Gaussian radii, mean r_av, sigma = delta r_av,

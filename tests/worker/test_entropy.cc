@@ -1,7 +1,7 @@
 #include "core/entropy.h"
+#include "core/math_constants.h"
 
 #include <cmath>
-#include <numbers>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -9,7 +9,6 @@
 namespace granlab {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
 
 // Adds every nearest-neighbour bond of a lattice patch, both orientations

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/math_constants.h"
 #include "core/rng.h"
 #include "core/system.h"
 
@@ -87,6 +88,6 @@ inline Layout grid_layout(int nx, int ny, double r, std::uint64_t seed, const Gr
   return l;
 }
 
-inline double mass(double r, double rho) { return 4.0 / 3.0 * 3.14159265358979323846 * r * r * r * rho; }
+inline double mass(double r, double rho) { return 4.0 / 3.0 * kPi * r * r * r * rho; }
 
 }  // namespace granlab::testing

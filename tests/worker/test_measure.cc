@@ -2,9 +2,9 @@
 // angles and S, whatever sign floating point gave their overlap; and the
 // multi-cut line estimate of sigma_xx.
 #include <cmath>
-#include <numbers>
 
 #include "core/clump_contacts.h"
+#include "core/math_constants.h"
 #include "core/measure.h"
 #include "core/protocol.h"
 #include "test_helpers.h"
@@ -200,30 +200,30 @@ double union_area_by_rays(double beta) {
   const int n = 200000;
   double sum = 0;
   for (int q = 0; q < n; ++q) {
-    const double th = 2.0 * std::numbers::pi * (q + 0.5) / n;
+    const double th = 2.0 * kPi * (q + 0.5) / n;
     double r = 0;
     for (int m = 0; m < 3; ++m) {
-      const double a = std::numbers::pi / 2 + 2 * std::numbers::pi / 3 * m;
+      const double a = kPi / 2 + 2 * kPi / 3 * m;
       const double cu = rho * std::cos(a - th);  // centre . ray direction
       r = std::max(r, cu + std::sqrt(cu * cu - rho * rho + 1.0));
     }
     sum += 0.5 * r * r;
   }
-  return sum * 2.0 * std::numbers::pi / n;
+  return sum * 2.0 * kPi / n;
 }
 
 TEST(ClumpArea, EqualsInclusionExclusionWhereNoPointIsInAllThreeDisks) {
   for (double beta : {0.87, 0.9, 0.95, 1.0})
-    EXPECT_NEAR(clump_union_area(beta), 3.0 * std::numbers::pi - 3.0 * lens_area(2.0 * beta), 1e-6 * 3.0 * std::numbers::pi) << "beta " << beta;
+    EXPECT_NEAR(clump_union_area(beta), 3.0 * kPi - 3.0 * lens_area(2.0 * beta), 1e-6 * 3.0 * kPi) << "beta " << beta;
 }
 
 TEST(ClumpArea, EqualsTheRadialIntegralWhereTheDisksOverlapDeeply) {
   for (double beta : {0.05, 0.25, 0.62, 0.8}) {
     const double a = clump_union_area(beta);
     EXPECT_NEAR(a, union_area_by_rays(beta), 1e-6 * a) << "beta " << beta;
-    EXPECT_GT(a, std::numbers::pi);
+    EXPECT_GT(a, kPi);
     // Pairwise lenses alone remove the triple region three times, not twice.
-    EXPECT_GT(a, 3.0 * std::numbers::pi - 3.0 * lens_area(2.0 * beta) + 1e-3);
+    EXPECT_GT(a, 3.0 * kPi - 3.0 * lens_area(2.0 * beta) + 1e-3);
   }
 }
 

@@ -1,5 +1,4 @@
-// The one π of the code base. Include it from .cc files only: a header that
-// pulled it in would clash with a file's own local kPi while such remain.
+// The one π of the code base, the core's and the tests'.
 #pragma once
 
 #include <numbers>
