@@ -28,7 +28,6 @@ std::uint64_t fnv1a(std::string_view b) {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-
 bool changed_within(double prev, double cur, double tol) {
   const double scale = std::fabs(prev) > 0 ? std::fabs(prev) : 1.0;
   return std::fabs(cur - prev) <= tol * scale;
