@@ -4,8 +4,8 @@
 #include <openssl/sha.h>
 
 #include <algorithm>
-#include <utility>
 #include <cctype>
+#include <utility>
 
 namespace granlab::server {
 namespace {
@@ -27,11 +27,10 @@ bool iequals(std::string_view a, std::string_view b) {
          });
 }
 
-}  // namespace
-
-namespace {
 // Printing and parsing read this one list; the store keeps the names.
-constexpr std::pair<Role, const char*> kRoles[] = {{Role::kUser, "user"}, {Role::kAdmin, "admin"}, {Role::kWorker, "worker"}};
+constexpr std::pair<Role, const char*> kRoles[] = {
+    {Role::kUser, "user"}, {Role::kAdmin, "admin"}, {Role::kWorker, "worker"}};
+
 }  // namespace
 
 const char* role_name(Role r) {
