@@ -18,8 +18,7 @@ namespace granlab {
 
 class Writer {
  public:
-  Writer() = default;
-  // A checkpoint's opening: what it is and its format's version.
+  // A checkpoint opens with what it is and its format's version.
   Writer(std::uint32_t magic, std::uint32_t version) {
     put(magic);
     put(version);
@@ -30,15 +29,11 @@ class Writer {
     const auto* c = reinterpret_cast<const char*>(&v);
     out_.append(c, sizeof(T));
   }
-  template <class T>
-  void put_vec(const std::vector<T>& v) {
-    put<std::uint64_t>(v.size());
-    if (!v.empty()) out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
-  }
   // A vector as its length and elements, so one visitor writes any field.
   template <class T>
   void put(const std::vector<T>& v) {
-    put_vec(v);
+    put<std::uint64_t>(v.size());
+    if (!v.empty()) out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   // An optional as a presence byte and its value (T{} when absent).
   template <class T>
@@ -68,17 +63,14 @@ class Reader {
     return true;
   }
   template <class T>
-  bool get_vec(std::vector<T>& v, std::uint64_t max_len = 1ull << 32) {
+  bool get(std::vector<T>& v) {
+    constexpr std::uint64_t kMaxLen = 1ull << 32;
     std::uint64_t n = 0;
-    if (!get(n) || n > max_len || n > (in_.size() - pos_) / sizeof(T)) return fail();
+    if (!get(n) || n > kMaxLen || n > (in_.size() - pos_) / sizeof(T)) return fail();
     v.resize(n);
     if (n) std::memcpy(v.data(), in_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
     return true;
-  }
-  template <class T>
-  bool get(std::vector<T>& v) {
-    return get_vec(v);
   }
   template <class T>
   bool get(std::optional<T>& v) {
