@@ -36,7 +36,7 @@ constexpr FaultClass kClasses[] = {
     {StatusCode::kIoError, "store I/O error", "the server's disk failed to read or write its store", kAdmin,
      {SQLITE_IOERR, SQLITE_NOLFS}},
     {StatusCode::kIoError, "store cannot be opened",
-     "the server cannot open its store file (moved, removed or not permitted)", kAdmin,
+     "the server cannot open its store file (moved, removed, not permitted, or its disk failed)", kAdmin,
      {SQLITE_CANTOPEN, SQLITE_PERM, SQLITE_AUTH}},
     // SQLite also reads a failing disk's EIO as a malformed file: say both.
     {StatusCode::kDataLoss, "store damaged",

@@ -101,17 +101,28 @@ std::string error_id(const std::string& message) {
 }
 
 // `s` is INTERNAL "store I/O error: ..." or DATA_LOSS "store damaged: ...",
-// as the server's log line for its error id says, and names neither the
-// store's directory nor the statement nor SQLite's message.
+// or, for a call that needed a new reader connection after the disk failed
+// (every pooled one busy), INTERNAL "store cannot be opened: ...", as the
+// server's log line for its error id says, and names neither the store's
+// directory nor the statement nor SQLite's message.
 void expect_classified(const grpc::Status& s, const std::string& logged, const std::string& dir) {
   const bool io = logged.find("error: store I/O error: ") != std::string::npos;
   const bool damaged = logged.find("data loss: store damaged: ") != std::string::npos;
-  ASSERT_TRUE(io || damaged) << "log line: '" << logged << "' for " << s.error_message();
-  EXPECT_NE(logged.find(" (in: "), std::string::npos) << "the statement is not logged: " << logged;
+  const bool cant_open = logged.find("error: store cannot be opened: ") != std::string::npos;
+  ASSERT_TRUE(io || damaged || cant_open) << "log line: '" << logged << "' for " << s.error_message();
+  if (!cant_open) {
+    EXPECT_NE(logged.find(" (in: "), std::string::npos) << "the statement is not logged: " << logged;
+  }
   if (io) {
     EXPECT_EQ(s.error_code(), grpc::StatusCode::INTERNAL) << s.error_message();
     EXPECT_EQ(s.error_message().rfind("store I/O error: the server's disk failed to read or write its store; "
                                       "nothing was stored; an administrator must fix it (error id ", 0), 0u)
+        << s.error_message();
+  } else if (cant_open) {
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INTERNAL) << s.error_message();
+    EXPECT_EQ(s.error_message().rfind("store cannot be opened: the server cannot open its store file (moved, "
+                                      "removed, not permitted, or its disk failed); nothing was stored; an "
+                                      "administrator must fix it (error id ", 0), 0u)
         << s.error_message();
   } else {
     EXPECT_EQ(s.error_code(), grpc::StatusCode::DATA_LOSS) << s.error_message();
