@@ -38,6 +38,7 @@ std::string hostname() {
 struct KillCounts {
   int kills = 0, mid_job = 0, jobs = 0;
   std::int64_t rows = 0;
+  std::vector<std::pair<std::string, std::string>> held;  // (worker id, job id) of each mid-job kill
 };
 
 // A live worker holding a running job (one that already has a stored
@@ -98,12 +99,15 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
     for (size_t c = 0; c < workers.size(); ++c) live.push_back(wid_of(c));
     if (auto h = live_holder(db, k.kills % 3 == 2, live)) i = *h;
     const std::string wid = wid_of(i);
-    // Kill first, then ask which job it held: the answer cannot change after the kill.
+    // Kill first, then ask which job it held: after the kill only a request
+    // already sent can change the answer (see completed_in_flight below).
     workers[i].kill9();
     ++k.kills;
-    const std::string held = sql_one(db, "SELECT COUNT(*) FROM jobs WHERE status = 'running' AND worker_id = '" +
-                                             wid + "'");
-    if (held == "1") ++k.mid_job;
+    const auto held = sql_rows(db, "SELECT id FROM jobs WHERE status = 'running' AND worker_id = '" + wid + "'");
+    if (held.size() == 1) {
+      ++k.mid_job;
+      k.held.emplace_back(wid, held[0][0]);
+    }
     workers[i] = start_worker(dir, server.address(), std::to_string(started++));
     if (unfinished_jobs(db) == 0) submit(2);  // keep work in flight until enough kills landed
   }
@@ -122,16 +126,24 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   // heartbeat expires as an unheard lease, which is not an attempt.
   const int expired =
       std::atoi(sql_one(db, "SELECT IFNULL(SUM(attempts + unheard_leases), 0) FROM jobs").c_str());
-  EXPECT_GE(expired, k.mid_job) << "every kill of a running job costs its lease";
+  // A kill that lands while the worker's Complete is already on the wire
+  // still finishes the job (the server reads the request the dead process
+  // sent): that job is done under the killed worker's id and no lease
+  // expires. Every other mid-job kill must cost its lease.
+  int completed_in_flight = 0;
+  for (const auto& [wid, job] : k.held)
+    completed_in_flight += sql_one(db, "SELECT COUNT(*) FROM jobs WHERE id = " + job + " AND status = 'done' AND "
+                                       "worker_id = '" + wid + "'") == "1";
+  EXPECT_GE(expired, k.mid_job - completed_in_flight) << "every kill of a running job costs its lease";
   // Resumed leases, from the server's log ("job N leased ... resuming at state K").
   const std::string slog = server.log();
   int resumed = 0;
   for (size_t p = slog.find("resuming at state"); p != std::string::npos; p = slog.find("resuming at state", p + 1))
     ++resumed;
   EXPECT_GE(resumed, 1) << "no lease resumed from a checkpoint";
-  std::printf("[faults] worker SIGKILL: %d kills, %d mid-job, %d expired leases, %d resumed from a checkpoint, "
-              "%d jobs, %lld rows compared, 0 differing\n",
-              k.kills, k.mid_job, expired, resumed, k.jobs, static_cast<long long>(k.rows));
+  std::printf("[faults] worker SIGKILL: %d kills, %d mid-job (%d of them after the job's Complete was sent), "
+              "%d expired leases, %d resumed from a checkpoint, %d jobs, %lld rows compared, 0 differing\n",
+              k.kills, k.mid_job, completed_in_flight, expired, resumed, k.jobs, static_cast<long long>(k.rows));
   return k;
 }
 
