@@ -286,6 +286,7 @@ class Store {
   Result<std::unique_ptr<Db>> acquire_reader();
   void release_reader(std::unique_ptr<Db> db);
   std::int64_t next_seq() { return ++seq_; }
+  std::optional<bool> any_lease_expired(double now);
   // The job's state if `lease_id` is its current lease, else FailedPrecondition.
   Result<JobState> check_lease(std::int64_t job_id, std::int64_t lease_id);
   // The start of every report, inside the caller's write transaction: the

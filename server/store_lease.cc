@@ -2,6 +2,7 @@
 // job's rows to its checkpoint when it is queued again. The policy (lease
 // length, attempts) is in queue.h.
 #include <mutex>
+#include <optional>
 
 #include "server/sqlite.h"
 #include "server/store.h"
@@ -202,7 +203,26 @@ Result<bool> Store::heartbeat(std::int64_t job_id, std::int64_t lease_id, int le
   return false;
 }
 
+// Whether some running job's lease ended before `now`, as a reader sees it;
+// nullopt if no reader could look (the write path then reports why).
+std::optional<bool> Store::any_lease_expired(double now) {
+  ReaderLease rd(*this);
+  if (!rd.ok()) return std::nullopt;
+  auto st = rd.db().prepare("SELECT EXISTS (SELECT 1 FROM jobs WHERE status = 'running' AND "
+                            "lease_expires IS NOT NULL AND lease_expires < ?)");
+  if (!st.ok()) return std::nullopt;
+  st->bind(1, now);
+  auto row = st->step();
+  if (!row.ok() || !*row) return std::nullopt;
+  return st->i64(0) != 0;
+}
+
 Result<ExpiryResult> Store::expire_leases(double now, int max_attempts) {
+  // The reaper asks every second and nearly always finds nothing. Looking on
+  // a reader first (WAL: it never waits for a writer) keeps such a pass out of
+  // the one writer's queue, where it would hold a real write back for a busy
+  // timeout whenever another process has the database locked.
+  if (any_lease_expired(now) == false) return ExpiryResult{};
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));

@@ -41,19 +41,23 @@ bool wait_done(const std::string& db, double s) {
   return false;
 }
 
-// A server on `db` with a sweep of two seeds and a worker of our own on it.
+// A server on `db` with a sweep of one seed and a worker of our own on it.
+// The lease (120 s) outlasts every fault below: a heartbeat cannot renew it
+// while the store refuses writes, and no job may change hands meanwhile.
 struct SweepUnderFault {
   SweepUnderFault(const TempDir& dir, const std::string& db)
-      : server(dir, db, 0, {}, "a"), user(user_stub(server.address())) {}
+      : server(dir, db, 0, {"--lease-seconds", "120"}, "a"), user(user_stub(server.address())) {}
   ServerProc server;
   std::unique_ptr<v1::Granlab::Stub> user;
   v1::SubmitSweepResponse sweep;
   Proc worker;
 
-  // Submits the sweep and waits for three stored states.
+  // Submits the sweep and waits for three stored states. Six cycles (about
+  // 60 states) leave the job running well past the fault, however the test
+  // thread is scheduled.
   void start(const TempDir& dir, const std::string& db, const char* name) {
     ASSERT_GT(server.port(), 0) << server.log();
-    ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep(name, 1, 2), &sweep).ok());
+    ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep(name, 1, 6), &sweep).ok());
     worker = start_worker(dir, server.address(), "w", 0.2);
     ASSERT_TRUE(wait_states(db, 3, 60)) << worker.log();
   }
@@ -80,6 +84,7 @@ TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   ::kill(worker.pid(), SIGCONT);
   ASSERT_EQ(begin_rc, SQLITE_OK) << sqlite3_errmsg(h);
   const auto locked_at = Clock::now();
+  ASSERT_EQ(unfinished_jobs(db), 1) << "the job ended before the lock was taken";
   const std::string states_locked = sql_one(db, "SELECT COUNT(*) FROM states");
 
   // A user request that must write: refused clearly after the busy timeout, nothing stored.
@@ -93,10 +98,13 @@ TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   gs.set_sweep_id(sweep.sweep_id());
   v1::Sweep sw;
   EXPECT_TRUE(user->GetSweep(LiveServer::ctx().get(), gs, &sw).ok());
-  // Hold the lock for two busy timeouts and a bit: the worker's report that
-  // queued behind the refused submit (one writer connection) waits its own
-  // 5 s and is refused too; then let go.
-  std::this_thread::sleep_until(locked_at + std::chrono::seconds(11));
+  // Hold the lock until the worker has been refused too (its report queues
+  // behind the submit and any heartbeat on the one writer connection, and
+  // waits its own 5 s), for two busy timeouts and a bit at least, at most 40 s.
+  const auto floor = locked_at + std::chrono::seconds(11), cap = locked_at + std::chrono::seconds(40);
+  while (Clock::now() < cap && (Clock::now() < floor || worker.log().find("store busy") == std::string::npos))
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const double held_s = std::chrono::duration<double>(Clock::now() - locked_at).count();
   EXPECT_EQ(sql_one(db, "SELECT COUNT(*) FROM states"), states_locked) << "a write got past the lock";
   ASSERT_EQ(sqlite3_exec(h, "COMMIT", nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(h);
@@ -109,7 +117,7 @@ TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
   const auto rows = expect_job_matches_reference(dir, db, 1);
   EXPECT_EQ(sql_one(db, "PRAGMA integrity_check"), "ok");
   EXPECT_NE(server.log().find("store busy"), std::string::npos);
-  std::printf("[faults] store locked 11 s: %lld rows compared, 0 lost\n", static_cast<long long>(rows));
+  std::printf("[faults] store locked %.1f s: %lld rows compared, 0 lost\n", held_s, static_cast<long long>(rows));
 }
 
 // A tmpfs of `mb` MiB mounted on `dir` for the test's lifetime.
@@ -164,6 +172,7 @@ TEST(FaultsStore, AFullDiskIsRefusedCleanlyAndTheWorkerWaitsWithItsRows) {
   const std::string filler = dir.file("small") + "/filler";
   const std::int64_t filled = fill(filler);
   ASSERT_GT(filled, 0);
+  ASSERT_EQ(unfinished_jobs(db), 1) << "the job ended before the disk was full";
   // A large sweep needs many new pages: refused, nothing stored.
   v1::SubmitSweepResponse resp;
   auto big = tiny_sweep("too big for the disk", 1000, 2, 1);

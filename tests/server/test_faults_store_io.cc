@@ -147,12 +147,14 @@ TEST(FaultsStore, ADiskFailingMidRunIsClassifiedAndTheWorkerGivesUpAfterFiveRetr
   ASSERT_GT(server->port(), 0) << server->log();
   auto user = user_stub(server->address());
   v1::SubmitSweepResponse sweep;
-  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("io", 1, 2), &sweep).ok());
+  // Six cycles: the job is still running when the disk fails, however the test thread is scheduled.
+  ASSERT_TRUE(user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("io", 1, 6), &sweep).ok());
   Proc worker = start_worker(dir, server->address(), "w", 0.2);
   ASSERT_TRUE(wait_sql(db, "SELECT states_done >= 3 FROM jobs WHERE id = 1", "1", 60)) << worker.log();
 
   // Paused so that the user's call is the first write to meet the dead disk.
   ::kill(worker.pid(), SIGSTOP);
+  ASSERT_EQ(sql_one(db, "SELECT status FROM jobs WHERE id = 1"), "running") << "the job ended before the disk failed";
   ASSERT_TRUE(disk.shutdown()) << std::strerror(errno);
   v1::SubmitSweepResponse resp;
   const grpc::Status s = user->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("during", 1, 2, 50), &resp);

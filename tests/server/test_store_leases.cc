@@ -2,6 +2,7 @@
 // from the checkpoint, attempts, release, lost replies, expiry before the
 // reaper, cancel through the heartbeat, checkpoints too large for the reply.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "server/queue.h"
 #include "server/store.h"
@@ -168,6 +169,42 @@ TEST(Store, AnExpiredLeaseIsRefusedBeforeTheReaperRuns) {
             StatusCode::kFailedPrecondition);
   EXPECT_EQ(f.queue.complete(g.job_id, g.lease_id, testing::job_json(1), "{}").code(), StatusCode::kFailedPrecondition);
   EXPECT_EQ(f.one("SELECT status || ' ' || states_done FROM jobs"), "running 1");  // the reaper's to requeue
+}
+
+// The reaper's pass every second finds nothing to expire nearly always: such
+// a pass reads only, so another process's write lock does not hold it up (it
+// would otherwise take a writer's turn for a whole busy timeout). A pass with
+// a lease to expire must write, and meets the lock as any write does.
+TEST(Store, AnExpiryPassWithNothingToExpireDoesNotWaitForTheWriteLock) {
+  testing::TempDir dir;
+  const std::string path = dir.file("s.db");
+  auto store = Store::open(path, Store::Options{.busy_timeout_ms = 200});
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  double now = 1.0e9;
+  QueueOptions qopt;
+  qopt.lease_seconds = 30;
+  Queue queue(**store, qopt, [&] { return now; });
+  ASSERT_TRUE((*store)->submit_sweep((*store)->local_admin()->user_id, "t", "{}", "v", make_jobs(1), now).ok());
+  auto g = queue.lease("host-a", "w1", "local", "v");
+  ASSERT_TRUE(g.ok() && g->has_job);
+
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+  now += 29;
+  auto idle = queue.expire_now();
+  ASSERT_TRUE(idle.ok()) << idle.status().ToString();
+  EXPECT_EQ(idle->requeued + idle->failed, 0);
+  now += 2;
+  auto due = queue.expire_now();
+  EXPECT_EQ(due.status().code(), StatusCode::kUnavailable) << due.status().ToString();
+  EXPECT_NE(due.status().message().find("store busy"), std::string::npos) << due.status().message();
+  ASSERT_EQ(sqlite3_exec(other, "COMMIT", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(other);
+
+  auto after = queue.expire_now();
+  ASSERT_TRUE(after.ok()) << after.status().ToString();
+  EXPECT_EQ(after->requeued, 1);
 }
 
 // A checkpoint above the queue's inline limit is not in the lease reply, only
