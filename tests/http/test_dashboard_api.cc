@@ -277,7 +277,9 @@ TEST(DashboardLoad, StalledClientsHoldOneThreadEachForAtMostTheTimeout) {
   std::vector<int> fds;
   for (int i = 0; i < 3; ++i) fds.push_back(stalled_connection(p.port()));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_LT(seconds_for_a_request(p.port()), 1.0);  // a thread is still free
+  // A thread is still free: answered at once, not after the 5 s read timeout
+  // (3 s leaves a loaded sanitizer build room).
+  EXPECT_LT(seconds_for_a_request(p.port()), 3.0);
   fds.push_back(stalled_connection(p.port()));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   // Every thread held: the request waits for the 5 s read timeout, no longer.

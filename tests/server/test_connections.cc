@@ -11,6 +11,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <thread>
 #include <vector>
@@ -177,14 +178,20 @@ TEST(Connections, FailedAuthenticationsFromOneAddressAreLoggedOnceThenSummedUp) 
   ServerOptions opt;
   opt.auth_failure_window_s = 1;
   LogCapture log;
+  double attempts_s = 0;
   {
     LiveServer srv(opt);
     v1::ListSweepsResponse r;
+    const auto t0 = Clock::now();
     for (int i = 0; i < 200; ++i)
       ASSERT_EQ(srv.user().ListSweeps(LiveServer::ctx("glt_not-a-token").get(), {}, &r).error_code(),
                 grpc::StatusCode::UNAUTHENTICATED);
+    attempts_s = std::chrono::duration<double>(Clock::now() - t0).count();
     std::this_thread::sleep_for(std::chrono::milliseconds(1600));  // the window closes; its summary is logged
   }
+  // At most a first line and a summary per window the attempts spanned
+  // (one more window for the boundary), however slow the machine.
+  const int windows = static_cast<int>(std::ceil(attempts_s / opt.auth_failure_window_s)) + 1;
   const std::string text = log.text();
   auto count = [&](const std::string& what) {
     int n = 0;
@@ -194,10 +201,11 @@ TEST(Connections, FailedAuthenticationsFromOneAddressAreLoggedOnceThenSummedUp) 
   const int firsts = count("rejected an unknown token from ipv4:127.0.0.1 (further failures");
   const int summaries = count("more failed authentication(s) from ipv4:127.0.0.1");
   EXPECT_GE(firsts, 1) << text;
-  EXPECT_LE(firsts + summaries, 10) << "one line per attempt? " << text;  // 200 attempts in well under 5 windows
+  EXPECT_LE(firsts + summaries, 2 * windows) << "one line per attempt? " << attempts_s << " s of attempts\n" << text;
   EXPECT_GE(summaries, 1) << text;
   EXPECT_EQ(text.find("glt_not-a-token"), std::string::npos) << "a token in the log";
-  std::printf("[connections] 200 failed authentications: %d first-of-window lines, %d summaries\n", firsts, summaries);
+  std::printf("[connections] 200 failed authentications in %.2f s: %d first-of-window lines, %d summaries\n",
+              attempts_s, firsts, summaries);
 }
 
 }  // namespace

@@ -89,7 +89,8 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   int started = 0;
   for (int i = 0; i < kWorkers; ++i) workers.push_back(start_worker(dir, server.address(), std::to_string(started++)));
   const std::string host = hostname();
-  const auto deadline = Clock::now() + std::chrono::seconds(60 + 6 * want);
+  // A bail-out only (the loop ends at `want` mid-job kills); a sanitizer build starts workers ~3x slower.
+  const auto deadline = Clock::now() + std::chrono::seconds((60 + 6 * want) * (kUnderAsan ? 2 : 1));
   std::uniform_real_distribution<double> pause(0.15, 1.0);
   auto wid_of = [&](size_t i) { return host + ":" + std::to_string(workers[i].pid()); };
   while (k.mid_job < want && Clock::now() < deadline) {
