@@ -34,6 +34,13 @@ foreach(f ${PY_SOURCES})
 endforeach()
 add_custom_target(granlab_python ALL DEPENDS ${PY_STUBS} ${PY_COPIES})
 
+# granlab-programme (python/granlab/programme): a launcher next to the other
+# executables that runs the package of this build tree with Debian's Python.
+file(RELATIVE_PATH PY_FROM_BIN ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PY_OUT})
+file(GENERATE OUTPUT ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/granlab-programme
+  CONTENT "#!/bin/sh\n# Runs granlab.programme from this build tree (python/granlab/programme/__main__.py).\nhere=$(dirname \"$(readlink -f \"$0\")\")\nPYTHONPATH=\"$here/${PY_FROM_BIN}\${PYTHONPATH:+:$PYTHONPATH}\" exec ${GRANLAB_PYTHON} -m granlab.programme \"$@\"\n"
+  FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+
 if(TARGET granlab-server AND TARGET granlab-worker AND TARGET granlab)
   add_dependencies(granlab_python granlab-server granlab-worker granlab)
   # One pytest session: a real granlab-server with a local pool of real
