@@ -263,6 +263,8 @@ def _parse_series(path: str, fig: dict, sweep: str, sweeps: Dict[str, SweepDef])
     y = fig.get("y")
     if kind != "axis":
         return []
+    if y is not None:
+        _quantity(f"{path}.y", y, CYCLE_QUANTITIES)
     if s == "cycles":
         if y is None:
             _fail(f"{path}.y", "missing (series \"cycles\" draws one quantity)")
