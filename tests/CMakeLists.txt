@@ -17,6 +17,7 @@ endfunction()
 file(GLOB_RECURSE CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/worker/*.cc)
 # Long physics runs carry the label "long" via their test name prefix Long*.
 granlab_gtest(core_tests LIB granlab_core SOURCES ${CORE_TEST_SOURCES} DISCOVER PROPERTIES TIMEOUT 900)
+target_compile_definitions(core_tests PRIVATE GRANLAB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/worker/data")
 
 # CLI units (argument parsing, table formatting, exit codes, progress bars).
 # The tiny end-to-end accuracy study runs the real CLI and workers.

@@ -3,7 +3,9 @@
 // foreign checkpoints are rejected.
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <functional>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -177,6 +179,47 @@ TEST(ProtocolCheckpoint, FinishedJobResumesFinished) {
   Collector more;
   ASSERT_TRUE(q->run(more).ok());
   EXPECT_TRUE(more.rows.empty()) << "a finished job must not emit more records";
+}
+
+}  // namespace
+}  // namespace granlab
+
+namespace granlab {
+namespace {
+
+std::string read_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  EXPECT_TRUE(f.good()) << path;
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+// A checkpoint written by the build before the stationarity history (protocol
+// version 3, commit 28fdae3, stopped after 300 states, in cycle 2) resumes:
+// its states are the uninterrupted run's, and its cycle rows too, since
+// version 3's previous-cycle values are the history of one the rule needs
+// at cycle 2.
+TEST(ProtocolCheckpoint, AVersion3CheckpointResumesWithTheSameRows) {
+  const std::string dir = GRANLAB_TEST_DATA_DIR;
+  const Scene sc = protocol_test::parse_or_die(read_file(dir + "/protocol-v3-cycle2.scene.json"));
+  auto resumed = Protocol::resume(sc, read_file(dir + "/protocol-v3-cycle2.ckpt"));
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  EXPECT_EQ(resumed->next_index(), 300);
+  protocol_test::Collector got;
+  ASSERT_TRUE(resumed->run(got).ok());
+  auto full = Protocol::create(sc);
+  ASSERT_TRUE(full.ok());
+  protocol_test::Collector ref;
+  ASSERT_TRUE(full->run(ref).ok());
+  std::vector<json> tail;
+  for (const json& r : ref.rows)
+    if ((r["type"] == "state" && r["index"].get<std::int64_t>() >= 300) || (r["type"] == "cycle" && r["cycle"] >= 2) ||
+        r["type"] == "job")
+      tail.push_back(r);
+  std::vector<json> got_rows;
+  for (const json& r : got.rows)
+    if (r["type"] != "snapshot") got_rows.push_back(r);
+  std::erase_if(tail, [](const json& r) { return r["type"] == "snapshot"; });
+  EXPECT_EQ(protocol_test::dumps_without_wall(got_rows), protocol_test::dumps_without_wall(tail));
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <type_traits>
 #include <cmath>
 
 #include "core/entropy.h"
@@ -15,7 +16,10 @@ namespace {
 
 constexpr double kStrainEps = 1e-9;  // strain comparisons tolerate round-off of accumulated steps
 constexpr std::uint32_t kProtoMagic = 0x474c5052;  // "GLPR"
-constexpr std::uint32_t kProtoVersion = 3;
+// 4: the stationarity history (three vectors) in place of the previous
+// cycle's three values; version 3 bytes still resume (a history of one).
+constexpr std::uint32_t kProtoVersion = 4;
+constexpr std::uint32_t kOldestProtoVersion = 3;
 
 // FNV-1a over the payload: a flipped or truncated byte is an error, never a
 // silently different resumed run.
@@ -27,11 +31,6 @@ std::uint64_t fnv1a(std::string_view b) {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-bool changed_within(double prev, double cur, double tol) {
-  const double scale = std::fabs(prev) > 0 ? std::fabs(prev) : 1.0;
-  return std::fabs(cur - prev) <= tol * scale;
-}
 
 }  // namespace
 
@@ -127,16 +126,21 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   for (const auto& s : cycle_load_)
     if (s.sigma_yy > floor) bs.push_back(s);
   fit_or_reason(analyze_bulk_modulus(bs), c.bulk, c.bulk_error);
-  // Stationarity against the previous cycle (docs/physics.md, Cycles).
-  if (c.mohr && prev_mu_ && prev_porosity_ && prev_z_) {
-    c.stationary = changed_within(*prev_mu_, c.mohr->mu, sc.stationary_mu_tol) &&
-                   changed_within(*prev_porosity_, c.porosity, sc.stationary_porosity_tol) &&
-                   changed_within(*prev_z_, c.coordination, sc.stationary_z_tol);
+  // Stationarity over the last cycles (core/stationarity.h, docs/physics.md, Cycles).
+  if (c.mohr) {
+    hist_mu_.push_back(c.mohr->mu);
+    hist_porosity_.push_back(c.porosity);
+    hist_z_.push_back(c.coordination);
+  } else {
+    hist_mu_.clear(), hist_porosity_.clear(), hist_z_.clear();
   }
+  std::vector<CycleLevels> levels(hist_mu_.size());
+  for (std::size_t k = 0; k < levels.size(); ++k) levels[k] = {hist_mu_[k], hist_porosity_[k], hist_z_[k]};
+  const StationarityRule rule{kStationaryWindow, sc.stationary_mu_tol,
+                              sc.stationary_porosity_tol, sc.stationary_z_tol};
+  c.drift = drift_per_cycle(levels, rule.window);
+  c.stationary = stationary(levels, rule);
   if (c.stationary && !limit_cycle_) limit_cycle_ = cycle_;
-  prev_mu_ = c.mohr ? std::optional<double>(c.mohr->mu) : std::nullopt;
-  prev_porosity_ = c.porosity;
-  prev_z_ = c.coordination;
   if (c.mohr) {
     last_mu_m_ = c.mohr->mu;
     have_mu_m_ = true;
@@ -243,9 +247,10 @@ Status Protocol::run(ProtocolObserver& obs) {
   return Status::Ok();
 }
 
-// The order of the bytes of protocol version 3.
+// The order of the bytes of protocol versions 3 and 4 (`version`: of the
+// bytes being read; writing is always the current one).
 template <class P, class V>
-void Protocol::checkpointed_fields(P& p, V&& v) {
+void Protocol::checkpointed_fields(P& p, std::uint32_t version, V&& v) {
   v(p.mp_.h0);
   v(p.cycle_);
   v(p.phase_);
@@ -259,7 +264,15 @@ void Protocol::checkpointed_fields(P& p, V&& v) {
                   &p.cycle_tally_.porosity, &p.cycle_tally_.entropy})
     v(*x);
   v(p.cycle_tally_.angle_counts);
-  for (auto* x : {&p.prev_mu_, &p.prev_porosity_, &p.prev_z_}) v(*x);
+  if (version >= 4) {
+    for (auto* x : {&p.hist_mu_, &p.hist_porosity_, &p.hist_z_}) v(*x);
+  } else if constexpr (!std::is_const_v<P>) {
+    // Version 3 kept the previous cycle's values only: a history of one.
+    std::optional<double> mu, porosity, z;
+    for (auto* x : {&mu, &porosity, &z}) v(*x);
+    p.hist_mu_.clear(), p.hist_porosity_.clear(), p.hist_z_.clear();
+    if (mu && porosity && z) p.hist_mu_ = {*mu}, p.hist_porosity_ = {*porosity}, p.hist_z_ = {*z};
+  }
   v(p.limit_cycle_);
   v(p.last_mu_m_);
   v(p.have_mu_m_);
@@ -271,7 +284,7 @@ void Protocol::checkpointed_fields(P& p, V&& v) {
 std::string Protocol::checkpoint() const {
   Writer w(kProtoMagic, kProtoVersion);
   w.put_str(sys_.save());
-  checkpointed_fields(*this, [&w](const auto& x) { w.put(x); });
+  checkpointed_fields(*this, kProtoVersion, [&w](const auto& x) { w.put(x); });
   std::string out = w.take();
   const std::uint64_t sum = fnv1a(out);
   out.append(reinterpret_cast<const char*>(&sum), sizeof sum);
@@ -282,10 +295,10 @@ namespace {
 
 // The checksum, magic and version of a protocol checkpoint; leaves `r` at
 // the system's saved bytes, which it reads into `sys_bytes`.
-Status read_envelope(Reader& r, std::string& sys_bytes) {
-  std::uint32_t magic = 0, version = 0;
+Status read_envelope(Reader& r, std::string& sys_bytes, std::uint32_t& version) {
+  std::uint32_t magic = 0;
   if (!r.get(magic) || magic != kProtoMagic) return Status::InvalidArgument("checkpoint: not a granlab protocol");
-  if (!r.get(version) || version != kProtoVersion)
+  if (!r.get(version) || version < kOldestProtoVersion || version > kProtoVersion)
     return Status::InvalidArgument("checkpoint: unsupported protocol version " + std::to_string(version));
   if (!r.get_str(sys_bytes)) return Status::InvalidArgument("checkpoint: truncated");
   return Status::Ok();
@@ -308,7 +321,8 @@ Status Protocol::check_checkpoint(std::string_view all, std::string_view scene_h
   if (!bytes.ok()) return bytes.status();
   Reader r(*bytes);
   std::string sys_bytes;
-  if (Status st = read_envelope(r, sys_bytes); !st.ok()) return st;
+  std::uint32_t version = 0;
+  if (Status st = read_envelope(r, sys_bytes, version); !st.ok()) return st;
   return System::check_saved_header(sys_bytes, scene_hash);
 }
 
@@ -318,14 +332,15 @@ Result<Protocol> Protocol::resume(const Scene& scene, std::string_view all) {
   const std::string_view bytes = *body;
   Reader r(bytes);
   std::string sys_bytes;
-  if (Status st = read_envelope(r, sys_bytes); !st.ok()) return st;
+  std::uint32_t version = 0;
+  if (Status st = read_envelope(r, sys_bytes, version); !st.ok()) return st;
   // Compose the pipeline from the scene (the deposition is deterministic and
   // cheap next to a job), then overwrite its state with the checkpoint's.
   auto built = Protocol::create(scene);
   if (!built.ok()) return built.status();
   Protocol p = std::move(built).value();
   if (Status st = p.sys_.restore(sys_bytes); !st.ok()) return st;
-  checkpointed_fields(p, [&r](auto& x) { r.get(x); });
+  checkpointed_fields(p, version, [&r](auto& x) { r.get(x); });
   if (!r.ok() || !r.at_end()) return Status::InvalidArgument("checkpoint: truncated or trailing bytes");
   if (p.phase_ != Phase::kLoad && p.phase_ != Phase::kUnload) return Status::InvalidArgument("checkpoint: bad phase");
   return p;

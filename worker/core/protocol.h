@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "core/stationarity.h"
 #include "core/bulk_modulus.h"
 #include "core/measure.h"
 #include "core/mohr_fit.h"
@@ -67,7 +68,8 @@ struct CycleRecord {
   std::vector<std::uint64_t> angle_counts;             // at the final loading state
   std::int64_t steps = 0;
   double wall_s = 0;
-  bool stationary = false;       // met the stationarity tolerances vs the previous cycle
+  bool stationary = false;       // the last stationary_window cycles met the rule (core/stationarity.h)
+  CycleDrift drift;              // relative change per cycle over the last cycles
 };
 
 struct JobRecord {
@@ -140,7 +142,8 @@ class Protocol {
   CycleRecord cycle_tally_;
   JobRecord job_tally_;
   // Stationarity and the job.
-  std::optional<double> prev_mu_, prev_porosity_, prev_z_;
+  // The consecutive cycles with a Mohr fit up to the latest (a cycle without one restarts it).
+  std::vector<double> hist_mu_, hist_porosity_, hist_z_;
   std::optional<int> limit_cycle_;
   double last_mu_m_ = 0;
   bool have_mu_m_ = false;
@@ -149,7 +152,7 @@ class Protocol {
   // Every checkpointed field, in the order of the bytes (P: Protocol or
   // const Protocol), so that checkpoint() and resume() read one list.
   template <class P, class V>
-  static void checkpointed_fields(P& p, V&& v);
+  static void checkpointed_fields(P& p, std::uint32_t version, V&& v);
 };
 
 }  // namespace granlab

@@ -72,6 +72,9 @@ nlohmann::json to_json(const CycleRecord& c) {
                       {"porosity", num(c.porosity)},
                       {"entropy", num(c.entropy)},
                       {"stationary", c.stationary},
+                      {"mu_m_drift", opt(c.drift.mu_m)},
+                      {"porosity_drift", opt(c.drift.porosity)},
+                      {"coordination_drift", opt(c.drift.coordination)},
                       {"steps", c.steps},
                       {"wall_s", c.wall_s}};
   if (c.mohr) {

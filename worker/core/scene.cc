@@ -11,6 +11,7 @@
 
 #include "core/json_guard.h"
 #include "core/math_constants.h"
+#include "core/stationarity.h"
 
 namespace granlab {
 namespace {
@@ -121,10 +122,11 @@ const std::vector<Field>& fields() {
       {"eps_min", &Scene::eps_min, "", -1, 0, false, false, "cap on negative strain during unloading"},
       {"cycles", &Scene::cycles, "", 1, 10000, false, false, "number of cycles, or \"until_stationary\""},
       {"max_cycles", &Scene::max_cycles, "", 1, 10000, false, false, "cap on cycles when until_stationary"},
-      {"stationary_mu_tol", &Scene::stationary_mu_tol, "", 0, 1, true, false, "relative change of mu_M for stationarity"},
+      {"stationary_mu_tol", &Scene::stationary_mu_tol, "", 0, 1, true, false,
+       "stationarity: largest relative change of mu_M over the last 5 cycles (trend, and any cycle from their mean)"},
       {"stationary_porosity_tol", &Scene::stationary_porosity_tol, "", 0, 1, true, false,
-       "relative change of porosity for stationarity"},
-      {"stationary_z_tol", &Scene::stationary_z_tol, "", 0, 1, true, false, "relative change of Z for stationarity"},
+       "stationarity: the same for the porosity"},
+      {"stationary_z_tol", &Scene::stationary_z_tol, "", 0, 1, true, false, "stationarity: the same for Z"},
       {"inertial_number", &Scene::inertial_number, "", 0, 1, true, false, "continuous loading: target inertial number"},
       {"angle_bins", &Scene::angle_bins, "", 2, 3600, false, false, "contact-angle histogram bins over [-90, 90)"},
       {"overlap_bins", &Scene::overlap_bins, "", 2, 10000, false, false, "overlap histogram bins"},
@@ -196,8 +198,10 @@ Status Scene::validate() const {
                      fmt_double(angularity));
   }
   if (eps_min >= eps_max) return bad("eps_min", fmt_double(eps_min), "must be below eps_max");
-  if (until_stationary && max_cycles < 2)
-    return bad("max_cycles", std::to_string(max_cycles), "must be >= 2 for until_stationary");
+  if (until_stationary && max_cycles < kStationaryWindow)
+    return bad("max_cycles", std::to_string(max_cycles),
+               "must be >= " + std::to_string(kStationaryWindow) +
+                   " for until_stationary (the cycles the stationarity test compares)");
   const double n = estimated_grains();
   if (n > static_cast<double>(max_grains))
     return bad("max_grains", std::to_string(max_grains),
