@@ -148,7 +148,10 @@ def test_report_renders_in_headless_chromium(report, tmp_path):
         start = dom.index(f'id="{f.id}"')
         end = dom.find('class="fig"', start + 1)
         block = dom[start:end if end > 0 else len(dom)]
-        assert "<svg" in block and "<path" in block, f"figure {f.id} has no drawing"
+        if f.kind == "sensitivity":
+            assert "<table>" in block and block.count("<tr") > 3, f"figure {f.id} has no table"
+        else:
+            assert "<svg" in block and "<path" in block, f"figure {f.id} has no drawing"
     png = tmp_path / "shot.png"
     subprocess.run(args + [f"--screenshot={png}", "--window-size=1200,3000", (out / "report.html").as_uri()],
                    capture_output=True, timeout=120)
@@ -187,3 +190,36 @@ def test_box_scales_the_scene():
     p = pspec.load(str(TINY), box=30)
     sc = p.scene(p.sweeps[0])
     assert (sc["width_rmax"], sc["height_rmax"]) == (30, 60)
+
+
+def test_python_mohr_fit_is_the_workers(server, report, client):
+    """The sensitivity table refits envelopes in Python: on the states the worker used, it gives the worker's mu_M."""
+    from granlab.programme.sensitivity import mohr_fit
+    _, ids = sweep_ids(client)
+    with granlab.store.open(server.db) as db:
+        st, cy = db.states(sweep=ids["disks"]), db.cycles(sweep=ids["disks"])
+    n = 0
+    for r in cy.itertuples():
+        s = st[st.job_id == r.job_id]
+        load = s[(s.cycle == r.cycle) & (s.phase == "load")]
+        if r.cycle > 1:  # the cycle starts at the previous cycle's last state
+            load = pd.concat([s[s.idx == s[s.cycle == r.cycle - 1].idx.max()], load])
+        load = load[load.sigma_yy_mpa > 1e-6 * load.sigma_yy_mpa.max()]
+        mu, c = mohr_fit(load.sigma_yy_mpa.to_numpy(), load.sigma_xx_mpa.to_numpy())
+        assert mu == pytest.approx(r.mu_m, rel=1e-9), (r.job_id, r.cycle)
+        assert c == pytest.approx(r.cohesion_mpa, rel=1e-6, abs=1e-9)
+        n += 1
+    assert n == 24
+
+
+def test_union_lens_of_two_disks_is_the_circle_segment_formula():
+    from granlab.programme.sensitivity import union_lens_fraction
+    from granlab.records import Snapshot
+    d, r = 1.9, 1.0  # two unit disks 1.9 apart: lens 2 r^2 acos(d/2r) - (d/2) sqrt(4r^2 - d^2)
+    lens = 2 * r * r * math.acos(d / (2 * r)) - d / 2 * math.sqrt(4 * r * r - d * d)
+    snap = Snapshot(job_id=0, index=0, cycle=1, label="final_load", phase="load",
+                    positions=np.array([[4.95, 5.0], [4.95 + d - 10.0, 5.0]]),  # across the periodic boundary
+                    radii=np.array([r, r]), group=np.array([0, 0], dtype=np.int8), contacts=np.array([[0, 1]]),
+                    fn=np.ones(1), ft=np.zeros(1), width=10.0, face_bottom=0.0, face_top=10.0, length_unit_m=1.0,
+                    force_unit_n=1.0, particles_per_body=1)
+    assert union_lens_fraction(snap) == pytest.approx(lens / 100.0, rel=1e-12)

@@ -33,6 +33,7 @@ class Data:
     job_rows: Dict[int, dict] = field(default_factory=dict)                 # job -> worker's job row
     state_rows: Dict[Tuple[int, int], dict] = field(default_factory=dict)   # (job, state index) -> state row
     snapshots: Dict[int, Any] = field(default_factory=dict)                 # job -> Snapshot (packing figures)
+    final_snapshots: Dict[int, Any] = field(default_factory=dict)           # job -> last final_load Snapshot
 
     def done_jobs(self, sweep: str, where: Dict[str, Any]) -> pd.DataFrame:
         return select(self.jobs[(self.jobs.sweep == sweep) & (self.jobs.status == "done")], where)
@@ -48,6 +49,17 @@ class Data:
         if cycle == "last":
             return int(c.cycle.max())
         return int(cycle) if int(cycle) in set(c.cycle) else None
+
+    def loading_states(self, job_id: int, cycle: int) -> pd.DataFrame:
+        """A cycle's loading states as the worker fits them: the previous cycle's last state (this
+        cycle's first) and the states of this cycle's loading branch."""
+        s = self.states[self.states.job_id == job_id]
+        load = s[(s.cycle == cycle) & (s.phase == "load")]
+        if cycle > 1:
+            prev = s[s.cycle == cycle - 1]
+            if not prev.empty:
+                load = pd.concat([prev[prev.idx == prev.idx.max()], load])
+        return load.sort_values("idx")
 
     def final_load_index(self, job_id: int, cycle: int) -> Optional[int]:
         s = self.states[(self.states.job_id == job_id) & (self.states.cycle == cycle) & (self.states.phase == "load")]
@@ -119,6 +131,9 @@ def collect(client, programme: Programme, sweep_ids: Dict[str, int],
             if not pick.empty:
                 jid = int(pick.job_id.iloc[0])
                 data.snapshots[jid] = client.job(jid).snapshot(f.get("snapshot"))
+        if f.kind == "sensitivity" and "porosity_union" in (f.get("analyses") or []):
+            for jid in data.done_jobs(f.sweep, {}).job_id:
+                data.final_snapshots[int(jid)] = client.job(int(jid)).snapshot("final_load")
     sigma0 = [data.cycle_rows.get((int(j), int(c)), {}).get("sigma0_mpa") for j, c in zip(cycles.job_id, cycles.cycle)]
     data.cycles["sigma0_mpa"] = pd.to_numeric(pd.Series(sigma0, dtype=object), errors="coerce").astype(float)
     return data

@@ -40,7 +40,7 @@ class Eta:
 
     def text(self) -> str:
         if self.seconds is None:
-            return "ETA estimating (no finished job or cycle yet)"
+            return f"ETA estimating ({self.basis or 'no finished job or cycle yet'})"
         s = f"ETA {fmt_duration(self.seconds)}"
         if self.low is not None and self.high is not None and self.high > self.low:
             s += f" ({fmt_duration(self.low)}-{fmt_duration(self.high)})"
@@ -92,7 +92,7 @@ def estimate(jobs: Sequence[JobTiming], workers: Optional[int] = None) -> Eta:
         return Eta(seconds=0.0, low=0.0, high=0.0, basis="nothing left")
     w = workers if workers is not None else len(running)
     if w <= 0:
-        return Eta(seconds=None, basis="no job is running")
+        return Eta(seconds=None, basis="none of these jobs is running yet: the server is busy with others")
 
     def cost(j: JobTiming, q: float) -> Optional[float]:
         if j.kind in done:

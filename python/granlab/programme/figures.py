@@ -138,10 +138,9 @@ def _mohr(data: Data, fig: FigureDef, out: FigureData) -> None:
     if job is not None:
         out.jobs.add(job)
         for c in _cycles_of(data, job, fig.get("cycles")):
-            st = data.states[(data.states.job_id == job) & (data.states.cycle == c) & (data.states.phase == "load")]
-            for s in st.itertuples():
+            for s in data.loading_states(job, c).itertuples():
                 circles.append({"cycle": c, "idx": s.idx, "centre_mpa": (s.sigma_yy_mpa + s.sigma_xx_mpa) / 2,
-                                "radius_mpa": (s.sigma_yy_mpa - s.sigma_xx_mpa) / 2})
+                                "radius_mpa": abs(s.sigma_yy_mpa - s.sigma_xx_mpa) / 2})
             row = data.cycle_rows.get((job, c), {})
             env.append({"cycle": c, "mu_m": row.get("mu_m"), "cohesion_mpa": row.get("cohesion_mpa"),
                         "mu_m_c0": row.get("mu_m_c0")})
@@ -299,7 +298,12 @@ def _packing(data: Data, fig: FigureDef, out: FigureData) -> None:
         out.frames["job"] = pd.DataFrame([{"job_id": job, "snapshot": fig.get("snapshot")}])
 
 
-_KINDS = {"axis": _axis, "k_curve": _k_curve, "mohr": _mohr, "phi_min": _phi_min, "angles": _angles,
+def _sensitivity(data: Data, fig: FigureDef, out: FigureData) -> None:
+    from .sensitivity import table
+    table(data, fig, out)
+
+
+_KINDS = {"sensitivity": _sensitivity, "axis": _axis, "k_curve": _k_curve, "mohr": _mohr, "phi_min": _phi_min, "angles": _angles,
           "states": _states, "theory": _theory, "overlaps": _overlaps, "packing": _packing}
 
 

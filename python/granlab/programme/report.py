@@ -250,7 +250,7 @@ def build(data: Data, out_dir: str, command: str = "") -> str:
         fd = figure_data(data, f)
         for name, frame in fd.frames.items():
             frame.to_csv(os.path.join(out_dir, "data", f"{f.id}-{name}.csv"), index=False)
-        svg = draw(fd, data)
+        svg = sensitivity_html(fd) if f.kind == "sensitivity" else draw(fd, data)
         prov = provenance(data, fd.jobs)
         parts.append(f'<div class="fig" id="{html.escape(f.id)}"><h3>{html.escape(f.title)}</h3>')
         parts.append(svg if svg else '<p class="missing">No finished job for this figure yet: nothing to draw.</p>')
@@ -276,6 +276,23 @@ def build(data: Data, out_dir: str, command: str = "") -> str:
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(doc)
     return path
+
+
+def sensitivity_html(fd: FigureData) -> Optional[str]:
+    t = fd.frames.get("table")
+    if t is None or t.empty:
+        return None
+    show = pd.DataFrame({
+        "choice": t.choice, "what": t.what, "mu": t.mu, "rotation": t.rotation, "seeds": t.seeds,
+        "d mu_M": [f"{a:+.4f} +- {b:.4f}" for a, b in zip(t.d_mu_m, t.d_mu_m_spread)],
+        "d Z": [f"{a:+.3f} +- {b:.3f}" for a, b in zip(t.d_z, t.d_z_spread)],
+        "d porosity": [f"{a:+.4f} +- {b:.4f}" for a, b in zip(t.d_porosity, t.d_porosity_spread)],
+        "d K_final [MPa]": [f"{a:+.0f} +- {b:.0f}" for a, b in zip(t.d_k_mpa, t.d_k_mpa_spread)],
+        "d mean overlap": [f"{a:+.4f} +- {b:.4f}" for a, b in zip(t.d_overlap, t.d_overlap_spread)],
+        "reference mu_M / Z / porosity": [f"{a:.3f} / {b:.2f} / {c:.4f}" for a, b, c in
+                                          zip(t.mu_m_ref, t.coordination_ref, t.porosity_ref)],
+    })
+    return _table_html(show)
 
 
 def _table_html(df: pd.DataFrame, verdict_col: str = "") -> str:

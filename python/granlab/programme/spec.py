@@ -44,6 +44,7 @@ FIGURE_KINDS = {
     "theory": ({"cycle"}, {"where", "sweep", "study"}),
     "overlaps": ({"series"}, {"where", "sweep", "study"}),
     "packing": ({"where", "snapshot"}, {"sweep", "study"}),
+    "sensitivity": ({"reference"}, {"analyses", "analyses_what", "study"}),
 }
 CLAIM_KINDS = {
     "value": ({"quantity", "stated"}, {"where", "sweep", "cycle", "state", "over", "tolerance", "max_variation",
@@ -302,6 +303,14 @@ def _parse_figure(path: str, d, sweeps: Dict[str, SweepDef]) -> FigureDef:
     _keys(path, d, req, opt)
     fid = _text(f"{path}.id", d.get("id"))
     sweep = d.get("sweep")
+    if kind == "sensitivity":
+        from .sensitivity import ANALYSES
+        if d["reference"] not in sweeps:
+            _fail(f"{path}.reference", f"{d['reference']!r} is not a sweep of this programme ({', '.join(sweeps)})")
+        for i, a in enumerate(d.get("analyses", [])):
+            if a not in ANALYSES:
+                _fail(f"{path}.analyses[{i}]", f"{a!r} is not an analysis (one of {', '.join(sorted(ANALYSES))})")
+        sweep = d["reference"]
     if sweep is None and kind != "axis":
         _fail(f"{path}.sweep", "missing")
     if sweep is not None and sweep not in sweeps:
