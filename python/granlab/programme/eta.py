@@ -135,3 +135,33 @@ def estimate(jobs: Sequence[JobTiming], workers: Optional[int] = None) -> Eta:
     basis = (f"from {kinds} finished job(s) of {len(done)} kind(s)" if done else "from the running jobs' cycles")
     basis += f", on {w} worker(s)"
     return Eta(seconds=out["mid"], low=min(out.values()), high=max(out.values()), basis=basis, unknown_jobs=unknown)
+
+
+@dataclass
+class RecordedJob:
+    """A finished job's timing as a server recorded it: when it started and ended
+    (seconds, one clock), its kind, and the worker's time of each cycle."""
+    kind: Tuple
+    start: float
+    end: float
+    cycle_walls: Sequence[float]
+
+
+def replay(records: Sequence[RecordedJob], t: float) -> Tuple[Eta, float]:
+    """The ETA this module would have given at time ``t`` of a recorded run, and the real time left."""
+    jobs = []
+    for r in records:
+        if r.end <= t:
+            jobs.append(JobTiming(r.kind, "done", wall_s=r.end - r.start, cycles_planned=len(r.cycle_walls)))
+        elif r.start <= t:
+            elapsed, done_cycles, acc = t - r.start, 0, 0.0
+            for w in r.cycle_walls:
+                if acc + w > elapsed:
+                    break
+                acc += w
+                done_cycles += 1
+            jobs.append(JobTiming(r.kind, "running", wall_s=elapsed, cycle=done_cycles + 1,
+                                  cycles_planned=len(r.cycle_walls)))
+        else:
+            jobs.append(JobTiming(r.kind, "queued", cycles_planned=len(r.cycle_walls)))
+    return estimate(jobs), max(r.end for r in records) - t
