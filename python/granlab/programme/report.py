@@ -224,11 +224,15 @@ vertical-align:top}th{background:#f3f3f3}.agrees{background:#e5f5e0}.differs{bac
 
 
 def build(data: Data, out_dir: str, command: str = "") -> str:
-    """Writes OUT_DIR/report.html, OUT_DIR/claims.csv and OUT_DIR/data/FIG-FRAME.csv; returns the HTML's path."""
+    """Writes OUT_DIR/report.html, claims.csv and claims.md, data/FIG-FRAME.csv and figures/FIG.svg;
+    returns the HTML's path."""
     p = data.programme
-    os.makedirs(os.path.join(out_dir, "data"), exist_ok=True)
+    for sub in ("data", "figures"):
+        os.makedirs(os.path.join(out_dir, sub), exist_ok=True)
     claims = claims_table(data)
     claims.to_csv(os.path.join(out_dir, "claims.csv"), index=False)
+    with open(os.path.join(out_dir, "claims.md"), "w", encoding="utf-8") as fh:
+        fh.write(_table_md(claims.drop(columns=["box_rmax"])))
     parts: List[str] = []
     jobs = data.jobs.drop_duplicates("job_id")
     counts = jobs.status.value_counts().to_dict()
@@ -251,6 +255,12 @@ def build(data: Data, out_dir: str, command: str = "") -> str:
         for name, frame in fd.frames.items():
             frame.to_csv(os.path.join(out_dir, "data", f"{f.id}-{name}.csv"), index=False)
         svg = sensitivity_html(fd) if f.kind == "sensitivity" else draw(fd, data)
+        if svg and f.kind != "sensitivity":
+            with open(os.path.join(out_dir, "figures", f"{f.id}.svg"), "w", encoding="utf-8") as fh:
+                fh.write(svg)
+        if f.kind == "sensitivity" and "table" in fd.frames:
+            with open(os.path.join(out_dir, "figures", f"{f.id}.md"), "w", encoding="utf-8") as fh:
+                fh.write(_table_md(_sensitivity_frame(fd.frames["table"])))
         prov = provenance(data, fd.jobs)
         parts.append(f'<div class="fig" id="{html.escape(f.id)}"><h3>{html.escape(f.title)}</h3>')
         parts.append(svg if svg else '<p class="missing">No finished job for this figure yet: nothing to draw.</p>')
@@ -278,11 +288,8 @@ def build(data: Data, out_dir: str, command: str = "") -> str:
     return path
 
 
-def sensitivity_html(fd: FigureData) -> Optional[str]:
-    t = fd.frames.get("table")
-    if t is None or t.empty:
-        return None
-    show = pd.DataFrame({
+def _sensitivity_frame(t: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
         "choice": t.choice, "what": t.what, "mu": t.mu, "rotation": t.rotation, "seeds": t.seeds,
         "d mu_M": [f"{a:+.4f} +- {b:.4f}" for a, b in zip(t.d_mu_m, t.d_mu_m_spread)],
         "d Z": [f"{a:+.3f} +- {b:.3f}" for a, b in zip(t.d_z, t.d_z_spread)],
@@ -291,8 +298,21 @@ def sensitivity_html(fd: FigureData) -> Optional[str]:
         "d mean overlap": [f"{a:+.4f} +- {b:.4f}" for a, b in zip(t.d_overlap, t.d_overlap_spread)],
         "reference mu_M / Z / porosity": [f"{a:.3f} / {b:.2f} / {c:.4f}" for a, b, c in
                                           zip(t.mu_m_ref, t.coordination_ref, t.porosity_ref)],
-    })
-    return _table_html(show)
+    }) if not t.empty else pd.DataFrame()
+
+
+def sensitivity_html(fd: FigureData) -> Optional[str]:
+    t = fd.frames.get("table")
+    if t is None or t.empty:
+        return None
+    return _table_html(_sensitivity_frame(t))
+
+
+def _table_md(df: pd.DataFrame) -> str:
+    cell = lambda x: str(x).replace("|", "\\|").replace("\n", " ")
+    lines = ["| " + " | ".join(cell(c) for c in df.columns) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(cell(x) for x in r) + " |" for r in df.itertuples(index=False)]
+    return "\n".join(lines) + "\n"
 
 
 def _table_html(df: pd.DataFrame, verdict_col: str = "") -> str:
