@@ -51,7 +51,7 @@ if(GRANLAB_NATIVE)
 endif()
 
 # Provenance: the code version stored with every result is written at every
-# build (worker/version.cmake).
+# build (common/version.cmake).
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -70,6 +70,8 @@ if(NOT GRANLAB_CORE_ONLY)
   find_package(spdlog CONFIG REQUIRED)
 endif()
 
+add_subdirectory(common)
+add_subdirectory(dem)
 add_subdirectory(worker)
 if(NOT GRANLAB_CORE_ONLY)
   add_subdirectory(proto)

@@ -22,8 +22,8 @@
 #include "client/table_format.h"
 #include "client/watch.h"
 #include "proto/plain_json.h"
-#include "core/scene.h"
-#include "core/version.h"
+#include "dem/scene.h"
+#include "common/version.h"
 
 namespace granlab::cli {
 namespace {

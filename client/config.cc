@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/args.h"
-#include "core/address.h"
+#include "common/address.h"
 
 namespace granlab::cli {
 

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <set>
 
-#include "core/math_constants.h"
+#include "dem/math_constants.h"
 
 namespace granlab::plot {
 namespace {

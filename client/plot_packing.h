@@ -12,7 +12,7 @@
 #pragma once
 
 #include "client/gnuplot.h"
-#include "core/snapshot.h"
+#include "dem/snapshot.h"
 
 namespace granlab::plot {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <fstream>
 
-#include "core/snapshot_json.h"
+#include "dem/snapshot_json.h"
 
 namespace granlab::plot {
 

@@ -1,5 +1,5 @@
 // The rows a picture is drawn from: one job's state, cycle, snapshot and job
-// rows (the output contract of worker/core/records_json.h and
+// rows (the output contract of dem/records_json.h and
 // snapshot_json.h), read from a `granlab-worker run --json` file or fetched
 // from the server (commands.cc). Pictures never depend on where rows came
 // from.
@@ -11,8 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/snapshot.h"
-#include "core/status.h"
+#include "dem/snapshot.h"
+#include "common/status.h"
 
 namespace granlab::plot {
 

@@ -7,8 +7,8 @@
 #include <set>
 #include <tuple>
 
-#include "core/math_constants.h"
-#include "core/sliding_theory.h"
+#include "dem/math_constants.h"
+#include "dem/sliding_theory.h"
 
 namespace granlab::plot {
 namespace {

@@ -8,11 +8,11 @@
 #include <utility>
 #include <vector>
 
-#include "core/job_state.h"
+#include "common/job_state.h"
 
 namespace granlab::cli {
 
-// The job states and their names are the server's (core/job_state.h).
+// The job states and their names are the server's (common/job_state.h).
 using granlab::JobState;
 using granlab::job_state_name;
 

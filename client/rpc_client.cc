@@ -9,7 +9,7 @@
 
 #include "client/args.h"
 #include "client/status_map.h"
-#include "core/address.h"
+#include "common/address.h"
 
 namespace granlab::cli {
 namespace pb = granlab::v1;

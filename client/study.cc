@@ -12,7 +12,7 @@
 #include "client/status_map.h"
 #include "client/sweep_input.h"
 #include "client/table_format.h"
-#include "core/scene.h"
+#include "dem/scene.h"
 
 namespace granlab::cli {
 

@@ -4,7 +4,7 @@
 #include <cstdio>
 
 #include "client/args.h"
-#include "core/scene.h"
+#include "dem/scene.h"
 
 namespace granlab::cli {
 

@@ -59,7 +59,7 @@ Values mean_of(const std::vector<Values>& runs);
 struct Tolerances {
   Values tol{0.02, 0.02, 0.10, 0.01, 0.01, 0.01};
   // On max_imbalance: 2%, the force balance the protocol test demands of a
-  // relaxed state (tests/worker/test_protocol.cc).
+  // relaxed state (tests/dem/test_protocol.cc).
   double imbalance = 0.02;
 };
 // "mu_m=0.02,k_final=0.02,alpha=inf,imbalance=0.02": updates the named quantities; throws

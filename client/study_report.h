@@ -10,7 +10,7 @@
 
 #include "client/study_metrics.h"
 #include "client/table_format.h"
-#include "core/status.h"
+#include "common/status.h"
 
 namespace granlab::cli {
 

@@ -17,7 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/args.h"
-#include "core/scene.h"
+#include "dem/scene.h"
 
 namespace granlab::cli {
 

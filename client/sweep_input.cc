@@ -4,7 +4,7 @@
 #include <set>
 #include <sstream>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 
 namespace granlab::cli {
 namespace {

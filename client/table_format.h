@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/csv_field.h"
+#include "common/csv_field.h"
 
 namespace granlab::cli {
 
@@ -30,7 +30,7 @@ bool is_numeric_cell(std::string_view cell);
 std::string format_text(const TextTable& t);
 // RFC 4180: fields with , " CR LF or surrounding blanks are quoted, " doubled; CRLF-free (\n line ends).
 std::string format_csv(const TextTable& t);
-using granlab::csv_field;  // core/csv_field.h
+using granlab::csv_field;  // common/csv_field.h
 // Array of objects {column: value}; numeric cells become numbers, empty / nan / inf become null.
 nlohmann::json format_json(const TextTable& t);
 std::string render(const TextTable& t, Format f);

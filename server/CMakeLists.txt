@@ -24,10 +24,10 @@ add_library(granlab_server_lib STATIC
   unix_listener.cc
   user_service.cc
   worker_service.cc)
-# Includes are "server/x.h" from the source root, like the core's "core/x.h".
+# Includes are "server/x.h" from the source root, like the core's "dem/x.h".
 target_include_directories(granlab_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(granlab_server_lib PUBLIC
-  granlab_core granlab_proto SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto Threads::Threads)
+  granlab_dem granlab_proto SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto Threads::Threads)
 
 add_subdirectory(http)
 

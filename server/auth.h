@@ -16,8 +16,8 @@
 #include <string>
 #include <string_view>
 
-#include "core/address.h"
-#include "core/status.h"
+#include "common/address.h"
+#include "common/status.h"
 
 namespace granlab::server {
 
@@ -47,7 +47,7 @@ Result<std::string> bearer_token(std::string_view header_value);
 
 // Whether a gRPC listen address is loopback-only: 127.0.0.0/8, ::1,
 // localhost, or a unix socket. Anything else (0.0.0.0, a LAN IP, a host
-// name) counts as reaching the network. The one rule, in core/address.h.
+// name) counts as reaching the network. The one rule, in common/address.h.
 using granlab::is_loopback_address;
 
 // The start-up policy: on a non-loopback address TLS and tokens are both

@@ -18,7 +18,7 @@
 #include <thread>
 #include <vector>
 
-#include "core/status.h"
+#include "common/status.h"
 
 namespace granlab::server {
 

@@ -5,8 +5,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/json_guard.h"
-#include "core/snapshot_json.h"
+#include "dem/json_guard.h"
+#include "dem/snapshot_json.h"
 
 namespace granlab::server {
 namespace {

@@ -2,7 +2,7 @@
 // request field ("json: ", "job_json: ").
 //
 // Worker reports arrive as the JSON rows of the protocol's output contract
-// (worker/core/records_json.h). Before anything is stored, each row is parsed
+// (dem/records_json.h). Before anything is stored, each row is parsed
 // and checked here: the right "type", an index matching the request, every
 // column the store keeps present with the right JSON type. A malformed or
 // truncated row is rejected with a message naming the key, so it can never
@@ -14,7 +14,7 @@
 #include <string>
 #include <string_view>
 
-#include "core/status.h"
+#include "common/status.h"
 
 namespace granlab::server {
 
@@ -60,7 +60,7 @@ struct SnapshotColumns {
 Result<StateColumns> parse_state_row(std::string_view json, std::int64_t expected_index);
 Result<CycleColumns> parse_cycle_row(std::string_view json, std::int64_t expected_index);
 Result<JobColumns> parse_job_row(std::string_view json);
-// The whole row is checked (core/snapshot_json.h), index = the state's index.
+// The whole row is checked (dem/snapshot_json.h), index = the state's index.
 Result<SnapshotColumns> parse_snapshot_row(std::string_view json, std::int64_t expected_index);
 
 // The inverse of parse_state_row for the columns (used by tests and tables):

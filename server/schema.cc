@@ -171,7 +171,7 @@ SELECT s.job_id AS job_id, s.idx AS idx, s.cycle AS cycle, s.phase AS phase,
 FROM states s JOIN jobs j ON j.id = s.job_id;
 )SQL";
 
-// Snapshots (worker/core/snapshot.h): positions, radii and contact forces
+// Snapshots (dem/snapshot.h): positions, radii and contact forces
 // at a few states per cycle, for pictures. Keyed by the state they picture;
 // a rewound job loses the snapshots of the states it loses.
 static const char* kV2 = R"SQL(

@@ -4,11 +4,11 @@
 // header is cheap to include (main.cc, tests).
 #pragma once
 
-#include "core/version.h"
+#include "common/version.h"
 #include <memory>
 #include <string>
 
-#include "core/status.h"
+#include "common/status.h"
 #include "server/auth.h"
 #include "server/queue.h"
 #include "server/store.h"

@@ -14,7 +14,7 @@
 #include <string_view>
 #include <unordered_map>
 
-#include "core/status.h"
+#include "common/status.h"
 #include "server/store_fault.h"  // sqlite_error, is_store_busy, is_store_full
 
 namespace granlab::server {

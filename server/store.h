@@ -30,8 +30,8 @@
 #include <string>
 #include <vector>
 
-#include "core/job_state.h"
-#include "core/status.h"
+#include "common/job_state.h"
+#include "common/status.h"
 #include "server/auth.h"
 #include "server/records.h"
 
@@ -40,7 +40,7 @@ namespace granlab::server {
 class Db;
 
 // Numbers equal granlab.v1.JobStatus; the store writes the lower-case names
-// (core/job_state.h, shared with the CLI).
+// (common/job_state.h, shared with the CLI).
 using granlab::JobState;
 using granlab::job_state_name;
 using granlab::parse_job_state;
@@ -90,7 +90,7 @@ struct JobRow {
   std::string error;
   std::optional<double> eps_yy, sigma_yy_mpa;  // latest state
   double wall_s = 0;   // job row's wall_s when done, else the sum over stored states
-  double eta_s = -1;   // remaining wall time estimate, -1 if unknown (core/remaining_time.h)
+  double eta_s = -1;   // remaining wall time estimate, -1 if unknown (common/remaining_time.h)
   double states_per_cycle = 0;  // estimate, for the ETA
   std::int64_t changed_seq = 0;
 };

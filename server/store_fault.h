@@ -16,7 +16,7 @@
 
 #include <string>
 
-#include "core/status.h"
+#include "common/status.h"
 
 namespace granlab::server {
 

@@ -3,7 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/remaining_time.h"
+#include "common/remaining_time.h"
 #include "server/sqlite.h"
 #include "server/store.h"
 #include "server/store_internal.h"
@@ -59,7 +59,7 @@ JobRow read_job(const Stmt& st) {
 }
 
 // A running job's ETA from the wall times of its stored states in the
-// current and the previous cycle (core/remaining_time.h).
+// current and the previous cycle (common/remaining_time.h).
 Status refine_eta(Db& db, JobRow& r) {
   if (r.status != JobState::kRunning || r.until_stationary || r.states_done <= 0) return Status::Ok();
   GL_ASSIGN(Stmt st, db.prepare("SELECT cycle, wall_s FROM states WHERE job_id = ? AND cycle >= ? ORDER BY idx"));

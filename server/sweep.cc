@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 
 namespace granlab::server {
 namespace {

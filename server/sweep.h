@@ -15,7 +15,7 @@
 
 #include <vector>
 
-#include "core/status.h"
+#include "common/status.h"
 #include "granlab.pb.h"
 #include "server/store.h"
 

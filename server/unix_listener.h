@@ -19,7 +19,7 @@
 #include <thread>
 #include <unordered_map>
 
-#include "core/status.h"
+#include "common/status.h"
 
 namespace grpc {
 class Server;

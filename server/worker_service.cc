@@ -3,7 +3,7 @@
 // the queue checks the lease of every call.
 #include <spdlog/spdlog.h>
 
-#include "core/protocol.h"
+#include "dem/protocol.h"
 #include "server/log_text.h"
 #include "server/rpc_core.h"
 

@@ -14,10 +14,10 @@ function(granlab_gtest name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 ${T_DISCOVER})
 endfunction()
 
-file(GLOB_RECURSE CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/worker/*.cc)
+file(GLOB_RECURSE CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cc)
 # Long physics runs carry the label "long" via their test name prefix Long*.
-granlab_gtest(core_tests LIB granlab_core SOURCES ${CORE_TEST_SOURCES} DISCOVER PROPERTIES TIMEOUT 900)
-target_compile_definitions(core_tests PRIVATE GRANLAB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/worker/data")
+granlab_gtest(core_tests LIB granlab_dem SOURCES ${CORE_TEST_SOURCES} DISCOVER PROPERTIES TIMEOUT 900)
+target_compile_definitions(core_tests PRIVATE GRANLAB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/dem/data")
 
 # CLI units (argument parsing, table formatting, exit codes, progress bars).
 # The tiny end-to-end accuracy study runs the real CLI and workers.
@@ -74,7 +74,7 @@ if(TARGET granlab_server_lib)
       add_test(NAME fuzz.replay.${t} COMMAND fuzz_${t} ${FUZZ_DIR}/corpus/${t})
     endif()
   endforeach()
-  target_link_libraries(fuzz_scene PRIVATE granlab_core)
+  target_link_libraries(fuzz_scene PRIVATE granlab_dem)
   target_link_libraries(fuzz_request PRIVATE granlab_server_lib)
 endif()
 
@@ -94,12 +94,12 @@ if(TARGET granlab-worker AND TARGET granlab-server AND TARGET granlab)
 endif()
 
 # The whole loading protocol side by side with LAMMPS:
-# worker/bench/lammps/protocol.py in its CI form, mu = 0.3 non-rotating, the
+# dem/bench/lammps/protocol.py in its CI form, mu = 0.3 non-rotating, the
 # first loading branch (121 states, ~30 s on 2 cores: granlab and lmp run
 # pipelined). Label lammps; skipped (77) without /usr/bin/lmp.
 if(TARGET granlab-worker)
   add_test(NAME lammps_protocol
-           COMMAND ${PROJECT_SOURCE_DIR}/worker/bench/lammps/protocol.py --first-loading-only --skip-without-lammps
+           COMMAND ${PROJECT_SOURCE_DIR}/dem/bench/lammps/protocol.py --first-loading-only --skip-without-lammps
                    --worker $<TARGET_FILE:granlab-worker>)
   set_tests_properties(lammps_protocol PROPERTIES LABELS lammps SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

@@ -20,10 +20,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/protocol.h"
-#include "core/records_json.h"
-#include "core/snapshot_json.h"
-#include "core/version.h"
+#include "dem/protocol.h"
+#include "dem/records_json.h"
+#include "dem/snapshot_json.h"
+#include "common/version.h"
 #include "serve_control.h"
 
 namespace granlab::serve {

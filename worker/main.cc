@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "core/remaining_time.h"
-#include "core/protocol.h"
-#include "core/records_json.h"
-#include "core/snapshot_json.h"
+#include "common/remaining_time.h"
+#include "dem/protocol.h"
+#include "dem/records_json.h"
+#include "dem/snapshot_json.h"
 #ifdef GRANLAB_WITH_SERVE
 #include "serve.h"
 #endif
@@ -28,7 +28,7 @@ using namespace granlab;
 
 // --export-layout: the packing the run starts from (the deposit, or the
 // resumed state) at full precision, in granlab-bench's layout format, so that
-// worker/bench/lammps/ can start another code from exactly these grains. The
+// dem/bench/lammps/ can start another code from exactly these grains. The
 // header adds what a dissipation model needs (t_c, viscous_eta) and which
 // grains move (a deposit is at rest: moving 0).
 bool write_layout(const std::string& path, const System& sys) {
@@ -323,10 +323,10 @@ int main(int argc, char** argv) {
   std::string layout_out, states_out;
   run->add_option("--export-layout", layout_out,
                   "write the packing the run starts from (the deposit) at full precision, in granlab-bench's layout "
-                  "format (disks only; for worker/bench/lammps/)");
+                  "format (disks only; for dem/bench/lammps/)");
   run->add_option("--export-states", states_out,
                   "write every state's particles (x, y, r, v, omega, F) and touching pairs with their springs at "
-                  "full precision to this file (disks only; for worker/bench/lammps/protocol.py)");
+                  "full precision to this file (disks only; for dem/bench/lammps/protocol.py)");
   auto* fields = app.add_subcommand("fields", "list every scene key with its default, unit and range");
 #ifdef GRANLAB_WITH_SERVE
   ServeCommand sc;

@@ -1,4 +1,4 @@
-#include "core/version.h"
+#include "common/version.h"
 #include "rpc_client.h"
 
 #include "proto/status_names.h"

@@ -11,7 +11,7 @@
 #include <random>
 #include <string>
 
-#include "core/status.h"
+#include "common/status.h"
 #include "granlab.grpc.pb.h"
 
 namespace granlab::serve {

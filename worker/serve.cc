@@ -12,8 +12,8 @@
 #include <cstdio>
 #include <optional>
 
-#include "core/address.h"
-#include "core/version.h"
+#include "common/address.h"
+#include "common/version.h"
 #include "job_run.h"
 #include "rpc_client.h"
 #include "serve_control.h"

@@ -118,7 +118,7 @@ def resolve_connection(server: Optional[str] = None, token: Optional[str] = None
 
 
 def is_loopback(addr: str) -> bool:
-    """Whether a target address names this machine (core/address.cc)."""
+    """Whether a target address names this machine (common/address.cc)."""
     if addr.startswith(("unix:", "unix-abstract:")):
         return True
     host = addr

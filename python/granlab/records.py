@@ -11,13 +11,13 @@ import pandas as pd
 from ._json import json_object
 
 # The overlap histogram covers [0, OVERLAP_HIST_MAX) of xi / (R_i + R_j);
-# larger overlaps are counted in `overlap_overflow` (worker/core/measure.h).
+# larger overlaps are counted in `overlap_overflow` (dem/measure.h).
 OVERLAP_HIST_MAX = 0.3
 
 
 @dataclass
 class Snapshot:
-    """One stored picture of a packing (worker/core/snapshot_json.h).
+    """One stored picture of a packing (dem/snapshot_json.h).
 
     Lengths are in units of Rmax (``length_unit_m`` metres), forces in units
     of the state's mean normal force (``force_unit_n`` newtons).

@@ -10,8 +10,8 @@
 #include <fstream>
 #include <thread>
 
-#include "core/protocol.h"
-#include "core/version.h"
+#include "dem/protocol.h"
+#include "common/version.h"
 #include "granlab.grpc.pb.h"
 
 namespace granlab::bench {

@@ -2,7 +2,7 @@
 
 #include <charconv>
 
-#include "core/csv_field.h"
+#include "common/csv_field.h"
 
 namespace granlab::server::http {
 namespace {

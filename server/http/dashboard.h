@@ -17,7 +17,7 @@
 #include <memory>
 #include <string>
 
-#include "core/status.h"
+#include "common/status.h"
 #include "server/auth.h"
 #include "server/store.h"
 

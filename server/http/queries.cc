@@ -8,7 +8,7 @@
 #include <initializer_list>
 #include <set>
 
-#include "core/remaining_time.h"
+#include "common/remaining_time.h"
 #include "granlab.pb.h"
 #include "proto/plain_json.h"
 #include "server/store.h"
@@ -117,7 +117,7 @@ std::string upper(std::string s) {
 }
 
 // A running job's remaining time from its stored states' wall times, as the
-// gRPC side computes it (core/remaining_time.h); -1 when it cannot be told.
+// gRPC side computes it (common/remaining_time.h); -1 when it cannot be told.
 Result<double> running_eta(Db& db, std::int64_t id, int cycle, int cycles_planned, double states_per_cycle) {
   GL_ASSIGN(Stmt st, db.prepare("SELECT cycle, wall_s FROM states WHERE job_id = ? AND cycle >= ? ORDER BY idx"));
   st.bind(1, id).bind(2, static_cast<std::int64_t>(cycle - 1));

@@ -14,11 +14,11 @@
 #include "client/plot_job.h"
 #include "client/plot_kinds.h"
 #include "client/plot_sweep.h"
-#include "core/math_constants.h"
-#include "core/protocol.h"
-#include "core/records_json.h"
-#include "core/sliding_theory.h"
-#include "core/snapshot_json.h"
+#include "dem/math_constants.h"
+#include "dem/protocol.h"
+#include "dem/records_json.h"
+#include "dem/sliding_theory.h"
+#include "dem/snapshot_json.h"
 #include "tests/client/image_check.h"
 
 namespace granlab::plot {

@@ -12,7 +12,7 @@
 #include "client/study_grid.h"
 #include "client/study_metrics.h"
 #include "client/study_projection.h"
-#include "core/scene.h"
+#include "dem/scene.h"
 
 namespace granlab::cli {
 namespace {

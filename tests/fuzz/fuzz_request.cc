@@ -15,7 +15,7 @@
 
 #include <google/protobuf/stubs/logging.h>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 #include "granlab.pb.h"
 #include "server/records.h"
 #include "server/sweep.h"

@@ -1,4 +1,4 @@
-// libFuzzer target: the scene JSON parser (worker/core/scene.cc).
+// libFuzzer target: the scene JSON parser (dem/scene.cc).
 // Properties: never a crash or sanitizer report; a rejection is always
 // kInvalidArgument with a short message; an accepted scene's canonical text
 // parses again to the same hash.
@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <string_view>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

@@ -27,8 +27,8 @@
 
 #include "../server/child_process.h"
 #include "../server/server_test_util.h"
-#include "core/snapshot.h"
-#include "core/snapshot_json.h"
+#include "dem/snapshot.h"
+#include "dem/snapshot_json.h"
 #include "server/queue.h"
 #include "server/store.h"
 

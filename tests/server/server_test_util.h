@@ -19,8 +19,8 @@
 #include <sstream>
 #include <string>
 
-#include "core/records_json.h"
-#include "core/version.h"
+#include "dem/records_json.h"
+#include "common/version.h"
 #include "granlab.grpc.pb.h"
 #include "server/server.h"
 #include "server/store.h"

@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 #include "server/queue.h"
 #include "server/records.h"
 #include "server/store.h"

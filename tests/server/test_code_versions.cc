@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 #include "server_process.h"
 #include "server_test_util.h"
 

@@ -13,7 +13,7 @@
 
 #include <limits>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 #include "server/records.h"
 #include "server_test_util.h"
 

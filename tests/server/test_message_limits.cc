@@ -17,8 +17,8 @@
 #include <vector>
 
 #include "granlab.grpc.pb.h"
-#include "core/protocol.h"
-#include "core/scene.h"
+#include "dem/protocol.h"
+#include "dem/scene.h"
 #include "server_process.h"
 #include "server_test_util.h"
 

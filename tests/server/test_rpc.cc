@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/protocol.h"
+#include "dem/protocol.h"
 #include "server_test_util.h"
 
 namespace granlab::server {

@@ -4,9 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/protocol.h"
-#include "core/scene.h"
-#include "core/snapshot_json.h"
+#include "dem/protocol.h"
+#include "dem/scene.h"
+#include "dem/snapshot_json.h"
 #include "server/queue.h"
 #include "server/store.h"
 #include "server_test_util.h"

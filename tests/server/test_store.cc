@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/scene.h"
+#include "dem/scene.h"
 #include "server/queue.h"
 #include "server/records.h"
 #include "server/sqlite.h"
@@ -299,7 +299,7 @@ TEST(Store, TokensAreStoredAsHashesOnly) {
   EXPECT_EQ((*list)[0].sha256_prefix, token_sha256(*tok).substr(0, 12));
 }
 
-// Which addresses count as loopback: tests/worker/test_address.cc.
+// Which addresses count as loopback: tests/dem/test_address.cc.
 TEST(Auth, ListenPolicyAndBearerTokens) {
   auto r = check_listen_policy("0.0.0.0:50551", false, AuthMode::kAuto);
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);

@@ -265,7 +265,7 @@ TEST(Store, ReleaseOfOneJobRequeuesItFromItsCheckpointAtOnce) {
   EXPECT_EQ(again.next_index, 1);
 }
 
-// A running job's ETA comes from its states' wall times (core/remaining_time.h): the
+// A running job's ETA comes from its states' wall times (common/remaining_time.h): the
 // previous cycle is the model of the rest once there is one.
 TEST(Store, CancelReachesTheRunningWorkerThroughItsHeartbeat) {
   Fixture f;

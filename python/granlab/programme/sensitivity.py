@@ -33,7 +33,7 @@ ANALYSES = {"mohr_c0", "mohr_lw", "mohr_upper", "porosity_union"}
 def mohr_fit(sigma_yy: np.ndarray, sigma_xx: np.ndarray):
     """Least-squares envelope R = c cos(phi) + C sin(phi) of the circles (C centre, R radius): (mu_M, c).
 
-    R = |sigma_yy - sigma_xx| / 2, as the worker's fit (worker/core/mohr_fit.h): the envelope is
+    R = |sigma_yy - sigma_xx| / 2, as the worker's fit (dem/mohr_fit.h): the envelope is
     symmetric, and a cycle's first states can have sigma_xx > sigma_yy (stress locked in by unloading)."""
     C = (sigma_yy + sigma_xx) / 2
     R = np.abs(sigma_yy - sigma_xx) / 2

@@ -108,7 +108,7 @@
   }
 
   // Contact directions from the vertical, folded into [-90°, 90°) in
-  // angle_bins bins (worker/core/entropy.h); a contact line has no sense,
+  // angle_bins bins (dem/entropy.h); a contact line has no sense,
   // so each bin is drawn both ways. Radius: share of contacts.
   async function drawRose() {
     const lastCycle = Math.max(0, ...states.map((s) => s.cycle));
@@ -179,7 +179,7 @@
     ctx.beginPath();
     for (let i = 0; i < xs.length; i++) { ctx.moveTo(X(xs[i]) + rs[i] * scale, Y(ys[i])); ctx.arc(X(xs[i]), Y(ys[i]), rs[i] * scale, 0, 2 * Math.PI); }
     ctx.fill();
-    // The worker's snapshot row (worker/core/snapshot_json.cc): contacts as
+    // The worker's snapshot row (dem/snapshot_json.cc): contacts as
     // parallel arrays of particle indices ci, cj and normal forces fn.
     const ci = snap.ci || [], cj = snap.cj || [], fn = snap.fn || [];
     if (ci.length) {

@@ -1,0 +1,212 @@
+// The pair-force loop, written once and instantiated per Features so that
+// effects a scene lacks have no loads, no arithmetic and no branches in it
+// (docs/architecture.md, Pay only for what a scene asks). Forces and torques
+// accumulate into s.p.fx/fy/torque, which the caller zeroes.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "dem/contact_kernel.h"
+#include "dem/forces_args.h"
+#include "dem/state.h"
+
+namespace granlab {
+
+struct ForceCtx {
+  ContactParams cp;
+  double dt = 0;
+  double tsuji_tangential_ratio = 1.0;  // eta_s / eta_n
+  double overlap_limit = 0;             // guard: xi/(R_i+R_j) the step is sized for
+};
+
+// One contact's force on j (docs/physics.md, Contact law) and its signed
+// tangential magnitude f (torques are f R): n = (nx, ny) from i to j, `sq` =
+// sqrt(xi R_eff), (dvx, dvy) = v_j - v_i, `spin_i` = R_i omega_i, *omj and *rj
+// are j's omega and R.
+// Loads the spring *xs. `wk` weights a clump's sub-contact.
+struct PairForce {
+  double fx, fy, f;
+};
+template <Features F>
+[[gnu::always_inline]] inline PairForce contact_force(const ForceCtx& c, double nx, double ny, double xi, double sq,
+                                                      double dvx, double dvy, double spin_i, const double* omj,
+                                                      const double* rj, double* xs, double eta, double wk) {
+  const double xidot = -(dvx * nx + dvy * ny);
+  [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
+  const double fn = normal_force_of<F.tsuji>(sq, xi, xidot, eta, c.cp.kn, c.cp.gamma_n, q);
+  PairForce out{fn * nx, fn * ny, 0.0};
+  if constexpr (F.weighted) {
+    out.fx *= wk;
+    out.fy *= wk;
+  }
+  if constexpr (F.tangential) {
+    const double tx = -ny, ty = nx;
+    double xsdot = dvx * tx + dvy * ty;
+    if constexpr (F.rotation) xsdot -= spin_i + *omj * *rj;
+    const double damp = tangential_damping_of<F.tsuji>(sq, c.cp.gamma_s, c.tsuji_tangential_ratio, eta, q, xsdot);
+    out.f = tangential_force(*xs, xsdot, c.dt, sq, damp, fn, c.cp.ks, c.cp.mu);
+    if constexpr (F.weighted) out.f *= wk;
+    out.fx -= out.f * tx;
+    out.fy -= out.f * ty;
+  }
+  return out;
+}
+
+template <Features F>
+unsigned compute_pair_forces(State& s, const ForceCtx& c) {
+  ParticleArrays& p = s.p;
+  const double* __restrict x = p.x.data();
+  const double* __restrict y = p.y.data();
+  const double* __restrict vx = p.vx.data();
+  const double* __restrict vy = p.vy.data();
+  double* __restrict fx = p.fx.data();
+  double* __restrict fy = p.fy.data();
+  [[maybe_unused]] const double* __restrict r = p.r.data();
+  [[maybe_unused]] const double* __restrict om = F.rotation ? p.omega.data() : nullptr;
+  [[maybe_unused]] double* __restrict tq = F.rotation ? p.torque.data() : nullptr;
+  [[maybe_unused]] double* __restrict hist = F.tangential ? s.history.data() : nullptr;
+  [[maybe_unused]] const double* __restrict eta = F.tsuji ? s.eta.data() : nullptr;
+  [[maybe_unused]] const double* __restrict pw = F.weighted ? s.pair_w.data() : nullptr;
+  const Pair* __restrict pairs = s.pairs.data();
+  const double lim_ratio = c.overlap_limit;
+  const ForceCtx cc = c;  // a local copy, which stores to fx/fy cannot alias
+  unsigned flags = 0;
+
+  // Row by row: i's force and torque accumulate in registers and are stored
+  // once per row, which keeps the loop free of store-to-load chains on i.
+  const std::int32_t* __restrict row = s.row_start.data();
+  const std::size_t n = p.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t b = row[i], e = row[i + 1];
+    if (b == e) continue;
+    const double xi_ = x[i], yi = y[i], vxi = vx[i], vyi = vy[i];
+    [[maybe_unused]] const double ri = F.rotation ? r[i] : 0.0, spin_i = F.rotation ? om[i] * ri : 0.0;
+    double fxi = 0, fyi = 0;
+    [[maybe_unused]] double tqi = 0;
+    for (std::int32_t k = b; k < e; ++k) {
+      const Pair pr = pairs[k];
+      const std::int32_t j = pr.j;
+      const double dx = x[j] - xi_ + pr.shift;
+      const double dy = y[j] - yi;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 >= pr.sumr * pr.sumr) {
+        if constexpr (F.tangential) hist[k] = 0.0;  // contact open: history is removed
+        continue;
+      }
+      if (d2 == 0.0) [[unlikely]] {
+        flags |= kCoincidentCentres;
+        continue;
+      }
+      const double d = std::sqrt(d2);
+      const double inv_d = 1.0 / d;
+      const double nx = dx * inv_d, ny = dy * inv_d;
+      const double xi = pr.sumr - d;
+      if (xi > lim_ratio * pr.sumr) [[unlikely]] flags |= kOverlapExceeded;
+      const PairForce pf = contact_force<F>(cc, nx, ny, xi, std::sqrt(xi) * pr.sqrt_reff, vx[j] - vxi, vy[j] - vyi,
+                                            spin_i, F.rotation ? &om[j] : nullptr, F.rotation ? &r[j] : nullptr,
+                                            F.tangential ? &hist[k] : nullptr, F.tsuji ? eta[k] : 0.0,
+                                            F.weighted ? pw[k] : 1.0);
+      const double Fx = pf.fx, Fy = pf.fy;
+      if constexpr (F.rotation && F.tangential) {
+        tqi += pf.f * ri;
+        tq[j] += pf.f * r[j];
+      }
+      fx[j] += Fx;
+      fy[j] += Fy;
+      fxi -= Fx;
+      fyi -= Fy;
+    }
+    fx[i] += fxi;
+    fy[i] += fyi;
+    if constexpr (F.rotation) tq[i] += tqi;
+  }
+  return flags;
+}
+
+constexpr unsigned kernel_bits(Features f) {
+  return (f.rotation ? kKernelRotation : 0u) | (f.tangential ? kKernelTangential : 0u) | (f.tsuji ? kKernelTsuji : 0u) |
+         (f.weighted ? kKernelWeighted : 0u);
+}
+
+// Pass 2 of the two-pass kernel (forces_simd.h): adds the per-pair forces in
+// the order of compute_pair_forces above, so the sums are bitwise the same.
+template <Features F>
+void pair_forces_pass2(State& s, const double* __restrict ofx, const double* __restrict ofy,
+                       [[maybe_unused]] const double* __restrict oft) {
+  ParticleArrays& p = s.p;
+  double* __restrict fx = p.fx.data();
+  double* __restrict fy = p.fy.data();
+  [[maybe_unused]] const double* __restrict r = p.r.data();
+  [[maybe_unused]] double* __restrict tq = F.rotation ? p.torque.data() : nullptr;
+  const std::int32_t* __restrict pj = s.pc_j.data();
+  const std::int32_t* __restrict row = s.row_start.data();
+  constexpr bool kTorque = F.rotation && F.tangential;
+  const std::size_t n = p.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t b = row[i], e = row[i + 1];
+    if (b == e) continue;
+    double fxi = 0, fyi = 0;
+    [[maybe_unused]] double tqi = 0;
+    [[maybe_unused]] const double ri = kTorque ? r[i] : 0.0;
+    for (std::int32_t k = b; k < e; ++k) {
+      const std::int32_t j = pj[k];
+      fx[j] += ofx[k];
+      fy[j] += ofy[k];
+      fxi -= ofx[k];
+      fyi -= ofy[k];
+      if constexpr (kTorque) {
+        tqi += oft[k] * ri;
+        tq[j] += oft[k] * r[j];
+      }
+    }
+    fx[i] += fxi;
+    fy[i] += fyi;
+    if constexpr (kTorque) tq[i] += tqi;
+  }
+}
+
+// The two-pass kernel with an ISA-specific pass 1 (forces_args.h).
+template <Features F>
+unsigned compute_pair_forces_two_pass(State& s, const ForceCtx& c, unsigned (*pass1)(unsigned, const PairKernelArgs&)) {
+  const std::size_t m = s.pairs.size();
+  constexpr bool kTorque = F.rotation && F.tangential;
+  if (s.pair_fx.size() < m) {
+    s.pair_fx.resize(m);
+    s.pair_fy.resize(m);
+    if (kTorque) s.pair_ft.resize(m);
+  }
+  const ParticleArrays& p = s.p;
+  PairKernelArgs a{};
+  a.x = p.x.data();
+  a.y = p.y.data();
+  a.vx = p.vx.data();
+  a.vy = p.vy.data();
+  a.r = p.r.data();
+  a.omega = F.rotation ? p.omega.data() : nullptr;
+  a.history = F.tangential ? s.history.data() : nullptr;
+  a.eta = F.tsuji ? s.eta.data() : nullptr;
+  a.pair_w = F.weighted ? s.pair_w.data() : nullptr;
+  a.pair_i = s.pc_i.data();
+  a.pair_j = s.pc_j.data();
+  a.pair_shift = s.pc_shift.data();
+  a.pair_sumr = s.pc_sumr.data();
+  a.pair_sqrt_reff = s.pc_sqrt_reff.data();
+  a.pair_count = m;
+  a.out_fx = s.pair_fx.data();
+  a.out_fy = s.pair_fy.data();
+  a.out_ft = kTorque ? s.pair_ft.data() : nullptr;
+  a.kn = c.cp.kn;
+  a.ks = c.cp.ks;
+  a.gamma_n = c.cp.gamma_n;
+  a.gamma_s = c.cp.gamma_s;
+  a.mu = c.cp.mu;
+  a.dt = c.dt;
+  a.tsuji_tangential_ratio = c.tsuji_tangential_ratio;
+  a.overlap_limit = c.overlap_limit;
+  const unsigned flags = pass1(kernel_bits(F), a);
+  pair_forces_pass2<F>(s, a.out_fx, a.out_fy, a.out_ft);
+  return flags;
+}
+
+}  // namespace granlab

@@ -1,0 +1,45 @@
+#include "dem/snapshot.h"
+
+#include <cmath>
+
+#include "dem/measure.h"
+
+namespace granlab {
+
+SnapshotRecord take_snapshot(const System& sys, int cycle, std::int64_t index, bool load, std::string label) {
+  const State& s = sys.state();
+  const ParticleArrays& p = s.p;
+  SnapshotRecord out;
+  out.cycle = cycle;
+  out.index = index;
+  out.load = load;
+  out.label = std::move(label);
+  out.width = sys.width();
+  out.r_max = sys.scene().r_max();
+  sample_height(sys, &out.face_bottom, &out.face_top);
+  out.particles_per_body = sys.scene().clumps() ? 3 : 1;
+  const std::size_t n = p.size();
+  out.x.resize(n);
+  out.y.assign(p.y.begin(), p.y.end());
+  out.r.assign(p.r.begin(), p.r.end());
+  out.group.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    // Positions are wrapped only at neighbour-list rebuilds; a picture wants
+    // every centre inside the periodic cell.
+    double x = std::fmod(p.x[i], out.width);
+    if (x < 0) x += out.width;
+    out.x[i] = x;
+    out.group[i] = i < s.n_sample ? 0 : (i < s.n_bottom ? 1 : 2);
+  }
+  for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+    const ContactForce c = contact_force(sys, k);
+    if (!c.touching) continue;  // as measure(): tangencies count, with zero force
+    out.ci.push_back(s.pairs[k].i);
+    out.cj.push_back(s.pairs[k].j);
+    out.fn.push_back(c.fn);
+    out.ft.push_back(c.f);
+  }
+  return out;
+}
+
+}  // namespace granlab

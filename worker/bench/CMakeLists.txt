@@ -1,5 +1,0 @@
-file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
-if(BENCH_SOURCES)
-  add_executable(granlab-bench ${BENCH_SOURCES})
-  target_link_libraries(granlab-bench PRIVATE granlab_core CLI11::CLI11)
-endif()
