@@ -67,8 +67,8 @@ def _state_values(data: Data, c: ClaimDef) -> pd.DataFrame:
             idx = data.final_load_index(j.job_id, last) if last is not None else None
         if idx is None:
             continue
-        if q == "grains":
-            v = (data.state_rows.get((int(j.job_id), idx)) or {}).get("grains")
+        if q == "grains":  # the study counts every grain of the box, pistons included
+            v = data.box_grains.get(int(j.job_id))
         else:
             s = data.states[(data.states.job_id == j.job_id) & (data.states.idx == idx)]
             v = float(s[q].iloc[0]) if not s.empty else None
@@ -264,12 +264,20 @@ def _theory(data: Data, c: ClaimDef, r: ClaimResult) -> None:
     sim, phi = theory_fit(data, c.sweep, c.where, c.get("cycle"))
     if sim.empty or not math.isfinite(phi):
         return
+    if len(sim) < 3:
+        r.detail = f"{len(sim)} mu values: too few to judge a curve"
+        return
+    if c.get("phi_min_by_mu"):
+        from .figures import theory_at
+        sim["theory"] = theory_at(data, c.sweep, c.where, sim, c.get("phi_min_by_mu"))
+        phi = math.nan
     for mu in sim.mu:
         r.jobs.extend(int(j) for j in data.done_jobs(c.sweep, {**c.where, "mu": mu}).job_id)
     rel = (sim["theory"] - sim["mean"]) / sim["mean"]
     worst = float(rel.abs().max())
     tol = float(c.get("tolerance", 0.1))
-    r.granlab = f"one phi_min = {phi:.1f} deg; worst |theory - mu_M| / mu_M = {worst:.1%}"
+    r.granlab = (f"one phi_min = {phi:.1f} deg" if math.isfinite(phi) else "the study's phi_min per mu") + \
+        f"; worst |theory - mu_M| / mu_M = {worst:.1%}"
     r.spread = _fmt(float(sim["std"].mean()))
     r.stated = "theory follows the non-rotating mu_M"
     r.verdict = AGREES if worst <= tol else DIFFERS

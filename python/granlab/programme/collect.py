@@ -34,6 +34,7 @@ class Data:
     state_rows: Dict[Tuple[int, int], dict] = field(default_factory=dict)   # (job, state index) -> state row
     snapshots: Dict[int, Any] = field(default_factory=dict)                 # job -> Snapshot (packing figures)
     final_snapshots: Dict[int, Any] = field(default_factory=dict)           # job -> last final_load Snapshot
+    box_grains: Dict[int, int] = field(default_factory=dict)                # job -> grains in the box (sample + pistons)
 
     def done_jobs(self, sweep: str, where: Dict[str, Any]) -> pd.DataFrame:
         return select(self.jobs[(self.jobs.sweep == sweep) & (self.jobs.status == "done")], where)
@@ -134,6 +135,11 @@ def collect(client, programme: Programme, sweep_ids: Dict[str, int],
         if f.kind == "sensitivity" and "porosity_union" in (f.get("analyses") or []):
             for jid in data.done_jobs(f.sweep, {}).job_id:
                 data.final_snapshots[int(jid)] = client.job(int(jid)).snapshot("final_load")
+    for c in programme.claims:
+        if c.get("quantity") == "grains":
+            for jid in data.done_jobs(c.sweep, c.where).job_id:
+                snap = client.job(int(jid)).snapshot("start")
+                data.box_grains[int(jid)] = len(snap.radii) // max(snap.particles_per_body, 1)
     sigma0 = [data.cycle_rows.get((int(j), int(c)), {}).get("sigma0_mpa") for j, c in zip(cycles.job_id, cycles.cycle)]
     data.cycles["sigma0_mpa"] = pd.to_numeric(pd.Series(sigma0, dtype=object), errors="coerce").astype(float)
     return data

@@ -253,9 +253,21 @@ def theory_fit(data: Data, sweep: str, where, cycle, out: Optional[FigureData] =
     return sim, (math.degrees(best) if best is not None else math.nan)
 
 
+def theory_at(data: Data, sweep: str, where, sim: pd.DataFrame, phi_by_mu: Dict[str, float]) -> List[float]:
+    """The theory on each mu's pooled final-loading histogram at a given phi_min per mu (degrees; NaN where none)."""
+    out = []
+    for mu in sim.mu:
+        phi = phi_by_mu.get(f"{mu:g}", phi_by_mu.get(f"{mu:.1f}"))
+        hist = pooled_angles(data, list(data.done_jobs(sweep, {**where, "mu": mu}).job_id), "final_load")
+        out.append(theory.theory(mu, hist, math.radians(phi)) if phi is not None else math.nan)
+    return out
+
+
 def _theory(data: Data, fig: FigureDef, out: FigureData) -> None:
     _missing_jobs(data, fig.sweep, fig.where, out)
     sim, phi = theory_fit(data, fig.sweep, fig.where, fig.get("cycle"), out)
+    if fig.get("phi_min_by_mu"):
+        sim["theory_study_phi_min"] = theory_at(data, fig.sweep, fig.where, sim, fig.get("phi_min_by_mu"))
     out.frames["points"] = sim
     out.notes.append(f"one phi_min for every mu, fitted by least squares: {phi:.1f} degrees")
 

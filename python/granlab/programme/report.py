@@ -150,7 +150,10 @@ def _draw_states(fd: FigureData, ax) -> None:
 def _draw_theory(fd: FigureData, ax) -> None:
     p = fd.frames["points"]
     ax.errorbar(p["mu"], p["mean"], yerr=p["std"].fillna(0), marker="o", capsize=3, label="granlab, simulated")
-    ax.plot(p["mu"], p["theory"], marker="s", label="Eq. 9 with one fitted phi_min")
+    ax.plot(p["mu"], p["theory"], marker="s", label="Eq. 9 on granlab's P(phi), one fitted phi_min")
+    if "theory_study_phi_min" in p:
+        ax.plot(p["mu"], p["theory_study_phi_min"], marker="^", linestyle="--",
+                label="Eq. 9 on granlab's P(phi) with the study's phi_min (Table II)")
     ax.plot([p["mu"].min(), p["mu"].max()], [p["mu"].min(), p["mu"].max()], color="grey", linestyle=":",
             label="mu_M = mu")
     ax.set_xlabel("mu")
@@ -207,6 +210,24 @@ def draw(fd: FigureData, data: Data) -> Optional[str]:
     return None
 
 
+def cost_table(data: Data) -> pd.DataFrame:
+    """CPU of the finished jobs per kind (rotation, disks or clumps, delta): worker time, one core per worker."""
+    j = data.jobs[data.jobs.status == "done"].drop_duplicates("job_id").copy()
+    if j.empty:
+        return pd.DataFrame(columns=["box_rmax", "sample_grains", "rotation", "grains_are", "delta", "jobs", "median_core_h",
+                                     "total_core_h"])
+    j["grains_are"] = np.where(j.angularity > 0, "clumps", "disks")
+    grains = {int(k[0]): v.get("grains") for k, v in data.state_rows.items() if k[1] == 0}
+    j["grains"] = [grains.get(int(i)) for i in j.job_id]  # the sample's
+    rows = []
+    for (rot, kind, d), g in j.groupby(["rotation", "grains_are", "polydispersity"]):
+        rows.append({"box_rmax": data.programme.box, "sample_grains": int(np.nanmedian(g.grains.astype(float)))
+                     if g.grains.notna().any() else None, "rotation": "on" if rot else "off", "grains_are": kind,
+                     "delta": d, "jobs": len(g), "median_core_h": round(float(g.wall_s.median()) / 3600, 4),
+                     "total_core_h": round(float(g.wall_s.sum()) / 3600, 3)})
+    return pd.DataFrame(rows)
+
+
 def _git_commit() -> str:
     try:
         here = os.path.dirname(os.path.abspath(__file__))
@@ -250,6 +271,13 @@ def build(data: Data, out_dir: str, command: str = "") -> str:
                  "agrees when it is within two seed spreads (standard deviation over seeds) or the study's own "
                  "tolerance; a trend when the slope is over two standard errors in the stated direction.</p>")
     parts.append(_table_html(claims, verdict_col="verdict"))
+    cost = cost_table(data)
+    cost.to_csv(os.path.join(out_dir, "cost.csv"), index=False)
+    with open(os.path.join(out_dir, "cost.md"), "w", encoding="utf-8") as fh:
+        fh.write(_table_md(cost))
+    parts.append("<h2>Cost</h2><p>" + html.escape(f"CPU of the finished jobs per kind on {cpu_model()} (worker "
+                                                 "time: one core per worker).") + "</p>")
+    parts.append(_table_html(cost))
     for f in p.figures:
         fd = figure_data(data, f)
         for name, frame in fd.frames.items():

@@ -28,7 +28,7 @@ CYCLE_QUANTITIES = {
 STATE_QUANTITIES = {
     "eps_yy": "eps_yy", "sigma_yy_mpa": "sigma_yy [MPa]", "sigma_xx_mpa": "sigma_xx [MPa]",
     "coordination": "Z", "coordination_no_rattlers": "Z (no rattlers)", "porosity": "porosity",
-    "entropy": "S", "mean_overlap": "mean xi/(Ri+Rj)", "max_overlap": "max xi/(Ri+Rj)", "grains": "grains",
+    "entropy": "S", "mean_overlap": "mean xi/(Ri+Rj)", "max_overlap": "max xi/(Ri+Rj)", "grains": "grains in the box (sample and pistons)",
 }
 AXES = {"mu": "mu", "polydispersity": "delta", "angularity": "beta"}
 WHERE_KEYS = {"mu", "polydispersity", "angularity", "rotation", "seed"}
@@ -41,7 +41,7 @@ FIGURE_KINDS = {
     "phi_min": ({"cycles"}, {"where", "sweep", "study"}),
     "angles": ({"mu"}, {"where", "sweep", "study"}),
     "states": ({"y", "series", "values"}, {"where", "sweep", "study"}),
-    "theory": ({"cycle"}, {"where", "sweep", "study"}),
+    "theory": ({"cycle"}, {"where", "sweep", "study", "phi_min_by_mu"}),
     "overlaps": ({"series"}, {"where", "sweep", "study"}),
     "packing": ({"where", "snapshot"}, {"sweep", "study"}),
     "sensitivity": ({"reference"}, {"analyses", "analyses_what", "study"}),
@@ -54,7 +54,7 @@ CLAIM_KINDS = {
     "saturates": ({"quantity", "x"}, {"where", "sweep", "cycle"}),
     "phi_min": ({"stated_by_mu", "cycle"}, {"where", "sweep"}),
     "first_loading_change": ({"quantity", "sign"}, {"where", "sweep"}),
-    "theory": ({"cycle"}, {"where", "sweep", "tolerance"}),
+    "theory": ({"cycle"}, {"where", "sweep", "tolerance", "phi_min_by_mu"}),
     "overlap_quantile": ({"quantile", "stated"}, {"where", "sweep"}),
     "match": ({"quantity", "a", "b"}, {"cycle"}),
     "drift": ({"quantity", "stated"}, {"where", "sweep"}),
