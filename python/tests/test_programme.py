@@ -150,6 +150,8 @@ def test_report_renders_in_headless_chromium(report, tmp_path):
         block = dom[start:end if end > 0 else len(dom)]
         if f.kind == "sensitivity":
             assert "<table>" in block and block.count("<tr") > 3, f"figure {f.id} has no table"
+        elif f.kind == "packing":
+            assert '<img alt=' in block and "data:image/png;base64," in block, f"figure {f.id} has no picture"
         else:
             assert "<svg" in block and "<path" in block, f"figure {f.id} has no drawing"
     png = tmp_path / "shot.png"

@@ -8,6 +8,7 @@ missing listed in words. The claims table comes first.
 
 from __future__ import annotations
 
+import base64
 import html
 import io
 import math
@@ -63,8 +64,12 @@ def _draw_axis(fd: FigureData, ax) -> None:
     pts = fd.frames.get("points", pd.DataFrame())
     x = f.get("x")
     if not pts.empty:
-        for name, g in pts.groupby("series", sort=False):
-            ax.errorbar(g[x], g["mean"], yerr=g["std"].fillna(0), marker="o", capsize=3, label=name)
+        groups = list(pts.groupby("series", sort=False))
+        graded = f.get("series") == "cycles"  # one series per cycle: blue (first) to yellow (last)
+        for k, (name, g) in enumerate(groups):
+            kw = {"color": plt.cm.viridis(k / max(len(groups) - 1, 1))} if graded else {}
+            ax.errorbar(g[x], g["mean"], yerr=g["std"].fillna(0), marker="o", capsize=3, label=name,
+                        markersize=3 if graded else 6, **kw)
     if f.get("diagonal"):
         lo, hi = (pts[x].min(), pts[x].max()) if not pts.empty else (0, 1)
         ax.plot([lo, hi], [lo, hi], color="grey", linestyle=":", label=f"mu_M = {AXES[x]}")
@@ -80,8 +85,11 @@ def _draw_axis(fd: FigureData, ax) -> None:
 
 def _draw_k_curve(fd: FigureData, ax) -> None:
     c = fd.frames["curves"]
-    for name, g in c.groupby("series", sort=False):
-        ax.plot(g["sigma_yy_mpa"], g["k_mpa"], marker=".", linewidth=0.8, label=name)
+    groups = list(c.groupby("series", sort=False))
+    graded = fd.figure.get("series") is None  # one series per cycle
+    for k, (name, g) in enumerate(groups):
+        kw = {"color": plt.cm.viridis(k / max(len(groups) - 1, 1))} if graded else {}
+        ax.plot(g["sigma_yy_mpa"], g["k_mpa"], marker=".", linewidth=0.8, label=name, **kw)
     fit = fd.frames.get("fit")
     st = (fd.figure.get("study") or {}).get("k_fit")
     s = np.geomspace(max(c["sigma_yy_mpa"].min(), 1e-3), c["sigma_yy_mpa"].max(), 100) if not c.empty else None
@@ -189,7 +197,9 @@ def _draw_packing(fd: FigureData, ax, data: Data) -> None:
     fd.notes.append(f"{len(snap.radii)} grains drawn (pistons grey), {int((snap.group == 0).sum())} in the sample")
 
 
-def draw(fd: FigureData, data: Data) -> Optional[str]:
+def draw(fd: FigureData, data: Data, png_path: Optional[str] = None) -> Optional[str]:
+    """The figure as inline HTML (SVG; a packing, thousands of circles, as an embedded PNG),
+    and as a PNG at ``png_path`` if given."""
     kind = fd.figure.kind
     size = (5, 8) if kind == "packing" else (7.5, 4.6)
     fig, ax = plt.subplots(figsize=size)
@@ -205,6 +215,14 @@ def draw(fd: FigureData, data: Data) -> Optional[str]:
             ax.legend(fontsize=7, loc="best")
         ax.grid(alpha=0.3)
         ax.set_title(fd.figure.title, fontsize=9)
+        if png_path:
+            fig.savefig(png_path, format="png", dpi=90, bbox_inches="tight")
+        if kind == "packing":
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
+            plt.close(fig)
+            return f'<img alt="{html.escape(fd.figure.title)}" src="data:image/png;base64,' + \
+                base64.b64encode(buf.getvalue()).decode("ascii") + '">'
         return _svg(fig)
     plt.close(fig)
     return None
@@ -245,7 +263,8 @@ vertical-align:top}th{background:#f3f3f3}.agrees{background:#e5f5e0}.differs{bac
 
 
 def build(data: Data, out_dir: str, command: str = "") -> str:
-    """Writes OUT_DIR/report.html, claims.csv and claims.md, data/FIG-FRAME.csv and figures/FIG.svg;
+    """Writes OUT_DIR/report.html, claims.csv and claims.md, cost.csv and cost.md, data/FIG-FRAME.csv and
+    figures/FIG.png (a table figure: FIG.md);
     returns the HTML's path."""
     p = data.programme
     for sub in ("data", "figures"):
@@ -282,10 +301,8 @@ def build(data: Data, out_dir: str, command: str = "") -> str:
         fd = figure_data(data, f)
         for name, frame in fd.frames.items():
             frame.to_csv(os.path.join(out_dir, "data", f"{f.id}-{name}.csv"), index=False)
-        svg = sensitivity_html(fd) if f.kind == "sensitivity" else draw(fd, data)
-        if svg and f.kind != "sensitivity":
-            with open(os.path.join(out_dir, "figures", f"{f.id}.svg"), "w", encoding="utf-8") as fh:
-                fh.write(svg)
+        svg = (sensitivity_html(fd) if f.kind == "sensitivity"
+               else draw(fd, data, os.path.join(out_dir, "figures", f"{f.id}.png")))
         if f.kind == "sensitivity" and "table" in fd.frames:
             with open(os.path.join(out_dir, "figures", f"{f.id}.md"), "w", encoding="utf-8") as fh:
                 fh.write(_table_md(_sensitivity_frame(fd.frames["table"])))
