@@ -17,6 +17,10 @@ import sys
 from ..errors import AuthError, GranlabError, RefusedError, UnreachableError, UsageError
 
 
+# The CLI's exit codes (client/status_map.h), most specific class first.
+EXIT_CODES = ((UsageError, 2), (RefusedError, 1), (UnreachableError, 3), (AuthError, 4), (GranlabError, 1))
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="granlab-programme",
@@ -82,21 +86,11 @@ def main(argv=None) -> int:
         print("interrupted: the jobs go on on the server; run the same command again to follow them",
               file=sys.stderr)
         return 130
-    except UsageError as e:
-        print(f"granlab-programme: {e.message}", file=sys.stderr)
-        return 2
-    except RefusedError as e:
-        print(f"granlab-programme: the server refused: {e.message}", file=sys.stderr)
-        return 1
-    except UnreachableError as e:
-        print(f"granlab-programme: {e.message}", file=sys.stderr)
-        return 3
-    except AuthError as e:
-        print(f"granlab-programme: {e.message}", file=sys.stderr)
-        return 4
     except GranlabError as e:
-        print(f"granlab-programme: {e.message}", file=sys.stderr)
-        return 1
+        code = next(c for cls, c in EXIT_CODES if isinstance(e, cls))
+        prefix = "the server refused: " if isinstance(e, RefusedError) else ""
+        print(f"granlab-programme: {prefix}{e.message}", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

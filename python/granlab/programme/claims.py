@@ -148,13 +148,20 @@ def _slope_fit(per_x: pd.DataFrame, x: str):
     return float(coef[0]), se
 
 
-def _slope(data: Data, c: ClaimDef, r: ClaimResult) -> None:
-    x = c.get("x")
+def _per_x(data: Data, c: ClaimDef, r: ClaimResult) -> Optional[pd.DataFrame]:
+    """The claim's values as mean, std and count over seeds per value of its axis (None: no job)."""
     v = _values(data, c)
     if v.empty:
-        return
+        return None
     r.jobs = list(v.job_id)
-    per_x = seed_stats(v, x)
+    return seed_stats(v, c.get("x")).sort_values(c.get("x")).reset_index(drop=True)
+
+
+def _slope(data: Data, c: ClaimDef, r: ClaimResult) -> None:
+    x = c.get("x")
+    per_x = _per_x(data, c, r)
+    if per_x is None:
+        return
     b, se = _slope_fit(per_x, x)
     if not math.isfinite(b):
         r.detail = f"{len(per_x)} {x} values: too few for a slope"
@@ -176,11 +183,9 @@ def _slope(data: Data, c: ClaimDef, r: ClaimResult) -> None:
 
 def _above_x(data: Data, c: ClaimDef, r: ClaimResult) -> None:
     x = c.get("x")
-    v = _values(data, c)
-    if v.empty:
+    per_x = _per_x(data, c, r)
+    if per_x is None:
         return
-    r.jobs = list(v.job_id)
-    per_x = seed_stats(v, x)
     gap = per_x["mean"] - per_x[x]
     r.granlab = f"min (mu_M - {x}) = {gap.min():+.3f} at {x} = {per_x[x][gap.idxmin()]:g}"
     r.spread = _fmt(float(per_x["std"].mean()))
@@ -191,11 +196,9 @@ def _above_x(data: Data, c: ClaimDef, r: ClaimResult) -> None:
 
 def _saturates(data: Data, c: ClaimDef, r: ClaimResult) -> None:
     x = c.get("x")
-    v = _values(data, c)
-    if v.empty:
+    p = _per_x(data, c, r)
+    if p is None:
         return
-    r.jobs = list(v.job_id)
-    p = seed_stats(v, x).sort_values(x)
     if len(p) < 6:
         r.detail = f"{len(p)} {x} values: too few to see saturation"
         return
