@@ -97,7 +97,8 @@ def _judge_number(r: ClaimResult, g: float, spread: float, stated: float, tol: O
                                                               allowed == tol * abs(stated) else "2 seed spreads")
     else:
         r.verdict = DIFFERS
-        sig = f", {abs(diff) / spread:.1f} seed spreads" if math.isfinite(spread) and spread > 0 else ""
+        sig = (f", {abs(diff) / spread:.1f} seed spreads" if math.isfinite(spread) and spread > 0
+               else ", one seed: judged without a spread" if not math.isfinite(spread) else "")
         r.detail = f"differs by {diff:+.3g} ({rel:+.1%}{sig})"
 
 

@@ -85,6 +85,21 @@ def _axis(data: Data, fig: FigureDef, out: FigureData) -> None:
     out.frames["points"] = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+def _per_cycle(data: Data, fig: FigureDef, out: FigureData) -> None:
+    """A cycle quantity against the cycle number, mean and spread over seeds, per series."""
+    frames = []
+    for s in fig.series:
+        where = {**fig.where, **s.where}
+        _missing_jobs(data, s.sweep, where, out)
+        jobs = data.done_jobs(s.sweep, where)
+        cy = data.cycles[data.cycles.job_id.isin(jobs.job_id)][["job_id", "cycle", s.y]].rename(columns={s.y: "value"})
+        out.jobs.update(int(j) for j in jobs.job_id)
+        st = seed_stats(cy, "cycle")
+        st.insert(0, "series", s.label)
+        frames.append(st)
+    out.frames["points"] = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
 def _single_job(data: Data, fig: FigureDef, out: FigureData, where=None) -> Optional[int]:
     where = fig.where if where is None else where
     _missing_jobs(data, fig.sweep, where, out)
@@ -315,7 +330,7 @@ def _sensitivity(data: Data, fig: FigureDef, out: FigureData) -> None:
     table(data, fig, out)
 
 
-_KINDS = {"sensitivity": _sensitivity, "axis": _axis, "k_curve": _k_curve, "mohr": _mohr, "phi_min": _phi_min, "angles": _angles,
+_KINDS = {"sensitivity": _sensitivity, "per_cycle": _per_cycle, "axis": _axis, "k_curve": _k_curve, "mohr": _mohr, "phi_min": _phi_min, "angles": _angles,
           "states": _states, "theory": _theory, "overlaps": _overlaps, "packing": _packing}
 
 

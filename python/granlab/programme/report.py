@@ -83,6 +83,14 @@ def _draw_axis(fd: FigureData, ax) -> None:
     ax.set_ylabel(" / ".join(_label(y) for y in ys if y))
 
 
+def _draw_per_cycle(fd: FigureData, ax) -> None:
+    pts = fd.frames.get("points", pd.DataFrame())
+    for name, g in (pts.groupby("series", sort=False) if not pts.empty else []):
+        ax.errorbar(g["cycle"], g["mean"], yerr=g["std"].fillna(0), marker="o", capsize=3, label=name)
+    ax.set_xlabel("cycle")
+    ax.set_ylabel(" / ".join(sorted({_label(s.y) for s in fd.figure.series})))
+
+
 def _draw_k_curve(fd: FigureData, ax) -> None:
     c = fd.frames["curves"]
     groups = list(c.groupby("series", sort=False))
@@ -206,7 +214,7 @@ def draw(fd: FigureData, data: Data, png_path: Optional[str] = None) -> Optional
     if kind == "packing":
         _draw_packing(fd, ax, data)
     else:
-        {"axis": _draw_axis, "k_curve": _draw_k_curve, "mohr": _draw_mohr, "phi_min": _draw_phi_min,
+        {"axis": _draw_axis, "per_cycle": _draw_per_cycle, "k_curve": _draw_k_curve, "mohr": _draw_mohr, "phi_min": _draw_phi_min,
          "angles": _draw_angles, "states": _draw_states, "theory": _draw_theory,
          "overlaps": _draw_overlaps}[kind](fd, ax)
     if ax.has_data():

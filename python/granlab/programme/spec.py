@@ -45,6 +45,7 @@ FIGURE_KINDS = {
     "overlaps": ({"series"}, {"where", "sweep", "study"}),
     "packing": ({"where", "snapshot"}, {"sweep", "study"}),
     "sensitivity": ({"reference"}, {"analyses", "analyses_what", "study"}),
+    "per_cycle": ({"y", "series"}, {"where", "sweep", "study"}),
 }
 CLAIM_KINDS = {
     "value": ({"quantity", "stated"}, {"where", "sweep", "cycle", "state", "over", "tolerance", "max_variation",
@@ -262,7 +263,7 @@ def _parse_series(path: str, fig: dict, sweep: str, sweeps: Dict[str, SweepDef])
     kind = fig["kind"]
     s = fig.get("series")
     y = fig.get("y")
-    if kind != "axis":
+    if kind not in ("axis", "per_cycle"):
         return []
     if y is not None:
         _quantity(f"{path}.y", y, CYCLE_QUANTITIES)
@@ -315,6 +316,8 @@ def _parse_figure(path: str, d, sweeps: Dict[str, SweepDef]) -> FigureDef:
         _fail(f"{path}.sweep", "missing")
     if sweep is not None and sweep not in sweeps:
         _fail(f"{path}.sweep", f"{sweep!r} is not a sweep of this programme ({', '.join(sweeps)})")
+    if kind == "per_cycle" and not isinstance(d.get("series"), list):
+        _fail(f"{path}.series", "must be a non-empty list of series")
     if kind == "axis":
         if d["x"] not in AXES:
             _fail(f"{path}.x", f"{d['x']!r} is not an axis (one of {', '.join(AXES)})")
