@@ -340,22 +340,28 @@ def drift_per_cycle(series: pd.Series, last: int = 5) -> float:
 
 
 def _drift(data: Data, c: ClaimDef, r: ClaimResult) -> None:
+    """Stationary as the worker's limit-cycle rule has it (dem/stationarity.h): over the last 5
+    cycles the trend moves the quantity by at most the tolerance and no cycle strays further."""
     q, stated = c.get("quantity"), float(c.get("stated"))
-    drifts = []
+    drifts, steady = [], 0
     for j in data.done_jobs(c.sweep, c.where).itertuples():
         cy = data.cycles[data.cycles.job_id == j.job_id].sort_values("cycle")
         d = drift_per_cycle(cy[q])
-        if math.isfinite(d):
-            drifts.append(d)
-            r.jobs.append(int(j.job_id))
+        if not math.isfinite(d):
+            continue
+        w = cy[q].dropna().iloc[-5:]
+        scatter = float((w - w.mean()).abs().max() / abs(w.mean()))
+        steady += abs(d) * (len(w) - 1) <= stated and scatter <= stated
+        drifts.append(d)
+        r.jobs.append(int(j.job_id))
     if not drifts:
         return
     d = np.array(drifts)
-    r.granlab = f"{d.mean():+.2%} per cycle over the last 5 cycles"
+    r.granlab = f"drift {d.mean():+.2%} per cycle over the last 5 cycles ({d.mean() * 4:+.1%} across them)"
     r.spread = f"{d.std(ddof=1):.2%}" if len(d) > 1 else "-"
-    r.stated = f"< +-{stated:.1%} per cycle"
-    r.verdict = AGREES if abs(d.mean()) <= stated else DIFFERS
-    r.detail = f"{int((np.abs(d) <= stated).sum())} of {len(d)} jobs within the study's tolerance"
+    r.stated = f"varies < +-{stated:.1%}"
+    r.verdict = AGREES if steady == len(d) else DIFFERS
+    r.detail = f"{steady} of {len(d)} jobs stationary by the study's tolerance over their last 5 cycles"
 
 
 _KINDS = {"value": _value, "slope": _slope, "above_x": _above_x, "saturates": _saturates, "phi_min": _phi_min,
