@@ -44,6 +44,15 @@ std::string join_params(const std::vector<std::pair<std::string, std::string>>& 
 }
 }  // namespace
 
+std::string job_kind(const std::string& scene_json) {
+  const nlohmann::json j = nlohmann::json::parse(scene_json, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return "";
+  auto num = [&](const char* key) { return j.contains(key) && j[key].is_number() ? j[key].get<double>() : 0.0; };
+  const bool rot = j.contains("rotation") && j["rotation"].is_boolean() && j["rotation"].get<bool>();
+  return std::string("rot=") + (rot ? "on" : "off") + " clumps=" + (num("angularity") > 0 ? "yes" : "no") +
+         " box=" + format_double(num("width_rmax")) + "x" + format_double(num("height_rmax"));
+}
+
 std::string job_params_label(const std::string& scene_json) { return join_params(job_params(scene_json)); }
 
 void label_varying_params(std::vector<JobView>& jobs) {
@@ -108,28 +117,58 @@ double sweep_fraction(const SweepView& s, const std::vector<JobView>& jobs) {
   return std::min(1.0, f / s.jobs);
 }
 
+namespace {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+}  // namespace
+
 double sweep_eta(const SweepView& s, const std::vector<JobView>& jobs) {
   if (s.finished()) return 0.0;
-  double longest = 0.0, running_left = 0.0, done_wall = 0.0;
-  int running = 0, done = 0;
+  // What finished jobs of each kind took, and of any kind.
+  std::map<std::string, std::vector<double>> by_kind;
+  std::vector<double> all;
+  for (const JobView& j : jobs)
+    if (j.state == JobState::kDone && j.wall_s > 0) by_kind[j.kind].push_back(j.wall_s), all.push_back(j.wall_s);
+  auto cost_of = [&](const JobView& j) {
+    auto it = by_kind.find(j.kind);
+    return it != by_kind.end() ? median(it->second) : all.empty() ? -1.0 : median(all);
+  };
+  // A running job ends when a finished job of its kind would have; past that,
+  // or with none of its kind finished, the server's estimate, but not in its
+  // first cycle: there the server has only state times, and the first states
+  // (the deposit, the states below jamming) are the slowest, so that figure
+  // overestimates several times ("estimating" until a cycle or a job is done).
+  std::vector<double> free_at;
+  int running = 0;
   for (const JobView& j : jobs) {
-    if (j.state == JobState::kRunning) {
-      ++running;
-      if (j.eta_s < 0) return -1.0;
-      longest = std::max(longest, j.eta_s);
-      running_left += j.eta_s;
-    } else if (j.state == JobState::kDone && j.wall_s > 0) {
-      ++done;
-      done_wall += j.wall_s;
-    }
+    if (j.state != JobState::kRunning) continue;
+    ++running;
+    double left = by_kind.count(j.kind) ? cost_of(j) - j.wall_s : -1.0;
+    if (left <= 0) left = j.cycle > 1 ? j.eta_s : -1.0;
+    if (left < 0) return -1.0;
+    free_at.push_back(left);
   }
-  if (s.queued == 0) return running > 0 ? longest : -1.0;
-  if (done == 0) return -1.0;
-  // The work left (the running jobs' own estimates, and each queued job at
-  // the mean duration of the finished ones) shared by the workers, but never
-  // sooner than the longest running job ends.
-  const double workers = std::max(running, 1);
-  return std::max(longest, (running_left + s.queued * (done_wall / done)) / workers);
+  if (s.queued == 0) return running > 0 ? *std::max_element(free_at.begin(), free_at.end()) : -1.0;
+  if (all.empty()) return -1.0;
+  // Queued jobs (the ones this client sees, priced by their kind; the rest at
+  // the median of all finished ones) go to the earliest free worker, longest
+  // first, so a long job at the tail is not averaged away.
+  std::vector<double> queued;
+  for (const JobView& j : jobs)
+    if (j.state == JobState::kQueued) queued.push_back(cost_of(j));
+  while (static_cast<int>(queued.size()) < s.queued) queued.push_back(median(all));
+  std::sort(queued.rbegin(), queued.rend());
+  if (free_at.empty()) free_at.push_back(0.0);
+  double end = *std::max_element(free_at.begin(), free_at.end());
+  for (double c : queued) {
+    auto first = std::min_element(free_at.begin(), free_at.end());
+    *first += c;
+    end = std::max(end, *first);
+  }
+  return end;
 }
 
 std::string render_job_line(const JobView& j, int bar_width, int params_width) {

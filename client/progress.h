@@ -24,6 +24,7 @@ struct JobView {
   std::int64_t states_done = 0;
   double eta_s = -1;   // server's estimate, < 0 unknown
   double wall_s = 0;   // wall time so far (or total when finished)
+  std::string kind;    // jobs of one kind cost about the same: rotation, disks or clumps, box (job_kind)
   std::string params;  // "mu=0.1 delta=0.5 beta=0 rot=off seed=1"
   std::vector<std::pair<std::string, std::string>> param_list;  // the same, as (name, value)
   std::string error;
@@ -36,6 +37,8 @@ struct SweepView {
   bool finished() const { return jobs > 0 && queued == 0 && running == 0; }
 };
 
+// What makes jobs cost about the same: "rot=on clumps=no box=50x100" ("" if unparsable).
+std::string job_kind(const std::string& scene_json);
 // "mu=0.1 delta=0.5 beta=0 rot=off seed=1" from a job's scene JSON ("" if unparsable).
 std::string job_params_label(const std::string& scene_json);
 std::vector<std::pair<std::string, std::string>> job_params(const std::string& scene_json);

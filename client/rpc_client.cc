@@ -144,6 +144,7 @@ JobView view_of(const pb::Job& j) {
   v.eta_s = j.eta_s();
   v.wall_s = j.wall_s();
   v.param_list = job_params(j.scene_json());
+  v.kind = job_kind(j.scene_json());
   v.params = job_params_label(j.scene_json());
   v.error = j.error();
   return v;

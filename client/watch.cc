@@ -56,7 +56,8 @@ class WatchDisplay {
   void set_job(const pb::Job& j) {
     JobView v = view_of(j);
     auto it = jobs_.find(v.id);
-    if (it != jobs_.end() && v.param_list.empty()) v.param_list = it->second.param_list, v.params = it->second.params;
+    if (it != jobs_.end() && v.param_list.empty())
+      v.param_list = it->second.param_list, v.params = it->second.params, v.kind = it->second.kind;
     jobs_[v.id] = v;
   }
   void set_note(std::string note) { note_ = std::move(note); }

@@ -411,38 +411,66 @@ TEST(Progress, FractionsAndEta) {
   s.queued = 2;
   const std::vector<JobView> jobs = {running, done, queued, queued};
   EXPECT_DOUBLE_EQ(sweep_fraction(s, jobs), (1 + 0.25) / 4);
-  EXPECT_DOUBLE_EQ(sweep_eta(s, jobs), 90 + 2 * 100.0 / 1);
+  // The running job is of the finished job's kind: it ends when that one did
+  // (100 - 30 s), then the two queued run one after the other on its worker.
+  EXPECT_DOUBLE_EQ(sweep_eta(s, jobs), 70 + 2 * 100.0);
   SweepView fresh = s;
   fresh.done = 0;
   EXPECT_LT(sweep_eta(fresh, {running, queued, queued}), 0);  // no finished job to time the queue by
 }
 
-// The sweep ETA on a case computed by hand: 2 workers busy with jobs that
-// say 60 s and 20 s are left, 1 job done in 100 s, 3 queued. Work left:
-// 60 + 20 + 3 x 100 = 380 s over 2 workers = 190 s (the old "longest running
-// plus the queue over the slots" said 60 + 3 x 100 / 2 = 210 s).
+namespace {
+JobView eta_job(JobState state, double eta_s, double wall_s, const char* kind, int cycle = 2) {
+  JobView v;
+  v.state = state;
+  v.eta_s = eta_s;
+  v.wall_s = wall_s;
+  v.kind = kind;
+  v.cycle = cycle;
+  return v;
+}
+}  // namespace
+
+// The sweep ETA on a case computed by hand: 2 workers busy with jobs of a
+// kind none of which has finished, whose server estimates say 60 s and 20 s
+// left; 1 job of another kind done in 100 s; 3 queued of unknown kind, each
+// priced at the finished job's 100 s and given to the earliest free worker:
+// 20 -> 120, 60 -> 160, 120 -> 220 s.
 TEST(Progress, SweepEtaHandComputed) {
-  auto job = [](JobState state, double eta_s, double wall_s) {
-    JobView v;
-    v.state = state;
-    v.eta_s = eta_s;
-    v.wall_s = wall_s;
-    return v;
-  };
-  const JobView done = job(JobState::kDone, 0, 100), queued = job(JobState::kQueued, -1, 0);
+  const JobView done = eta_job(JobState::kDone, 0, 100, "b"), queued = eta_job(JobState::kQueued, -1, 0, "", 0);
   SweepView s;
   s.jobs = 6, s.running = 2, s.done = 1, s.queued = 3;
-  EXPECT_DOUBLE_EQ(sweep_eta(s, {job(JobState::kRunning, 60, 5), job(JobState::kRunning, 20, 5), done, queued,
-                                 queued, queued}),
-                   190);
-  // Never sooner than the longest running job: 500 + 10 + 1 x 100 = 610 s
-  // over 2 workers is 305 s, but the 500 s job still runs.
-  const JobView a = job(JobState::kRunning, 500, 5), b = job(JobState::kRunning, 10, 5);
+  EXPECT_DOUBLE_EQ(sweep_eta(s, {eta_job(JobState::kRunning, 60, 5, "a"), eta_job(JobState::kRunning, 20, 5, "a"),
+                                 done, queued, queued, queued}),
+                   220);
+  // Never sooner than the longest running job: the 500 s job still runs.
+  const JobView a = eta_job(JobState::kRunning, 500, 5, "a"), b = eta_job(JobState::kRunning, 10, 5, "a");
   s.jobs = 4, s.queued = 1;
   EXPECT_DOUBLE_EQ(sweep_eta(s, {a, b, done, queued}), 500);
   // Nothing queued: the longest running job.
   s.jobs = 3, s.queued = 0;
   EXPECT_DOUBLE_EQ(sweep_eta(s, {a, b, done}), 500);
+}
+
+// The demo's case: 4 s in, one non-rotating job done in 4 s, the server's
+// state-time estimates of the running jobs in their first cycle say 573 s
+// ("ETA 9m33s"; the sweep ended 10 s later). The running non-rotating job
+// ends when its finished twin did; the rotating one, in its first cycle with
+// none of its kind finished, cannot be told yet: "estimating". Once it has
+// finished a cycle its server estimate (from the previous cycle) is used.
+TEST(Progress, SweepEtaIgnoresFirstCycleStateTimesWhenAJobOfTheKindHasFinished) {
+  const JobView done = eta_job(JobState::kDone, 0, 4, "rot=off");
+  const JobView off = eta_job(JobState::kRunning, 573, 3, "rot=off", 1);
+  JobView on = eta_job(JobState::kRunning, 573, 3, "rot=on", 1);
+  const JobView queued_off = eta_job(JobState::kQueued, -1, 0, "rot=off", 0);
+  SweepView s;
+  s.jobs = 4, s.running = 2, s.done = 1, s.queued = 1;
+  EXPECT_LT(sweep_eta(s, {done, off, on, queued_off}), 0);
+  on.cycle = 2, on.eta_s = 6;
+  // off ends at 1 s and takes the queued job (4 s): 5 s; on ends at 6 s.
+  EXPECT_DOUBLE_EQ(sweep_eta(s, {done, off, on, queued_off}), 6);
+  s.running = 1, s.jobs = 3;
+  EXPECT_DOUBLE_EQ(sweep_eta(s, {done, off, queued_off}), 1 + 4);
 }
 
 TEST(Progress, EstimatingBeforeAFigure) {
