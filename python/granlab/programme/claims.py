@@ -111,23 +111,21 @@ def _value(data: Data, c: ClaimDef, r: ClaimResult) -> None:
     if c.get("scales_with_box"):
         stated *= (data.programme.box / data.programme.study_box) ** float(c.get("scales_with_box"))
     over = c.get("over")
+    variation = None  # (max - min) / mean over the axis, when the claim bounds it
     if over:
         per_seed = v.groupby("seed").value.mean()
         g, spread = float(per_seed.mean()), float(per_seed.std(ddof=1)) if len(per_seed) > 1 else math.nan
         per_x = v.groupby(over).value.mean()
         if c.get("max_variation") is not None:
-            var = float((per_x.max() - per_x.min()) / per_x.mean())
-            r.detail = f"variation over {over} {var:.1%} (study: < {c.get('max_variation'):.0%}); "
+            variation = float((per_x.max() - per_x.min()) / per_x.mean())
+            r.detail = f"variation over {over} {variation:.1%} (study: < {c.get('max_variation'):.0%}); "
     else:
         g = float(v.value.mean())
         spread = float(v.value.std(ddof=1)) if len(v) > 1 else math.nan
     prefix = r.detail
     _judge_number(r, g, spread, stated, c.get("tolerance"))
-    if c.get("max_variation") is not None and over:
-        per_x = v.groupby(over).value.mean()
-        var = float((per_x.max() - per_x.min()) / per_x.mean())
-        if var > float(c.get("max_variation")):
-            r.verdict = DIFFERS
+    if variation is not None and variation > float(c.get("max_variation")):
+        r.verdict = DIFFERS
     r.detail = prefix + r.detail
     if c.get("scales_with_box"):
         r.detail += f" (the study's {c.get('stated'):g} scaled to a {data.programme.box:g} Rmax box)"

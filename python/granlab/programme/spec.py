@@ -150,31 +150,28 @@ class Series:
 
 
 @dataclass
-class FigureDef:
+class _Entry:
+    """What figures and claims share: which jobs they read, and their checked keys."""
     id: str
     kind: str
-    title: str
     sweep: str
     where: Dict[str, Any]
     raw: Dict[str, Any]              # the kind's own keys, checked
-    series: List[Series] = field(default_factory=list)
 
     def get(self, key, default=None):
         return self.raw.get(key, default)
 
 
 @dataclass
-class ClaimDef:
-    id: str
-    kind: str
-    source: str
-    text: str
-    sweep: str
-    where: Dict[str, Any]
-    raw: Dict[str, Any]
+class FigureDef(_Entry):
+    title: str = ""
+    series: List[Series] = field(default_factory=list)
 
-    def get(self, key, default=None):
-        return self.raw.get(key, default)
+
+@dataclass
+class ClaimDef(_Entry):
+    source: str = ""
+    text: str = ""
 
 
 @dataclass
