@@ -67,7 +67,9 @@ struct ServeArgs {
   std::string port_file;
   std::string log_level = "info";
   std::string http;  // dashboard address; empty: no dashboard
-  int http_threads = 32;
+  int http_threads = 8;
+  int http_max_connections = 256;
+  int http_max_per_client = 32;
   std::string http_port_file;
 };
 
@@ -147,7 +149,22 @@ Status start_dashboard(const ServeArgs& a, AuthMode mode, Running& r) {
   dopt.tls_cert_file = a.tls_cert;
   dopt.tls_key_file = a.tls_key;
   dopt.auth = mode;
-  dopt.threads = a.http_threads;
+  dopt.limits.threads = a.http_threads;
+  dopt.limits.max_connections = a.http_max_connections;
+  dopt.limits.max_connections_per_client = a.http_max_per_client;
+  // Tokenless loopback callers are the local admin on gRPC only on a
+  // loopback TCP address in auto mode (a unix socket checks its peer's uid,
+  // which a TCP dashboard cannot): the dashboard follows gRPC.
+  const bool tls = !a.tls_cert.empty() || !a.tls_key.empty();
+  auto grpc_required = check_listen_policy(a.listen, tls, mode);
+  dopt.loopback_is_local = grpc_required.ok() && !*grpc_required && !a.listen.starts_with("unix");
+  // HTTP clients may hold at most a quarter of the descriptors.
+  const long fds = http::raise_descriptor_limit();
+  if (fds > 0 && dopt.limits.max_connections > fds / 4) {
+    spdlog::warn("--http-max-connections {} lowered to {}: a quarter of the {} descriptors this process may open",
+                 dopt.limits.max_connections, fds / 4, fds);
+    dopt.limits.max_connections = static_cast<int>(fds / 4);
+  }
   GL_ASSIGN(r.dashboard, http::Dashboard::start(*r.store, dopt));
   if (!a.http_port_file.empty()) write_port_file(a.http_port_file, r.dashboard->port());
   return Status::Ok();
@@ -169,6 +186,8 @@ int serve(const ServeArgs& a) {
   if (!a.http.empty())
     if (auto p = check_listen_policy(a.http, tls, mode); !p.ok()) return fail(2, "--http: " + p.status().message());
 
+  // Room for gRPC, the store and the dashboard's capped clients together.
+  spdlog::debug("descriptor limit {}", http::raise_descriptor_limit());
   auto store = Store::open(a.db);
   if (!store.ok()) return fail(exit_code(store.status()), store.status().message());
   spdlog::info("database {} (schema version {})", a.db, Store::latest_schema_version());
@@ -271,7 +290,12 @@ CLI::App* add_serve_command(CLI::App& app, ServeArgs& sa) {
   serve_cmd->add_option("--port-file", sa.port_file, "write the bound port to this file once serving");
   serve_cmd->add_option("--http", sa.http,
                         "serve the dashboard (pages and /api/v1) on HOST:PORT; non-loopback needs --tls-cert/--tls-key");
-  bounded("--http-threads", sa.http_threads, "concurrent dashboard requests", 1, 1024);
+  bounded("--http-threads", sa.http_threads, "threads answering dashboard requests (a slow client holds none)", 1,
+          1024);
+  bounded("--http-max-connections", sa.http_max_connections,
+          "open dashboard connections, all clients together (beyond: 503)", 1, 100000);
+  bounded("--http-max-per-client", sa.http_max_per_client,
+          "open dashboard connections from one client address (beyond: 503)", 1, 100000);
   serve_cmd->add_option("--http-port-file", sa.http_port_file, "write the dashboard's bound port to this file");
   serve_cmd->add_option("--log-level", sa.log_level, "trace, debug, info, warn, error")
       ->capture_default_str()

@@ -56,6 +56,11 @@ if(TARGET granlab_dashboard)
                 SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_browser.cc
                 BINS SERVER granlab-server
                 DISCOVER PROPERTIES LABELS browser TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  # The tests' HTTP client (the server is Beast's): cpp-httplib from Debian.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  target_link_libraries(dashboard_tests PRIVATE PkgConfig::HTTPLIB)
+  target_link_libraries(dashboard_browser_tests PRIVATE PkgConfig::HTTPLIB)
 endif()
 
 # Fuzzing (tests/fuzz): the scene parser and the server's request validation.

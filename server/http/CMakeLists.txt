@@ -1,8 +1,7 @@
-# The dashboard (granlab-server serve --http): cpp-httplib from Debian
-# (libcpp-httplib-dev, built with OpenSSL, so TLS works), pages and
-# Chart.js (libjs-chart.js) embedded at build time.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# The dashboard (granlab-server serve --http): Boost.Beast from Debian
+# (libboost-dev, header-only; TLS by OpenSSL), pages and Chart.js
+# (libjs-chart.js) embedded at build time.
+find_package(Boost 1.74 REQUIRED)
 set(GRANLAB_CHARTJS /usr/share/javascript/chart.js/chart.min.js
     CACHE FILEPATH "Chart.js 3 UMD build (Debian: libjs-chart.js)")
 if(NOT EXISTS ${GRANLAB_CHARTJS})
@@ -31,9 +30,12 @@ add_library(granlab_dashboard STATIC
   context.cc
   csv.cc
   dashboard.cc
+  http_server.cc
+  message.cc
   pages.cc
   params.cc
   queries.cc
   read_pool.cc
+  router.cc
   ${ASSETS_CC})
-target_link_libraries(granlab_dashboard PUBLIC granlab_server_lib PkgConfig::HTTPLIB OpenSSL::SSL)
+target_link_libraries(granlab_dashboard PUBLIC granlab_server_lib Boost::headers OpenSSL::SSL Threads::Threads)

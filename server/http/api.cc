@@ -15,7 +15,7 @@ constexpr int kListDefault = 100, kListMax = 1000;      // sweeps, jobs
 constexpr int kRowsDefault = 500, kRowsMax = 5000;      // states, cycles
 constexpr int kCsvChunk = 1000;                         // rows per read while streaming CSV
 
-std::int64_t path_id(const httplib::Request& req, int group, const char* what) {
+std::int64_t path_id(const Request& req, int group, const char* what) {
   const std::string& s = req.matches[group];
   std::int64_t v = 0;
   auto r = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -23,7 +23,7 @@ std::int64_t path_id(const httplib::Request& req, int group, const char* what) {
   return v;
 }
 
-void send_json(httplib::Response& res, const Json& j) { res.set_content(j.dump(), "application/json"); }
+void send_json(Response& res, const Json& j) { res.set_content(j.dump(), "application/json"); }
 
 Json page_json(const Page& p) {
   Json o = Json::object();
@@ -36,7 +36,7 @@ Json page_json(const Page& p) {
 // CSV is the whole (filtered) table, streamed: a page query per chunk, each
 // on a freshly leased connection, so a slow reader holds neither a read
 // transaction nor more than one chunk in memory.
-void send_csv(Context& ctx, httplib::Response& res, const std::string& filename,
+void send_csv(Context& ctx, Response& res, const std::string& filename,
               std::function<Page(Db&, const std::string& token)> fetch) {
   struct State {
     std::string token;  // "": the first page
@@ -44,29 +44,31 @@ void send_csv(Context& ctx, httplib::Response& res, const std::string& filename,
   };
   auto st = std::make_shared<State>();
   res.set_header("Content-Disposition", "attachment; filename=\"" + filename + "\"");
-  res.set_chunked_content_provider("text/csv", [&ctx, st, fetch](size_t, httplib::DataSink& sink) {
-    if (st->done) {
-      sink.done();
-      return true;
-    }
-    Page p;
-    try {
-      auto lease = ctx.db();
-      p = fetch(lease.db(), st->token);
-    } catch (const std::exception&) {
-      return false;  // the client sees a truncated transfer, not a short table
-    }
-    std::string out;
-    if (!st->header) {
-      out += csv_line(p.columns);
-      st->header = true;
-    }
-    for (const auto& row : p.items) out += csv_row(p.columns, row);
-    if (!out.empty() && !sink.write(out.data(), out.size())) return false;
-    st->token = p.next_page_token;
-    if (st->token.empty()) st->done = true;
-    return true;
-  });
+  res.set_stream(
+      [&ctx, st, fetch]() {
+        Chunk c;
+        if (st->done) {
+          c.last = true;
+          return c;
+        }
+        Page p;
+        try {
+          auto lease = ctx.db();
+          p = fetch(lease.db(), st->token);
+        } catch (const std::exception&) {
+          c.failed = true;  // the client sees a truncated transfer, not a short table
+          return c;
+        }
+        if (!st->header) {
+          c.data += csv_line(p.columns);
+          st->header = true;
+        }
+        for (const auto& row : p.items) c.data += csv_row(p.columns, row);
+        st->token = p.next_page_token;
+        if (st->token.empty()) st->done = c.last = true;
+        return c;
+      },
+      "text/csv");
 }
 
 // Reject `limit` / `page_token` with format=csv: CSV is always the whole table.
@@ -90,7 +92,7 @@ JobQuery job_filters(const Params& p) {
 // A listing: with format=csv every row as CSV, fetched in chunks, else one
 // JSON page (limit, page_token). list(db, q) is the store's query.
 template <class Query, class List>
-void send_list(Context& ctx, const Params& p, httplib::Response& res, Query q, const std::string& csv_name, List list) {
+void send_list(Context& ctx, const Params& p, Response& res, Query q, const std::string& csv_name, List list) {
   if (p.csv()) {
     csv_takes_no_paging(p);
     q.limit = kCsvChunk;
@@ -109,7 +111,7 @@ void send_list(Context& ctx, const Params& p, httplib::Response& res, Query q, c
 #define GL_JOB_PARAMS "mu", "polydispersity", "delta", "angularity", "beta", "rotation", "status", \
                       "limit", "page_token", "format"
 
-void jobs(Context& ctx, const httplib::Request& req, httplib::Response& res, std::int64_t sweep_id) {
+void jobs(Context& ctx, const Request& req, Response& res, std::int64_t sweep_id) {
   const Identity who = ctx.identify(req);
   Params p(req, {GL_JOB_PARAMS, "sweep_id"});
   JobQuery q = job_filters(p);
@@ -134,7 +136,7 @@ Cursor after_of(const std::string& token, bool two_part) {
   return two_part ? c : Cursor{0, c.a};
 }
 
-void rows(Context& ctx, const httplib::Request& req, httplib::Response& res, std::int64_t job_id,
+void rows(Context& ctx, const Request& req, Response& res, std::int64_t job_id,
           std::int64_t sweep_id, const std::string& kind) {
   const Identity who = ctx.identify(req);
   Params p(req, {"cycle", "limit", "page_token", "format"});
@@ -183,7 +185,7 @@ Json typed_cell(const std::string& cell) {
 
 // mohr / bulk: one row per parameter point, computed by server/tables.cc as
 // for `granlab table` (small: a sweep has at most --max-jobs-per-sweep points).
-void summary(Context& ctx, const httplib::Request& req, httplib::Response& res, std::int64_t sweep_id,
+void summary(Context& ctx, const Request& req, Response& res, std::int64_t sweep_id,
              const std::string& table) {
   const Identity who = ctx.identify(req);
   Params p(req, {"mu", "polydispersity", "delta", "angularity", "beta", "rotation", "format"});
@@ -216,43 +218,43 @@ void summary(Context& ctx, const httplib::Request& req, httplib::Response& res, 
 
 }  // namespace
 
-void add_api_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
-  srv.Get("/api/v1/whoami", wrap([&](const httplib::Request& req, httplib::Response& res) {
+void add_api_routes(Router& srv, Context& ctx, const Wrap& wrap) {
+  srv.get("/api/v1/whoami", wrap([&](const Request& req, Response& res) {
     Params p(req, {});
     const Identity who = ctx.identify(req);
     send_json(res, Json{{"user", who.name}, {"role", role_name(who.role)}, {"tokens_required", ctx.tokens_required}});
   }));
-  srv.Get("/api/v1/sweeps", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get("/api/v1/sweeps", wrap([&](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     Params p(req, {"limit", "page_token", "format"});
     SweepQuery q;
     if (!who.is_admin()) q.owner_id = who.user_id;
     send_list(ctx, p, res, q, "sweeps.csv", [](Db& db, const SweepQuery& q) { return list_sweeps(db, q); });
   }));
-  srv.Get(R"(/api/v1/sweeps/(\d+))", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/api/v1/sweeps/(\d+))", wrap([&](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     Params p(req, {});
     send_json(res, ctx.visible_sweep(who, path_id(req, 1, "sweep")));
   }));
-  srv.Get(R"(/api/v1/sweeps/(\d+)/jobs)", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/api/v1/sweeps/(\d+)/jobs)", wrap([&](const Request& req, Response& res) {
     jobs(ctx, req, res, path_id(req, 1, "sweep"));
   }));
-  srv.Get(R"(/api/v1/sweeps/(\d+)/(mohr|bulk))", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/api/v1/sweeps/(\d+)/(mohr|bulk))", wrap([&](const Request& req, Response& res) {
     summary(ctx, req, res, path_id(req, 1, "sweep"), req.matches[2]);
   }));
-  srv.Get(R"(/api/v1/sweeps/(\d+)/(states|cycles))", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/api/v1/sweeps/(\d+)/(states|cycles))", wrap([&](const Request& req, Response& res) {
     rows(ctx, req, res, 0, path_id(req, 1, "sweep"), req.matches[2]);
   }));
-  srv.Get("/api/v1/jobs", wrap([&](const httplib::Request& req, httplib::Response& res) { jobs(ctx, req, res, 0); }));
-  srv.Get(R"(/api/v1/jobs/(\d+))", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get("/api/v1/jobs", wrap([&](const Request& req, Response& res) { jobs(ctx, req, res, 0); }));
+  srv.get(R"(/api/v1/jobs/(\d+))", wrap([&](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     Params p(req, {});
     send_json(res, ctx.visible_job(who, path_id(req, 1, "job")));
   }));
-  srv.Get(R"(/api/v1/jobs/(\d+)/(states|cycles))", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/api/v1/jobs/(\d+)/(states|cycles))", wrap([&](const Request& req, Response& res) {
     rows(ctx, req, res, path_id(req, 1, "job"), 0, req.matches[2]);
   }));
-  srv.Get(R"(/api/v1/jobs/(\d+)/snapshots)", wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/api/v1/jobs/(\d+)/snapshots)", wrap([&](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     Params p(req, {});
     const std::int64_t id = path_id(req, 1, "job");
@@ -262,8 +264,8 @@ void add_api_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
   }));
   // One reported row, whole (the worker's JSON: a state's angle counts, a
   // cycle's K curve, a snapshot's grains and contacts).
-  srv.Get(R"(/api/v1/jobs/(\d+)/(states|cycles|snapshots)/(\d+))",
-          wrap([&](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/api/v1/jobs/(\d+)/(states|cycles|snapshots)/(\d+))",
+          wrap([&](const Request& req, Response& res) {
             const Identity who = ctx.identify(req);
             Params p(req, {});
             const std::int64_t id = path_id(req, 1, "job");

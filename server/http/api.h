@@ -1,19 +1,19 @@
 // The JSON API routes, /api/v1/... (server/README.md, Dashboard).
 #pragma once
 
-#include <httplib.h>
+#include "server/http/message.h"
 
 #include <functional>
 
 #include "server/http/context.h"
+#include "server/http/router.h"
 
 namespace granlab::server::http {
 
-// Turns a handler that may throw HttpError into an httplib handler that
+// Turns a handler that may throw HttpError into a route's handler that
 // answers the error as JSON (dashboard.cc).
-using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
-using Wrap = std::function<httplib::Server::Handler(Handler)>;
+using Wrap = std::function<Handler(Handler)>;
 
-void add_api_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap);
+void add_api_routes(Router& srv, Context& ctx, const Wrap& wrap);
 
 }  // namespace granlab::server::http

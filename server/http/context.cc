@@ -27,14 +27,14 @@ void throw_status(const Status& s) {
   throw HttpError(500, e.message == s.message() ? s.ToString() : e.message);
 }
 
-Identity Context::identify(const httplib::Request& req) {
+Identity Context::identify(const Request& req) {
   std::string token;
   if (req.has_header("Authorization")) {
-    auto t = bearer_token(req.get_header_value("Authorization"));
+    auto t = bearer_token(req.header("Authorization"));
     if (!t.ok()) throw HttpError(401, t.status().message());
     token = *t;
   } else if (req.has_header("Cookie")) {
-    token = cookie_value(req.get_header_value("Cookie"), kTokenCookie);
+    token = cookie_value(req.header("Cookie"), kTokenCookie);
   }
   if (token.empty()) {
     if (tokens_required)

@@ -3,7 +3,7 @@
 // error type that handlers throw to answer 4xx/5xx with a JSON message.
 #pragma once
 
-#include <httplib.h>
+#include "server/http/message.h"
 
 #include <cstdint>
 #include <stdexcept>
@@ -40,7 +40,7 @@ struct Context {
   // The caller, from `Authorization: Bearer <token>` or the login cookie;
   // on a loopback server in --auth auto mode, none means the admin "local"
   // (the gRPC side's rule, server/auth.h). Throws 401 / 403.
-  Identity identify(const httplib::Request& req);
+  Identity identify(const Request& req);
   ReadPool::Lease db();
   // The sweep / job if it exists (404) and `who` may see it (403): users
   // their own sweeps' and jobs, admins everything. A job's sweep_id becomes

@@ -1,15 +1,16 @@
 #include "server/http/dashboard.h"
 
-#include <httplib.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <atomic>
+#include <cctype>
 #include <charconv>
-#include <mutex>
-#include <thread>
 
 #include "server/http/api.h"
 #include "server/http/context.h"
 #include "server/http/pages.h"
+#include "server/http/router.h"
 #include "server/log_text.h"
 
 namespace granlab::server::http {
@@ -35,14 +36,14 @@ std::pair<std::string, int> split_listen(const std::string& listen) {
   return {host, p};
 }
 
-void send_json_error(httplib::Response& res, const HttpError& e) {
+void send_json_error(Response& res, const HttpError& e) {
   res.status = e.status;
   Json err = {{"status", e.status}, {"message", e.what()}};
   if (!e.parameter.empty()) err["parameter"] = e.parameter;
   res.set_content(Json{{"error", err}}.dump(), "application/json");
 }
 
-void security_headers(httplib::Response& res) {
+void security_headers(Response& res) {
   // Everything the pages use is served from here; nothing else may run or
   // be fetched, and no other site may frame the dashboard.
   res.set_header("Content-Security-Policy",
@@ -53,90 +54,75 @@ void security_headers(httplib::Response& res) {
   res.set_header("Cache-Control", "no-store");
 }
 
-// Answers a JSON error under /api/.
-void json_error(const httplib::Request&, httplib::Response& res, const HttpError& e) { send_json_error(res, e); }
-
-// Answers an error page; without a token, the login page instead.
-void page_error(const httplib::Request& req, httplib::Response& res, const HttpError& e) {
+// An error page; without a token, the login page instead.
+void page_error(const Request& req, Response& res, const HttpError& e) {
   if (e.status == 401) {
-    res.set_redirect("/login?next=" + httplib::detail::encode_query_param(req.path), 303);
+    res.redirect("/login?next=" + percent_encode(req.path), 303);
     return;
   }
   res.status = e.status;
   res.set_content(error_page(e.status, e.what()), "text/html; charset=utf-8");
 }
 
-// h with the security headers; what it throws answered by on_error (anything
-// but an HttpError as a 500, logged).
-httplib::Server::Handler guarded(Handler h, void (*on_error)(const httplib::Request&, httplib::Response&,
-                                                             const HttpError&)) {
-  return [h, on_error](const httplib::Request& req, httplib::Response& res) {
-    security_headers(res);
-    try {
-      h(req, res);
-    } catch (const HttpError& e) {
-      on_error(req, res, e);
-    } catch (const std::exception& e) {
-      spdlog::error("http {}: {}", log_text(req.path), e.what());
-      on_error(req, res, HttpError(500, e.what()));
-    }
-  };
-}
-
-// Unrouted paths: a JSON 404 under /api/, a page elsewhere. Answers that a
-// handler already filled in are left alone.
-httplib::Server::HandlerResponse unrouted(const httplib::Request& req, httplib::Response& res) {
-  if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-  security_headers(res);
-  const std::string msg = res.status == 404 ? "no such page: " + req.path : "HTTP " + std::to_string(res.status);
-  if (req.path.starts_with("/api/")) send_json_error(res, HttpError(res.status, msg));
-  else res.set_content(error_page(res.status, msg), "text/html; charset=utf-8");
-  return httplib::Server::HandlerResponse::Handled;
-}
-
-// The HTTP or HTTPS server with the options' threads, timeouts and limits.
-Result<std::unique_ptr<httplib::Server>> make_server(const DashboardOptions& opt, bool tls) {
-  std::unique_ptr<httplib::Server> srv;
-  if (tls) {
-    auto ssl = std::make_unique<httplib::SSLServer>(opt.tls_cert_file.c_str(), opt.tls_key_file.c_str());
-    if (!ssl->is_valid())
-      return Status::FailedPrecondition("--http: cannot load the TLS certificate '" + opt.tls_cert_file +
-                                        "' and key '" + opt.tls_key_file + "'");
-    srv = std::move(ssl);
-  } else {
-    srv = std::make_unique<httplib::Server>();
+// Whether a Host header names this machine's loopback at the dashboard's port.
+bool loopback_host(std::string host, int port) {
+  std::transform(host.begin(), host.end(), host.begin(), [](unsigned char c) { return std::tolower(c); });
+  for (const char* name : {"127.0.0.1", "localhost", "[::1]"}) {
+    if (host == std::string(name) + ":" + std::to_string(port)) return true;
+    if (port == 80 && host == name) return true;
   }
-  const int threads = opt.threads;
-  srv->new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
-  srv->set_read_timeout(opt.timeout_s, 0);
-  srv->set_write_timeout(opt.timeout_s, 0);
-  srv->set_keep_alive_timeout(opt.keep_alive_s);
-  srv->set_keep_alive_max_count(100);
-  srv->set_payload_max_length(16 * 1024);  // only the login form has a body
-  return srv;
+  return false;
+}
+
+// One request, from its raw target to the answer: path and query decoded,
+// the Host checked where no token is needed, the route found and run. What
+// a handler throws becomes a JSON error under /api/, a page elsewhere;
+// anything but an HttpError is a 500 that keeps its details in the log.
+void dispatch(Context& ctx, const Router& router, int port, Request& req, Response& res) {
+  security_headers(res);
+  const auto q = req.target.find('?');
+  const std::string raw_path = req.target.substr(0, q);
+  req.query = q == std::string::npos ? "" : req.target.substr(q + 1);
+  const bool api = raw_path.starts_with("/api/");
+  try {
+    auto path = percent_decode(raw_path, false);
+    if (!path || !raw_path.starts_with("/")) throw HttpError(400, "the path is not percent-encoded UTF-8 from '/'");
+    req.path = *path;
+    if (!ctx.tokens_required && !loopback_host(req.header("Host"), port))
+      throw HttpError(421, "this dashboard answers only to Host 127.0.0.1, localhost or [::1] with port " +
+                               std::to_string(port) + " (it serves without tokens)");
+    int status = 404;
+    const Handler* h = router.find(req, &status);
+    if (!h)
+      throw HttpError(status, status == 405 ? req.method + " is not allowed on " + req.path
+                                            : "no such page: " + req.path);
+    if (auto bad = parse_form(req.query, req.params))
+      throw HttpError(400, "query parameter '" + bad->what + "' is not percent-encoded UTF-8", bad->what);
+    (*h)(req, res);
+  } catch (const HttpError& e) {
+    if (api) send_json_error(res, e);
+    else page_error(req, res, e);
+  } catch (const std::exception& e) {
+    spdlog::error("http {}: {}", log_text(req.path), e.what());
+    const HttpError internal(500, "internal error (the server's log has the details)");
+    if (api) send_json_error(res, internal);
+    else page_error(req, res, internal);
+  }
 }
 
 }  // namespace
 
 struct Dashboard::Impl {
   std::unique_ptr<Context> ctx;
-  std::unique_ptr<httplib::Server> srv;
-  std::thread thread;
-  int port = 0;
-  std::once_flag stop_once;
+  Router router;
+  std::unique_ptr<HttpServer> srv;  // after ctx and router: stopped and gone first
 };
 
 Dashboard::Dashboard(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Dashboard::~Dashboard() { stop(); }
-int Dashboard::port() const { return impl_->port; }
+int Dashboard::port() const { return impl_->srv->port(); }
 bool Dashboard::tokens_required() const { return impl_->ctx->tokens_required; }
-
-void Dashboard::stop() {
-  std::call_once(impl_->stop_once, [this] {
-    impl_->srv->stop();
-    if (impl_->thread.joinable()) impl_->thread.join();
-  });
-}
+void Dashboard::stop() { impl_->srv->stop(); }
 
 Result<std::unique_ptr<Dashboard>> Dashboard::start(Store& store, const DashboardOptions& opt) {
   const bool tls = !opt.tls_cert_file.empty() || !opt.tls_key_file.empty();
@@ -145,31 +131,38 @@ Result<std::unique_ptr<Dashboard>> Dashboard::start(Store& store, const Dashboar
     return Status::FailedPrecondition("--http: " + required.status().message());
   const auto [host, port] = split_listen(opt.listen);
   if (port < 0) return Status::InvalidArgument("--http = '" + opt.listen + "': must be HOST:PORT (port 0: any free)");
-  if (opt.threads < 1 || opt.threads > 1024)
-    return Status::InvalidArgument("--http-threads = " + std::to_string(opt.threads) + ": must be in [1, 1024]");
+  const HttpLimits& lim = opt.limits;
+  if (lim.threads < 1 || lim.threads > 1024)
+    return Status::InvalidArgument("--http-threads = " + std::to_string(lim.threads) + ": must be in [1, 1024]");
+  if (lim.max_connections < 1 || lim.max_connections_per_client < 1)
+    return Status::InvalidArgument("--http-max-connections and --http-max-per-client must be at least 1");
+  bool tokens = *required;
+  if (!tokens && !opt.loopback_is_local) {
+    tokens = true;
+    spdlog::info("dashboard: tokens required (gRPC does not serve tokenless loopback callers, so the dashboard "
+                 "cannot tell who asks either)");
+  }
 
   auto impl = std::make_unique<Impl>();
-  impl->ctx = std::make_unique<Context>(store, opt.db_path, *required, tls);
-  GL_ASSIGN(impl->srv, make_server(opt, tls));
-  httplib::Server& srv = *impl->srv;
-  const int threads = opt.threads;
-
+  impl->ctx = std::make_unique<Context>(store, opt.db_path, tokens, tls);
   Context& ctx = *impl->ctx;
-  add_api_routes(srv, ctx, [](Handler h) { return guarded(std::move(h), json_error); });
-  add_page_routes(srv, ctx, [](Handler h) { return guarded(std::move(h), page_error); });
-  srv.set_error_handler(httplib::Server::HandlerWithResponse(unrouted));
+  auto same = [](Handler h) { return h; };
+  add_api_routes(impl->router, ctx, same);
+  add_page_routes(impl->router, ctx, same);
 
-  int bound = port;
-  if (port == 0) bound = srv.bind_to_any_port(host);
-  else if (!srv.bind_to_port(host, port)) bound = -1;
-  if (bound <= 0)
-    return Status::Io("--http: cannot listen on '" + opt.listen +
-                      "' (address in use, or not an address of this machine?)");
-  impl->port = bound;
-  httplib::Server* s = impl->srv.get();
-  impl->thread = std::thread([s] { s->listen_after_bind(); });
-  spdlog::info("dashboard on {}://{}:{}/ ({} threads), tokens {}", tls ? "https" : "http", host, bound, threads,
-               *required ? "required" : "optional on loopback (none = admin 'local')");
+  // The bound port is known only after the bind; the Host check reads it then.
+  auto bound = std::make_shared<std::atomic<int>>(port);
+  const Router* router = &impl->router;
+  TlsFiles files{opt.tls_cert_file, opt.tls_key_file};
+  auto srv = HttpServer::start(host, port, files, lim, [&ctx, router, bound](Request& req, Response& res) {
+    dispatch(ctx, *router, *bound, req, res);
+  });
+  if (!srv.ok()) return srv.status();
+  impl->srv = std::move(*srv);
+  *bound = impl->srv->port();
+  spdlog::info("dashboard on {}://{}:{}/ ({} threads; at most {} connections, {} per client), tokens {}",
+               tls ? "https" : "http", host, *bound, lim.threads, lim.max_connections, lim.max_connections_per_client,
+               tokens ? "required" : "optional on loopback (none = admin 'local')");
   return std::unique_ptr<Dashboard>(new Dashboard(std::move(impl)));
 }
 

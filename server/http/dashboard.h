@@ -1,17 +1,21 @@
-// The lab dashboard: an HTTP server (cpp-httplib) in the granlab-server
-// process, serving the JSON API /api/v1/... and the pages /, /sweeps/ID,
-// /jobs/ID, /compare over the results store, read-only.
+// The lab dashboard: an HTTP server (http_server.h, Boost.Beast) in the
+// granlab-server process, serving the JSON API /api/v1/... and the pages /,
+// /sweeps/ID, /jobs/ID, /compare over the results store, read-only.
 //
-// The auth policy is the gRPC side's (server/auth.h check_listen_policy):
-// loopback in --auth auto mode is open (no token = the admin "local");
-// any other address needs TLS (the same --tls-cert/--tls-key) and a user
-// token on every request, as `Authorization: Bearer <token>` or the
-// HttpOnly cookie set by the login form at /login.
+// Who may ask without a token: only a caller the server can place. That is
+// loopback in --auth auto mode, and only when gRPC also treats loopback as
+// local (it listens on a loopback TCP address in auto mode). With gRPC on a
+// unix socket (whose peer uid it checks) or off loopback, the dashboard
+// needs tokens too. Without tokens only Host 127.0.0.1, localhost or [::1]
+// with the dashboard's port is served (421 otherwise), so a page on another
+// site cannot read the lab's data through DNS rebinding. Any other address
+// needs TLS (the same --tls-cert/--tls-key) and a user token on every
+// request, as `Authorization: Bearer <token>` or the HttpOnly cookie set
+// by the login form at /login.
 //
-// Load: a fixed pool of handler threads (`threads`) bounds the concurrent
-// requests; read and write timeouts and a short keep-alive bound how long
-// one slow or idle client can hold a thread. The gRPC services and the
-// workers' reports run on their own threads and never wait for HTTP.
+// Load: HttpLimits bound each client's headers, body, time and connections;
+// the gRPC services and the workers' reports run on their own threads and
+// never wait for HTTP.
 #pragma once
 
 #include <memory>
@@ -19,6 +23,7 @@
 
 #include "common/status.h"
 #include "server/auth.h"
+#include "server/http/http_server.h"
 #include "server/store.h"
 
 namespace granlab::server::http {
@@ -28,9 +33,11 @@ struct DashboardOptions {
   std::string db_path;                    // the store's file, opened again read-only
   std::string tls_cert_file, tls_key_file;
   AuthMode auth = AuthMode::kAuto;
-  int threads = 32;       // concurrent requests (each stalled client connection holds one)
-  int timeout_s = 5;      // read/write timeout per socket operation
-  int keep_alive_s = 2;   // an idle keep-alive connection is closed after this
+  // Whether gRPC serves tokenless loopback callers as the local admin
+  // (serve on a loopback TCP address in auto mode); if not, neither does
+  // the dashboard.
+  bool loopback_is_local = true;
+  HttpLimits limits;
 };
 
 class Dashboard {

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cstdio>
+#include <regex>
 #include <vector>
 
 #include "server/http/assets.h"
@@ -10,7 +11,7 @@
 namespace granlab::server::http {
 namespace {
 
-std::int64_t page_id(const httplib::Request& req, const char* what) {
+std::int64_t page_id(const Request& req, const char* what) {
   const std::string& s = req.matches[1];
   std::int64_t v = 0;
   auto r = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -48,11 +49,43 @@ std::string login_page(const std::string& next, const std::string& message) {
          "NAME</code>. It is kept in an HttpOnly cookie for this site only.</p></main></body></html>\n";
 }
 
-// Only a local path may follow a login: no "//host" or scheme, which would
-// make the form an open redirect.
+// Only one of the dashboard's own pages may follow a login: no other host,
+// scheme, control character or backslash (which browsers may read as a
+// slash), so the form is never an open redirect.
 std::string safe_next(const std::string& next) {
-  if (next.empty() || next[0] != '/' || next.starts_with("//") || next.find('\\') != std::string::npos) return "/";
-  return next;
+  static const std::regex own(R"(/((sweeps|jobs)/[0-9]{1,18}|compare(\?jobs=[0-9,]{1,200})?)?)");
+  return std::regex_match(next, own) ? next : "/";
+}
+
+// A form post must come from the dashboard's own pages: a browser names the
+// page's origin (Origin) or says it is cross-site (Sec-Fetch-Site), so a
+// login or logout forced by another site is refused. Clients that send
+// neither (curl, scripts) are not browsers and carry no one else's cookie.
+void check_same_origin(const Context& ctx, const Request& req) {
+  const std::string site = req.header("Sec-Fetch-Site");
+  if (!site.empty() && site != "same-origin" && site != "none")
+    throw HttpError(403, "a form posted from another site (Sec-Fetch-Site: " + site.substr(0, 32) + ") is refused");
+  if (req.has_header("Origin")) {
+    const std::string want = std::string(ctx.tls ? "https://" : "http://") + req.header("Host");
+    if (req.header("Origin") != want)
+      throw HttpError(403, "a form posted from another origin (" + req.header("Origin").substr(0, 64) +
+                               ") is refused");
+  }
+}
+
+// The decoded fields of an application/x-www-form-urlencoded body.
+Fields form_fields(const Request& req) {
+  Fields f;
+  const std::string type = req.header("Content-Type");
+  if (!type.empty() && !type.starts_with("application/x-www-form-urlencoded"))
+    throw HttpError(415, "a form must be sent as application/x-www-form-urlencoded");
+  if (auto bad = parse_form(req.body, f)) throw HttpError(400, "form field '" + bad->what + "' is not valid UTF-8");
+  return f;
+}
+
+std::string field(const Fields& f, const char* name) {
+  auto it = f.find(name);
+  return it == f.end() ? "" : it->second;
 }
 
 }  // namespace
@@ -83,7 +116,7 @@ std::string error_page(int status, const std::string& message) {
 
 namespace {
 
-void html(httplib::Response& res, const std::string& body) { res.set_content(body, "text/html; charset=utf-8"); }
+void html(Response& res, const std::string& body) { res.set_content(body, "text/html; charset=utf-8"); }
 
 // The job ids of /compare?jobs=a,b,...: 2 to 8 positive integers.
 std::vector<std::int64_t> compare_ids(const std::string& list) {
@@ -104,10 +137,16 @@ std::vector<std::int64_t> compare_ids(const std::string& list) {
   return ids;
 }
 
-// POST /login: a user's token becomes the session cookie.
-void log_in(Context& ctx, const httplib::Request& req, httplib::Response& res) {
-  const std::string token = req.get_param_value("token");
-  const std::string next = safe_next(req.get_param_value("next"));
+// POST /login: a user's token becomes the session cookie. The token comes
+// from the form body only: a URL's query is logged and kept in history.
+void log_in(Context& ctx, const Request& req, Response& res) {
+  check_same_origin(ctx, req);
+  if (req.has_param("token"))
+    throw HttpError(400, "token: send it in the form body, never in the URL (URLs are logged and kept in history)",
+                    "token");
+  const Fields form = form_fields(req);
+  const std::string token = field(form, "token");
+  const std::string next = safe_next(field(form, "next"));
   auto id = token.empty() ? std::optional<Identity>() : take(ctx.store.identify(token));
   if (!id || id->role == Role::kWorker) {
     res.status = 401;
@@ -119,12 +158,12 @@ void log_in(Context& ctx, const httplib::Request& req, httplib::Response& res) {
   res.set_header("Set-Cookie", std::string(kTokenCookie) + "=" + token +
                                    "; Path=/; HttpOnly; SameSite=Strict; Max-Age=2592000" +
                                    (ctx.tls ? "; Secure" : ""));
-  res.set_redirect(next, 303);
+  res.redirect(next, 303);
 }
 
 // Static files need no token: they are the same for everyone and hold no data.
-void serve_static(const httplib::Request& req, httplib::Response& res) {
-  const Asset* a = find_asset(req.matches[1].str());
+void serve_static(const Request& req, Response& res) {
+  const Asset* a = find_asset(req.matches[1]);
   if (!a) {
     res.status = 404;
     return;
@@ -139,34 +178,34 @@ void serve_static(const httplib::Request& req, httplib::Response& res) {
   res.set_header("X-Content-Type-Options", "nosniff");
   res.set_header("Cache-Control", "no-cache");
   res.set_header("ETag", etag);
-  if (req.get_header_value("If-None-Match") == etag) {
+  if (req.header("If-None-Match") == etag) {
     res.status = 304;
     return;
   }
-  res.set_content(a->data.data(), a->data.size(), std::string(a->mime).c_str());
+  res.set_content(std::string(a->data.data(), a->data.size()), std::string(a->mime));
 }
 
 }  // namespace
 
-void add_page_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
-  srv.Get("/", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
+void add_page_routes(Router& srv, Context& ctx, const Wrap& wrap) {
+  srv.get("/", wrap([&ctx](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     html(res, shell("sweeps", "sweeps.js", {{"page", "sweeps"}}, who.name));
   }));
-  srv.Get(R"(/sweeps/(\d+))", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/sweeps/(\d+))", wrap([&ctx](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     const std::int64_t id = page_id(req, "sweep");
     ctx.visible_sweep(who, id);
     html(res, shell("sweep " + std::to_string(id), "sweep.js", {{"page", "sweep"}, {"id", std::to_string(id)}},
                     who.name));
   }));
-  srv.Get(R"(/jobs/(\d+))", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
+  srv.get(R"(/jobs/(\d+))", wrap([&ctx](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     const std::int64_t id = page_id(req, "job");
     ctx.visible_job(who, id);
     html(res, shell("job " + std::to_string(id), "job.js", {{"page", "job"}, {"id", std::to_string(id)}}, who.name));
   }));
-  srv.Get("/compare", wrap([&ctx](const httplib::Request& req, httplib::Response& res) {
+  srv.get("/compare", wrap([&ctx](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     Params p(req, {"jobs"});
     const std::vector<std::int64_t> ids = compare_ids(p.text("jobs").value_or(""));
@@ -178,16 +217,17 @@ void add_page_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap) {
     }
     html(res, shell("compare jobs " + joined, "compare.js", {{"page", "compare"}, {"jobs", joined}}, who.name));
   }));
-  srv.Get("/login", wrap([](const httplib::Request& req, httplib::Response& res) {
-    html(res, login_page(safe_next(req.get_param_value("next")), ""));
+  srv.get("/login", wrap([](const Request& req, Response& res) {
+    html(res, login_page(safe_next(req.param("next")), ""));
   }));
-  srv.Post("/login", wrap([&ctx](const httplib::Request& req, httplib::Response& res) { log_in(ctx, req, res); }));
-  srv.Post("/logout", wrap([&ctx](const httplib::Request&, httplib::Response& res) {
+  srv.post("/login", wrap([&ctx](const Request& req, Response& res) { log_in(ctx, req, res); }));
+  srv.post("/logout", wrap([&ctx](const Request& req, Response& res) {
+    check_same_origin(ctx, req);
     res.set_header("Set-Cookie", std::string(kTokenCookie) + "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0" +
                                      (ctx.tls ? "; Secure" : ""));
-    res.set_redirect("/login", 303);
+    res.redirect("/login", 303);
   }));
-  srv.Get(R"(/static/([A-Za-z0-9._-]+))", serve_static);
+  srv.get(R"(/static/([A-Za-z0-9._-]+))", serve_static);
 }
 
 }  // namespace granlab::server::http

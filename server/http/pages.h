@@ -3,7 +3,7 @@
 // script (assets/*.js) reads the JSON API and draws tables and charts.
 #pragma once
 
-#include <httplib.h>
+#include "server/http/message.h"
 
 #include <string>
 
@@ -12,7 +12,7 @@
 
 namespace granlab::server::http {
 
-void add_page_routes(httplib::Server& srv, Context& ctx, const Wrap& wrap);
+void add_page_routes(Router& srv, Context& ctx, const Wrap& wrap);
 std::string error_page(int status, const std::string& message);
 // Text made safe inside HTML elements and attribute values.
 std::string html_escape(std::string_view s);

@@ -23,7 +23,7 @@ std::optional<bool> parse_bool(std::string_view s) {
   return std::nullopt;
 }
 
-Params::Params(const httplib::Request& req, std::initializer_list<const char*> allowed) : req_(req) {
+Params::Params(const Request& req, std::initializer_list<const char*> allowed) : req_(req) {
   std::set<std::string> ok(allowed.begin(), allowed.end());
   for (const auto& [k, v] : req.params) {
     if (!ok.count(k)) {
@@ -32,13 +32,13 @@ Params::Params(const httplib::Request& req, std::initializer_list<const char*> a
       throw HttpError(400, "unknown query parameter '" + shown(k) + "' (this endpoint takes: " +
                                (list.empty() ? "none" : list) + ")", k);
     }
-    if (req.get_param_value_count(k.c_str()) > 1) throw HttpError(400, "query parameter '" + k + "' given twice", k);
+    if (req.param_count(k) > 1) throw HttpError(400, "query parameter '" + k + "' given twice", k);
   }
 }
 
 std::optional<std::string> Params::text(const char* name) const {
   if (!req_.has_param(name)) return std::nullopt;
-  return req_.get_param_value(name);
+  return req_.param(name);
 }
 
 std::optional<double> Params::number(const char* name) const {

@@ -4,7 +4,7 @@
 // typo such as `?muu=0.3` must not silently return everything).
 #pragma once
 
-#include <httplib.h>
+#include "server/http/message.h"
 
 #include <initializer_list>
 #include <optional>
@@ -17,7 +17,7 @@ namespace granlab::server::http {
 
 class Params {
  public:
-  Params(const httplib::Request& req, std::initializer_list<const char*> allowed);
+  Params(const Request& req, std::initializer_list<const char*> allowed);
 
   std::optional<std::string> text(const char* name) const;
   std::optional<double> number(const char* name) const;
@@ -33,7 +33,7 @@ class Params {
   bool csv() const;
 
  private:
-  const httplib::Request& req_;
+  const Request& req_;
 };
 
 // Whether a string names a boolean for Params::boolean.
