@@ -138,7 +138,7 @@ void add_out(CLI::App* sub, std::string& target) {
 
 void add_global_flags(CLI::App& app, ConnectionFlags& flags) {
   app.add_option("--server", flags.server, "server address HOST:PORT (default 127.0.0.1:50551)")->type_name("ADDR");
-  app.add_option("--token", flags.token, "access token (else GRANLAB_TOKEN, else the config file)")
+  app.add_option("--token", flags.token, "access token; prefer GRANLAB_TOKEN or the config file: a command line is visible to every local user (ps)")
       ->type_name("TOKEN");
   app.add_flag("--tls", flags.tls, "connect with TLS (implied by --ca-cert)");
   app.add_flag("--insecure", flags.insecure,

@@ -14,6 +14,7 @@
 
 #include <pthread.h>
 #include <signal.h>
+#include <sys/stat.h>
 
 #include <cstdio>
 #include <fstream>
@@ -79,6 +80,18 @@ void write_port_file(const std::string& path, int port) {
   pf << port << "\n";
   pf.close();
   if (!pf || std::rename((path + ".tmp").c_str(), path.c_str()) != 0) spdlog::error("cannot write {}", path);
+}
+
+// A store made before the server's umask, or copied, may be open to other
+// users: said at start, with the command that closes it.
+void warn_if_readable_by_others(const std::string& db) {
+  for (const std::string& f : {db, db + "-wal", db + "-shm"}) {
+    struct stat st {};
+    if (stat(f.c_str(), &st) != 0 || (st.st_mode & 077) == 0) continue;
+    spdlog::warn("{} is readable or writable by other users (mode {:04o}): it holds every sweep and the token "
+                 "hashes; run `chmod 600 {}*`",
+                 f, st.st_mode & 07777, db);
+  }
 }
 
 ServerOptions server_options(const ServeArgs& a, AuthMode mode) {
@@ -186,6 +199,7 @@ int serve(const ServeArgs& a) {
   if (!a.http.empty())
     if (auto p = check_listen_policy(a.http, tls, mode); !p.ok()) return fail(2, "--http: " + p.status().message());
 
+  warn_if_readable_by_others(a.db);
   // Room for gRPC, the store and the dashboard's capped clients together.
   spdlog::debug("descriptor limit {}", http::raise_descriptor_limit());
   auto store = Store::open(a.db);
@@ -329,6 +343,10 @@ void add_token_commands(CLI::App& app, TokenArgs& t) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Every file the server creates (the store and its -wal/-shm, which
+  // SQLite makes with the store's mode, port files) is its user's alone:
+  // the store holds every sweep and the token hashes.
+  umask(077);
   auto logger = spdlog::stderr_color_mt("granlab-server");
   logger->set_pattern("%Y-%m-%d %H:%M:%S.%e [%^%l%$] %v");
   spdlog::set_default_logger(logger);

@@ -51,6 +51,7 @@ if(TARGET granlab_dashboard)
   granlab_gtest(dashboard_tests LIB granlab_dashboard
                 SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_api.cc
                         ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_tls.cc
+                        ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_attacks.cc
                 BINS SERVER granlab-server DISCOVER PROPERTIES TIMEOUT 120)
   granlab_gtest(dashboard_browser_tests LIB granlab_dashboard
                 SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/http/test_dashboard_browser.cc

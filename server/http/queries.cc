@@ -103,9 +103,12 @@ Json sweep_object(const Stmt& st) {
   return o;
 }
 
-// Job columns; the context sweep is bound as ?10 (0: the job's first sweep).
+// Job columns; the context sweep is bound as ?10 (0: the job's first sweep
+// among those of the owner bound as ?11, any owner if 0 or unbound), so a
+// user never sees the id of another user's sweep that shares the job.
 constexpr const char* kJobSelect =
-    "SELECT j.id, COALESCE(NULLIF(?10, 0), (SELECT MIN(sj.sweep_id) FROM sweep_jobs sj WHERE sj.job_id = j.id), 0), "
+    "SELECT j.id, COALESCE(NULLIF(?10, 0), (SELECT MIN(sj.sweep_id) FROM sweep_jobs sj JOIN sweeps s ON "
+    "s.id = sj.sweep_id WHERE sj.job_id = j.id AND (IFNULL(?11, 0) = 0 OR s.owner_id = ?11)), 0), "
     "j.scene_json, j.scene_hash, j.seed, j.status, j.attempts, j.worker_host, j.states_done, j.last_cycle, "
     "j.cycles_planned, j.error, j.last_eps_yy, j.last_sigma_yy_mpa, j.code_version, j.state_wall_s, j.job_json, "
     "j.mu, j.polydispersity, j.angularity, j.rotation, j.until_stationary, j.states_per_cycle, j.limit_cycle "
@@ -236,7 +239,7 @@ Result<Page> list_jobs(Db& db, const JobQuery& q) {
   st.bind(1, q.after.a).bind(2, q.sweep_id).bind(3, q.owner_id.value_or(0));
   st.bind(4, q.mu.value_or(0)).bind(5, q.polydispersity.value_or(0)).bind(6, q.angularity.value_or(0));
   st.bind(7, q.rotation.value_or(false)).bind(8, q.status.value_or(""));
-  st.bind(9, static_cast<std::int64_t>(q.limit) + 1).bind(10, q.sweep_id);
+  st.bind(9, static_cast<std::int64_t>(q.limit) + 1).bind(10, q.sweep_id).bind(11, q.owner_id.value_or(0));
   // The rows are collected first and the ETAs (a second statement on the
   // same connection) computed after, so only one statement steps at a time.
   struct Raw {

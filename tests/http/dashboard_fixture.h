@@ -162,20 +162,37 @@ inline std::int64_t run_bobs_job(const std::string& path, int states, bool finis
   return g->job_id;
 }
 
+// How DashboardProcess starts the server: gRPC's address and a command
+// that runs the server (e.g. prlimit with a descriptor limit).
+struct ServerLaunch {
+  std::string grpc_listen = "127.0.0.1:0";
+  std::vector<std::string> prefix;
+};
+
 // granlab-server serve --workers 0 --http ADDR with the given extra flags.
 class DashboardProcess : public OwnedChild {
  public:
   DashboardProcess(const TempDir& dir, const std::string& db, const std::string& http,
-                   std::vector<std::string> extra = {})
-      : OwnedChild(SIGTERM), port_file_(dir.file("http-port")), log_(dir.file("server.log")) {
+                   std::vector<std::string> extra = {}, ServerLaunch launch = {})
+      : OwnedChild(SIGTERM),
+        port_file_(dir.file("http-port")),
+        grpc_port_file_(dir.file("grpc-port")),
+        log_(dir.file("server.log")) {
     std::filesystem::remove(port_file_);
-    std::vector<std::string> args = {GRANLAB_SERVER_BIN, "serve",  "--listen", "127.0.0.1:0", "--db",
-                                     db,                 "--workers", "0",     "--http",      http,
-                                     "--http-port-file", port_file_};
+    std::filesystem::remove(grpc_port_file_);
+    std::vector<std::string> args = launch.prefix;
+    // GRANLAB_TEST_SERVER_BIN runs the same tests against another build's server.
+    const char* other = std::getenv("GRANLAB_TEST_SERVER_BIN");
+    for (const std::string& a : {std::string(other ? other : GRANLAB_SERVER_BIN), std::string("serve"), std::string("--listen"),
+                                 launch.grpc_listen, std::string("--db"), db, std::string("--workers"),
+                                 std::string("0"), std::string("--http"), http, std::string("--http-port-file"),
+                                 port_file_, std::string("--port-file"), grpc_port_file_})
+      args.push_back(a);
     args.insert(args.end(), extra.begin(), extra.end());
     pid_ = spawn_logged(args, log_, false);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (std::chrono::steady_clock::now() < deadline && !std::filesystem::exists(port_file_)) {
+    while (std::chrono::steady_clock::now() < deadline &&
+           !(std::filesystem::exists(port_file_) && std::filesystem::exists(grpc_port_file_))) {
       int status = 0;
       if (waitpid(pid_, &status, WNOHANG) == pid_) {
         exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -185,15 +202,18 @@ class DashboardProcess : public OwnedChild {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     port_ = std::atoi(slurp(port_file_).c_str());
+    grpc_port_ = std::atoi(slurp(grpc_port_file_).c_str());
   }
   int port() const { return port_; }
+  int grpc_port() const { return grpc_port_; }
+  pid_t pid() const { return pid_; }
   // The exit code if the server stopped during start-up, else -1.
   int exit_code() const { return exit_code_; }
   std::string log() const { return slurp(log_); }
 
  private:
-  std::string port_file_, log_;
-  int port_ = 0;
+  std::string port_file_, grpc_port_file_, log_;
+  int port_ = 0, grpc_port_ = 0;
   int exit_code_ = -1;
 };
 

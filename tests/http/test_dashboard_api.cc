@@ -256,7 +256,7 @@ int stalled_connection(int port) {
   a.sin_port = htons(static_cast<uint16_t>(port));
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return -1;
-  const char half[] = "GET /api/v1/sweeps HTTP/1.1\r\nHost: x\r\n";
+  const char half[] = "GET /api/v1/sweeps HTTP/1.1\r\nHost: 127.0.0.1\r\n";
   (void)!send(fd, half, sizeof half - 1, 0);
   return fd;
 }
@@ -270,20 +270,18 @@ double seconds_for_a_request(int port) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-TEST(DashboardLoad, StalledClientsHoldOneThreadEachForAtMostTheTimeout) {
+TEST(DashboardLoad, StalledClientsHoldNoThread) {
+  // Reads are asynchronous: a client that sent half its headers waits for
+  // its deadline without a thread, so one thread serves everyone else.
   TempDir dir;
-  DashboardProcess p(dir, dir.file("load.db"), "127.0.0.1:0", {"--http-threads", "4"});
+  DashboardProcess p(dir, dir.file("load.db"), "127.0.0.1:0", {"--http-threads", "1"});
   ASSERT_GT(p.port(), 0) << p.log();
   std::vector<int> fds;
-  for (int i = 0; i < 3; ++i) fds.push_back(stalled_connection(p.port()));
+  for (int i = 0; i < 8; ++i) fds.push_back(stalled_connection(p.port()));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  // A thread is still free: answered at once, not after the 5 s read timeout
-  // (3 s leaves a loaded sanitizer build room).
+  // Answered at once, not after the 10 s request deadline (3 s leaves a
+  // loaded sanitizer build room).
   EXPECT_LT(seconds_for_a_request(p.port()), 3.0);
-  fds.push_back(stalled_connection(p.port()));
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  // Every thread held: the request waits for the 5 s read timeout, no longer.
-  EXPECT_LT(seconds_for_a_request(p.port()), 8.0);
   for (int fd : fds) close(fd);
 }
 

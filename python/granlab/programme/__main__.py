@@ -42,7 +42,7 @@ def _parser() -> argparse.ArgumentParser:
             s.add_argument("--out", default=None, metavar="DIR",
                            help="report directory (default: programme-NAME-wW)")
             s.add_argument("--server", default=None, help="server HOST:PORT (else GRANLAB_SERVER, else the config file)")
-            s.add_argument("--token", default=None, help="access token (else GRANLAB_TOKEN, else the config file)")
+            s.add_argument("--token", default=None, help="access token; prefer GRANLAB_TOKEN or the config file: a command line is visible to every local user (ps)")
             s.add_argument("--tls", action="store_true", default=None, help="connect with TLS")
             s.add_argument("--ca-cert", default=None, metavar="PEM", help="CA certificate of the server")
         if verb == "run":
