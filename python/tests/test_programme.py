@@ -122,6 +122,10 @@ def test_claims_table_has_every_claim_with_a_verdict(report):
     assert "no finished job" in row.loc["nothing", "detail"]
     assert row.loc["grains", "verdict"] in ("agrees", "differs")  # answered, whatever the tiny box gives
     assert row.loc["z", "jobs"] == 2
+    # Where a difference is explained is said only for a claim that differs.
+    assert row.loc["far", "verdict"] == "differs"
+    assert row.loc["far", "explained"] == "docs/physics.md, a section"
+    assert pd.isna(row.loc["nothing", "explained"]) or row.loc["nothing", "explained"] == ""
 
 
 def test_missing_jobs_are_named_not_dropped(server, client, tmp_path):
@@ -171,6 +175,8 @@ def test_report_renders_in_headless_chromium(report, tmp_path):
     (lambda d: d["claims"][2].update(sign=2), "claims[2].sign: 2 is not -1, 0 or 1"),
     (lambda d: d["figures"][2]["series"][0].update(where={"mu": "x"}), "figures[2].series[0].where.mu"),
     (lambda d: d.update(colour="red"), "colour: unknown key"),
+    (lambda d: d["claims"][0].update(explained=""), "claims[0].explained: '' is not a non-empty text"),
+    (lambda d: d["figures"][0].update(explained="x"), "figures[0].explained: unknown key"),
 ])
 def test_a_bad_file_is_refused_naming_the_key(edit, path):
     doc = json.loads(TINY.read_text())

@@ -40,7 +40,7 @@ class ClaimResult:
         c = self.claim
         return {"id": c.id, "source": c.source, "claim": c.text, "granlab": self.granlab, "seed_spread": self.spread,
                 "study": self.stated, "box_rmax": box, "verdict": self.verdict, "detail": self.detail,
-                "jobs": len(self.jobs)}
+                "explained": c.explained if self.verdict == DIFFERS else "", "jobs": len(self.jobs)}
 
 
 def _fmt(v: float) -> str:
@@ -378,4 +378,4 @@ def judge(data: Data, c: ClaimDef) -> ClaimResult:
 def claims_table(data: Data) -> pd.DataFrame:
     rows = [judge(data, c).row(data.programme.box) for c in data.programme.claims]
     return pd.DataFrame(rows, columns=["id", "source", "claim", "granlab", "seed_spread", "study", "box_rmax",
-                                       "verdict", "detail", "jobs"])
+                                       "verdict", "detail", "explained", "jobs"])

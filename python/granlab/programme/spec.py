@@ -172,6 +172,7 @@ class FigureDef(_Entry):
 class ClaimDef(_Entry):
     source: str = ""
     text: str = ""
+    explained: str = ""   # where a difference from the study is explained (a doc and its section)
 
 
 @dataclass
@@ -354,7 +355,8 @@ def _parse_claim(path: str, d, sweeps: Dict[str, SweepDef]) -> ClaimDef:
     if kind not in CLAIM_KINDS:
         _fail(f"{path}.kind", f"{kind!r} is not a claim kind (one of {', '.join(sorted(CLAIM_KINDS))})")
     req, opt = CLAIM_KINDS[kind]
-    _keys(path, d, req, opt)
+    # Every claim may say where a difference from the study is explained.
+    _keys(path, d, req, opt | {"explained"})
     sweep = d.get("sweep", "")
     if kind == "match":
         for side in ("a", "b"):
@@ -390,7 +392,7 @@ def _parse_claim(path: str, d, sweeps: Dict[str, SweepDef]) -> ClaimDef:
             _number(f"{path}.stated_by_mu.{k}", v, -90, 90)
     return ClaimDef(id=_text(f"{path}.id", d.get("id")), kind=kind, source=_text(f"{path}.source", d.get("source")),
                     text=_text(f"{path}.text", d.get("text")), sweep=sweep, where=_where(f"{path}.where", d.get("where")),
-                    raw=d)
+                    explained=_text(f"{path}.explained", d["explained"]) if "explained" in d else "", raw=d)
 
 
 def parse(doc, box: Optional[float] = None, path: str = "") -> Programme:
