@@ -30,7 +30,7 @@ add_library(granlab_client_lib STATIC
   watch.cc)
 target_include_directories(granlab_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(granlab_client_lib
-  PUBLIC granlab_proto granlab_dem nlohmann_json::nlohmann_json)
+  PUBLIC granlab_proto granlab_rpc granlab_dem nlohmann_json::nlohmann_json)
 
 add_executable(granlab main.cc)
 target_link_libraries(granlab PRIVATE granlab_client_lib CLI11::CLI11)

@@ -10,34 +10,24 @@
 #include "client/args.h"
 #include "client/status_map.h"
 #include "common/address.h"
+#include "rpc/channel.h"
 
 namespace granlab::cli {
 namespace pb = granlab::v1;
-
-std::string read_text_file(const std::string& option, const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError(option + ": cannot read '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 Client::Client(const Connection& c) : conn_(c) {
   // gRPC's own log lines (handshake errors, ...) would duplicate our
   // messages; GRPC_VERBOSITY set by the user still wins.
   setenv("GRPC_VERBOSITY", "NONE", 0);
-  std::shared_ptr<grpc::ChannelCredentials> creds;
-  if (c.tls) {
-    grpc::SslCredentialsOptions opts;
-    if (!c.ca_cert_path.empty()) opts.pem_root_certs = read_text_file("--ca-cert", c.ca_cert_path);
-    creds = grpc::SslCredentials(opts);
-  } else {
-    // resolve_connection refused a clear-text token to a remote server
-    // unless --insecure was given.
-    creds = grpc::InsecureChannelCredentials();
-    if (!c.token.empty() && !is_loopback_address(c.server))
-      std::cerr << "granlab: warning: --insecure: the token is sent to " << c.server << " without TLS\n";
-  }
+  // TLS is the connection's choice (resolve_connection): a CA file alone
+  // does not turn it on here.
+  auto made = rpc::channel_credentials(c.tls, c.tls ? c.ca_cert_path : "");
+  if (!made.ok()) throw UsageError(made.status().message());
+  std::shared_ptr<grpc::ChannelCredentials> creds = *made;
+  // resolve_connection refused a clear-text token to a remote server
+  // unless --insecure was given.
+  if (!c.tls && !c.token.empty() && !is_loopback_address(c.server))
+    std::cerr << "granlab: warning: --insecure: the token is sent to " << c.server << " without TLS\n";
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(INT_MAX);  // tables and exports can be large
   channel_ = grpc::CreateCustomChannel(c.server, creds, args);

@@ -59,9 +59,6 @@ grpc::Status for_each_page(Req req, Call&& call, Take&& take) {
   }
 }
 
-// The whole of a file (--ca-cert); UsageError naming `option` if unreadable.
-std::string read_text_file(const std::string& option, const std::string& path);
-
 JobState state_of(granlab::v1::JobStatus s);
 SweepView view_of(const granlab::v1::Sweep& s);
 JobView view_of(const granlab::v1::Job& j);

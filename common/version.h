@@ -4,5 +4,5 @@
 // one object, not every file that includes a header.
 namespace granlab {
 extern const char* const kVersion;      // project version, e.g. "0.1.0"
-extern const char* const kGitDescribe;  // `git describe --always --dirty` at configure time
+extern const char* const kGitDescribe;  // `git describe --always --dirty`, taken at every build (version.cmake)
 }  // namespace granlab

@@ -57,9 +57,10 @@ class System {
   Status run(std::int64_t steps);
 
   // FIRE relaxation (fire.cc; docs/physics.md, FIRE): fire_begin starts one
-  // (FIRE's step at dt, its ceiling at fire_dt_max * dt, mixing at its start
-  // value); run_fire advances `steps` FIRE steps under the same guards, a
-  // failed chunk being retried with half the ceiling. Body damping is not
+  // (FIRE's step at dt, its ceiling at fire_dt_max * t_c at the largest
+  // overlap present, never below dt; mixing at its start value); run_fire
+  // advances `steps` FIRE steps under the same guards, a failed chunk being
+  // retried with half the ceiling. Body damping is not
   // applied: FIRE's velocity zeroing is the dissipation.
   void fire_begin();
   Status run_fire(std::int64_t steps);

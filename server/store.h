@@ -11,9 +11,11 @@
 // GetTable or a Watch poll never delays a worker's Report.
 //
 // Every mutation is one transaction: a report is stored, or nothing is. The
-// store returns granlab::Status; the services map it to gRPC codes at the
-// edge (InvalidArgument -> INVALID_ARGUMENT, FailedPrecondition ->
-// FAILED_PRECONDITION, anything else -> INTERNAL).
+// store returns granlab::Status, a store fault classed by store_fault.h; the
+// services map it to gRPC codes at the edge (rpc_core.cc to_grpc: a busy
+// store UNAVAILABLE, a full one RESOURCE_EXHAUSTED, a damaged one DATA_LOSS,
+// invalid input INVALID_ARGUMENT, a lost lease FAILED_PRECONDITION, the rest
+// INTERNAL).
 //
 // Times are unix seconds (double) passed in by the caller, so tests can move
 // the clock instead of sleeping.

@@ -1,6 +1,8 @@
 #include "common/version.h"
 #include "rpc_client.h"
 
+#include "rpc/channel.h"
+
 #include "proto/status_names.h"
 
 #include <unistd.h>
@@ -48,22 +50,7 @@ std::string describe(const grpc::Status& s) {
 
 Result<std::unique_ptr<WorkerClient>> WorkerClient::connect(const ChannelOptions& opt) {
   if (opt.server.empty()) return Status::InvalidArgument("--server: empty address");
-  std::shared_ptr<grpc::ChannelCredentials> creds;
-  if (opt.tls || !opt.ca_cert.empty()) {
-    grpc::SslCredentialsOptions so;
-    if (!opt.ca_cert.empty()) {
-      std::ifstream in(opt.ca_cert);
-      if (!in) return Status::Io("--ca-cert: cannot read '" + opt.ca_cert + "'");
-      std::stringstream ss;
-      ss << in.rdbuf();
-      so.pem_root_certs = ss.str();
-      if (so.pem_root_certs.find("-----BEGIN CERTIFICATE-----") == std::string::npos)
-        return Status::InvalidArgument("--ca-cert: '" + opt.ca_cert + "' holds no PEM certificate");
-    }
-    creds = grpc::SslCredentials(so);
-  } else {
-    creds = grpc::InsecureChannelCredentials();
-  }
+  GL_ASSIGN(auto creds, rpc::channel_credentials(opt.tls, opt.ca_cert));
   grpc::ChannelArguments args;
   // Leases carry checkpoints (up to 512 MiB by the contract), far above
   // gRPC's 4 MiB default.

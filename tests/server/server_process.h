@@ -40,11 +40,6 @@ inline long peak_rss_kb(pid_t pid) {
   return -1;
 }
 
-inline bool worker_can_serve() {
-  const std::string cmd = std::string(GRANLAB_WORKER_BIN) + " serve --help >/dev/null 2>&1";
-  return std::system(cmd.c_str()) == 0;
-}
-
 struct CliResult {
   int code = -1;
   std::string out, err;

@@ -19,7 +19,6 @@ namespace {
 using testing::CliResult;
 using testing::run_cli;
 using testing::ServerProcess;
-using testing::worker_can_serve;
 
 void expect_image(const std::string& base, int w, int h, int series_at_least, int series_at_most) {
   const auto size = plot::png_size(base + ".png");
@@ -32,7 +31,6 @@ void expect_image(const std::string& base, int w, int h, int series_at_least, in
 }
 
 TEST(CliPlots, JobAndSweepPicturesFromTheServer) {
-  if (!worker_can_serve()) GTEST_SKIP() << GRANLAB_WORKER_BIN << " has no `serve` command yet";
   testing::TempDir dir;
   ServerProcess server(dir, 2, "", "plots.db");
   ASSERT_GT(server.port(), 0) << "server did not start:\n" << server.log();

@@ -37,7 +37,6 @@ using testing::CliResult;
 using testing::run_cli;
 using testing::ServerProcess;
 using testing::slurp;
-using testing::worker_can_serve;
 
 using Key = std::tuple<double, double, double, bool>;  // mu, polydispersity, angularity, rotation
 const char* const kQuantities[] = {"mu_m", "k_final_mpa", "alpha", "coordination", "porosity", "entropy"};
@@ -145,7 +144,6 @@ void expect_table_matches(const std::string& table, const json& rows, const std:
 }
 
 TEST(CliTables, MohrAndBulkJsonMatchTheDatabase) {
-  if (!worker_can_serve()) GTEST_SKIP() << GRANLAB_WORKER_BIN << " has no `serve` command yet";
   testing::TempDir dir;
   ServerProcess server(dir, 2, "", "cli.db");
   ASSERT_GT(server.port(), 0) << "server did not start:\n" << server.log();

@@ -73,7 +73,6 @@ TEST(CodeVersions, AWorkerIsLeasedOnlyJobsOfItsOwnBuild) {
 // The real worker against a server whose jobs are of another build: it says
 // so once, leases nothing and exits when idle; the job stays queued.
 TEST(CodeVersions, AWorkerOfAnotherBuildSaysWhyItHasNoWork) {
-  if (!testing::worker_can_serve()) GTEST_SKIP() << "granlab-worker built without serve";
   LiveServer srv;
   queue_jobs(srv, "an-older-build", 1, 1);
   testing::TempDir dir;

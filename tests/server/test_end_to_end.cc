@@ -29,7 +29,6 @@ using nlohmann::json;
 using testing::LiveServer;
 using testing::ServerProcess;
 using testing::slurp;
-using testing::worker_can_serve;
 
 // Drops the wall-time fields, recursively.
 json without_wall(json j) {
@@ -81,7 +80,6 @@ v1::WatchEvent watch_to_end(v1::Granlab::Stub& user, std::int64_t sweep_id) {
 }
 
 TEST(EndToEnd, LocalPoolRunsASweepAndItsRowsMatchAStandaloneRun) {
-  if (!worker_can_serve()) GTEST_SKIP() << GRANLAB_WORKER_BIN << " has no `serve` command yet";
   testing::TempDir dir;
   ServerProcess server(dir, 2);
   ASSERT_GT(server.port(), 0) << "server did not start:\n" << server.log();
@@ -135,7 +133,6 @@ TEST(EndToEnd, LocalPoolRunsASweepAndItsRowsMatchAStandaloneRun) {
 // resumes the job from its checkpoint, and the rows are still exactly those
 // of an uninterrupted run.
 TEST(EndToEnd, RestartMidJobResumesFromTheCheckpointWithIdenticalRows) {
-  if (!worker_can_serve()) GTEST_SKIP() << GRANLAB_WORKER_BIN << " has no `serve` command yet";
   testing::TempDir dir;
   v1::SubmitSweepRequest req;
   auto* spec = req.mutable_spec();

@@ -213,7 +213,6 @@ struct HandedBackJob {
 // with a 600 s lease the job is queued again at once, no attempt counted, and
 // the next worker resumes it to the uninterrupted run's rows.
 TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
-  if (!worker_can_serve()) GTEST_SKIP();
   HandedBackJob j("stop");
   ASSERT_FALSE(j.id.empty());
   auto& [dir, db, server, id] = j;
@@ -228,7 +227,6 @@ TEST(FaultsStop, ASigtermedWorkerReleasesItsJobAtOnceAndTheNextResumesIt) {
 // with the rows, runs the job from the first state under the same lease and
 // ends with the uninterrupted run's rows; the job and its profile say why.
 TEST(FaultsStop, AWorkerThatCannotResumeACheckpointRunsTheJobAgainFromTheStart) {
-  if (!worker_can_serve()) GTEST_SKIP();
   HandedBackJob j("restart");
   ASSERT_FALSE(j.id.empty());
   auto& [dir, db, server, id] = j;
@@ -251,7 +249,6 @@ TEST(FaultsStop, AWorkerThatCannotResumeACheckpointRunsTheJobAgainFromTheStart) 
 // downloaded by the worker that resumes it, which ends with the
 // uninterrupted run's rows.
 TEST(FaultsStop, AWorkerDownloadsACheckpointTooLargeForTheLeaseReply) {
-  if (!worker_can_serve()) GTEST_SKIP();
   ServerOptions opt;
   opt.queue.lease_seconds = 600;
   opt.queue.inline_checkpoint_bytes = 1024;
@@ -277,7 +274,6 @@ void with_clock_seed(const std::function<void(std::uint64_t)>& run) {
 }
 
 TEST(FaultsKill, WorkersSigkilledMidJobResumeFromCheckpointsWithIdenticalRows) {
-  if (!worker_can_serve()) GTEST_SKIP();
   with_clock_seed([](std::uint64_t seed) { worker_kill_trials(trials(20), seed); });
 }
 
@@ -370,7 +366,6 @@ void server_kill_trials(int want, std::uint64_t seed) {
 }
 
 TEST(FaultsKill, ServerSigkilledMidSweepRestartsWithNothingLost) {
-  if (!worker_can_serve()) GTEST_SKIP();
   with_clock_seed([](std::uint64_t seed) { server_kill_trials(trials(5), seed); });
 }
 

@@ -117,7 +117,6 @@ void expect_no_token_in_logs(const std::vector<std::pair<std::string, std::strin
 }
 
 TEST(FaultsSecurity, RealServerRefusesBadCredentialsAndNoTokenReachesAnyLogAtTraceLevel) {
-  if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
   const std::string db = dir.file("sec.db");
   const std::string alice = token_add(dir, db, "alice", "");

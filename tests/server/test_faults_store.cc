@@ -64,7 +64,6 @@ struct SweepUnderFault {
 };
 
 TEST(FaultsStore, ADatabaseLockedByAnotherProcessDelaysButLosesNothing) {
-  if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
   const std::string db = dir.file("locked.db");
   SweepUnderFault run(dir, db);
@@ -160,7 +159,6 @@ std::int64_t fill(const std::string& path) {
 }
 
 TEST(FaultsStore, AFullDiskIsRefusedCleanlyAndTheWorkerWaitsWithItsRows) {
-  if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
   Tmpfs fs(dir.file("small"), 16);
   if (!fs.ok()) GTEST_SKIP() << "cannot mount a small tmpfs here (" << fs.error() << "; needs root)";

@@ -137,7 +137,6 @@ void expect_classified(const grpc::Status& s, const std::string& logged, const s
 }
 
 TEST(FaultsStore, ADiskFailingMidRunIsClassifiedAndTheWorkerGivesUpAfterFiveRetries) {
-  if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
   Ext4Disk disk(dir.file("disk.img"), dir.file("disk"));
   if (!disk.ok()) GTEST_SKIP() << "cannot mount an ext4 image on a loop device here (needs root)";

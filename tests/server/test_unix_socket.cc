@@ -69,7 +69,6 @@ TEST(UnixSocket, ForeignUidNeedsAToken) {
 // The local pool of a server on a unix socket dials that socket (it used to
 // dial 127.0.0.1 at the socket's fake port 1 and never ran a job).
 TEST(UnixSocket, TheLocalPoolOfAUnixSocketServerRunsItsJobs) {
-  if (!worker_can_serve()) GTEST_SKIP();
   TempDir dir;
   const std::string sock = "unix:" + dir.file("pool.sock");
   Proc server({GRANLAB_SERVER_BIN, "serve", "--listen", sock, "--db", dir.file("pool.db"), "--workers", "1",

@@ -22,7 +22,6 @@ int exit_status(const std::string& cmd) {
 }
 
 TEST(WorkerTokenFile, AValidFileServesABadOneIsRefusedAMissingOneIsAUsageError) {
-  if (!testing::worker_can_serve()) GTEST_SKIP() << "granlab-worker built without serve";
   TempDir dir;
   ServerProcess server(dir, 0, "", "tok.db");
   ASSERT_GT(server.port(), 0) << server.log();
@@ -52,7 +51,6 @@ TEST(WorkerTokenFile, AValidFileServesABadOneIsRefusedAMissingOneIsAUsageError) 
 // A worker token in clear text to a server off this machine is refused
 // (exit 2, before any call) unless --insecure; TEST-NET-1 is never reached.
 TEST(WorkerTokenFile, AClearTextTokenToARemoteServerNeedsInsecure) {
-  if (!testing::worker_can_serve()) GTEST_SKIP() << "granlab-worker built without serve";
   TempDir dir;
   const std::string log = dir.file("w.log");
   const std::string worker = std::string(GRANLAB_WORKER_BIN) + " serve --server 192.0.2.1:50551 --max-idle-s 0.5";
