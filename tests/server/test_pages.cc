@@ -25,7 +25,11 @@ constexpr int kStates = 20000;
 // (~650 bytes of JSON each), each with 3 cycles.
 void make_jobs(const std::string& path) {
   auto store = open_store(path);
-  Queue q(*store, QueueOptions{});
+  // 22,000 synchronous reports take longer than the default 30 s lease on a
+  // loaded machine; this test is about paging, not leases.
+  QueueOptions qo;
+  qo.lease_seconds = 3600;
+  Queue q(*store, qo);
   for (int seed = 1; seed <= 2; ++seed) {
     auto j = nlohmann::json::parse(tiny_scene());
     j["seed"] = seed;
