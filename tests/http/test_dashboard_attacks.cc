@@ -187,7 +187,10 @@ class DashboardAttack : public ::testing::Test {
     const long before = vm_bytes(p.pid(), "VmHWM");
     attack();
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    return vm_bytes(p.pid(), "VmHWM") - before;
+    const long growth = vm_bytes(p.pid(), "VmHWM") - before;
+    std::printf("[attack] %s: server peak RSS %+.1f MiB\n",
+                ::testing::UnitTest::GetInstance()->current_test_info()->name(), growth / double(kMiB));
+    return growth;
   }
 
   TempDir dir_;
