@@ -72,6 +72,7 @@ struct ServeArgs {
   int http_max_connections = 256;
   int http_max_per_client = 32;
   std::string http_port_file;
+  std::string reports;  // programme reports served at /reports
 };
 
 void write_port_file(const std::string& path, int port) {
@@ -162,6 +163,7 @@ Status start_dashboard(const ServeArgs& a, AuthMode mode, Running& r) {
   dopt.tls_cert_file = a.tls_cert;
   dopt.tls_key_file = a.tls_key;
   dopt.auth = mode;
+  dopt.reports_dir = a.reports;
   dopt.limits.threads = a.http_threads;
   dopt.limits.max_connections = a.http_max_connections;
   dopt.limits.max_connections_per_client = a.http_max_per_client;
@@ -311,6 +313,10 @@ CLI::App* add_serve_command(CLI::App& app, ServeArgs& sa) {
   bounded("--http-max-per-client", sa.http_max_per_client,
           "open dashboard connections from one client address (beyond: 503)", 1, 100000);
   serve_cmd->add_option("--http-port-file", sa.http_port_file, "write the dashboard's bound port to this file");
+  serve_cmd->add_option("--reports", sa.reports,
+                        "a folder of programme reports (granlab-programme ... --out DIR/NAME) the dashboard serves "
+                        "at /reports, to admins")
+      ->check(CLI::ExistingDirectory);
   serve_cmd->add_option("--log-level", sa.log_level, "trace, debug, info, warn, error")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));

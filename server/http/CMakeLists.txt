@@ -36,6 +36,7 @@ add_library(granlab_dashboard STATIC
   params.cc
   queries.cc
   read_pool.cc
+  reports.cc
   router.cc
   ${ASSETS_CC})
 target_link_libraries(granlab_dashboard PUBLIC granlab_server_lib Boost::headers OpenSSL::SSL Threads::Threads)

@@ -33,6 +33,7 @@ struct Context {
   ReadPool pool;
   bool tokens_required = false;
   bool tls = false;
+  std::string reports_dir;  // serve --reports: programme reports, one folder each ("": none)
 
   Context(Store& s, const std::string& db_path, bool required, bool with_tls)
       : store(s), pool(db_path, 5000), tokens_required(required), tls(with_tls) {}

@@ -10,6 +10,7 @@
 #include "server/http/api.h"
 #include "server/http/context.h"
 #include "server/http/pages.h"
+#include "server/http/reports.h"
 #include "server/http/router.h"
 #include "server/log_text.h"
 
@@ -146,9 +147,11 @@ Result<std::unique_ptr<Dashboard>> Dashboard::start(Store& store, const Dashboar
   auto impl = std::make_unique<Impl>();
   impl->ctx = std::make_unique<Context>(store, opt.db_path, tokens, tls);
   Context& ctx = *impl->ctx;
+  ctx.reports_dir = opt.reports_dir;
   auto same = [](Handler h) { return h; };
   add_api_routes(impl->router, ctx, same);
   add_page_routes(impl->router, ctx, same);
+  add_report_routes(impl->router, ctx);
 
   // The bound port is known only after the bind; the Host check reads it then.
   auto bound = std::make_shared<std::atomic<int>>(port);

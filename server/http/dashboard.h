@@ -37,6 +37,9 @@ struct DashboardOptions {
   // (serve on a loopback TCP address in auto mode); if not, neither does
   // the dashboard.
   bool loopback_is_local = true;
+  // Programme reports (granlab-programme --out DIR/NAME) served at /reports;
+  // empty: none.
+  std::string reports_dir;
   HttpLimits limits;
 };
 

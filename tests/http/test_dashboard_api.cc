@@ -285,6 +285,47 @@ TEST(DashboardLoad, StalledClientsHoldNoThread) {
   for (int fd : fds) close(fd);
 }
 
+// serve --reports DIR: each DIR/NAME/report.html, listed and served to
+// admins under a sandboxing CSP; nothing outside DIR.
+TEST(DashboardReports, AdminsSeeTheReportsFolderAndNothingOutsideIt) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  DashboardStore store = fill_store(db);
+  const std::string reports = dir.file("reports");
+  std::filesystem::create_directories(reports + "/w50");
+  std::filesystem::create_directories(reports + "/empty");
+  std::ofstream(reports + "/w50/report.html") << "<!doctype html><h1>programme study W50</h1>";
+  std::ofstream(dir.file("secret.html")) << "outside";
+  std::filesystem::create_directories(reports + "/link");
+  std::filesystem::create_symlink(dir.file("secret.html"), reports + "/link/report.html");
+  DashboardProcess p(dir, db, "127.0.0.1:0", {"--reports", reports});
+  ASSERT_GT(p.port(), 0) << p.log();
+  httplib::Client c("127.0.0.1", p.port());
+  auto list = c.Get("/reports");
+  ASSERT_TRUE(list);
+  EXPECT_EQ(list->status, 200);
+  EXPECT_NE(list->body.find("href=\"/reports/w50/\""), std::string::npos) << list->body;
+  EXPECT_EQ(list->body.find("empty"), std::string::npos);  // no report.html
+  EXPECT_EQ(list->body.find("/reports/link/"), std::string::npos);  // leads outside the folder
+  auto r = c.Get("/reports/w50/");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_NE(r->body.find("programme study W50"), std::string::npos);
+  const std::string csp = r->get_header_value("Content-Security-Policy");
+  EXPECT_EQ(csp.rfind("sandbox;", 0), 0u) << csp;
+  EXPECT_NE(csp.find("default-src 'none'"), std::string::npos);
+  for (const char* bad : {"/reports/link/", "/reports/empty/", "/reports/..%2Fsecret.html", "/reports/.."})
+    EXPECT_EQ(c.Get(bad)->status, 404) << bad;
+  httplib::Headers alice = {{"Authorization", "Bearer " + store.tokens.at("alice")}};
+  EXPECT_EQ(c.Get("/reports", alice)->status, 403);
+  EXPECT_EQ(c.Get("/reports/w50/", alice)->status, 403);
+  // Without --reports there is nothing to see.
+  TempDir other;
+  DashboardProcess q(other, other.file("q.db"), "127.0.0.1:0");
+  httplib::Client cq("127.0.0.1", q.port());
+  EXPECT_EQ(cq.Get("/reports")->status, 404);
+}
+
 TEST(DashboardPolicy, NonLoopbackWithoutTlsIsRefused) {
   TempDir dir;
   DashboardProcess p(dir, dir.file("x.db"), "0.0.0.0:0");
