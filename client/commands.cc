@@ -103,6 +103,19 @@ void print_sweep(Client& client, const pb::Sweep& s) {
 
   const std::vector<pb::Job> jobs = client.list_jobs(s.id());
   if (jobs.empty()) return;
+  // Jobs are keyed by physics version; a sweep shares results across builds.
+  std::map<std::string, int> physics, builds;
+  for (const auto& j : jobs) {
+    ++physics[j.physics_version().empty() ? "-" : j.physics_version()];
+    if (!j.worker_build().empty()) ++builds[j.worker_build()];
+  }
+  auto counted = [](const std::map<std::string, int>& m) {
+    std::string out;
+    for (const auto& [k, n] : m) out += (out.empty() ? "" : ", ") + k + " (" + std::to_string(n) + ")";
+    return out.empty() ? std::string("-") : out;
+  };
+  std::cout << "  physics      " << counted(physics) << "\n";
+  std::cout << "  run by build " << counted(builds) << "\n";
   TextTable t;
   t.columns = {"job", "status", "mu", "delta", "beta", "rotation", "seed", "cycle", "states", "wall", "worker", "error"};
   for (const auto& j : jobs) {
@@ -145,7 +158,9 @@ void print_job(const pb::Job& j) {
   std::cout << "  wall time    " << (j.wall_s() > 0 ? format_duration(j.wall_s()) : "-") << "\n";
   std::cout << "  attempts     " << j.attempts() << "\n";
   std::cout << "  worker       " << (j.worker_host().empty() ? "-" : j.worker_host()) << "\n";
-  std::cout << "  code version " << (j.code_version().empty() ? "-" : j.code_version()) << "\n";
+  std::cout << "  physics      " << (j.physics_version().empty() ? "-" : j.physics_version()) << "\n";
+  std::cout << "  builds       queued by " << (j.code_version().empty() ? "-" : j.code_version()) << ", run by "
+            << (j.worker_build().empty() ? "-" : j.worker_build()) << "\n";
   std::cout << "  scene hash   " << (j.scene_hash().empty() ? "-" : j.scene_hash()) << "\n";
   std::cout << "  scene        " << non_default_scene(j.scene_json()) << "  (keys that differ from the defaults)\n";
   if (!j.error().empty()) std::cout << "  error        " << j.error() << "\n";
@@ -424,7 +439,7 @@ int run_export(const Connection& c, const ExportOptions& o) {
   return kExitOk;
 }
 
-std::string client_version() { return std::string(granlab::kVersion) + " (" + granlab::kGitDescribe + ")"; }
+std::string client_version() { return granlab::version_text("granlab"); }
 
 std::string scene_fields_help() { return Scene::help(); }
 

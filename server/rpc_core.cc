@@ -85,6 +85,8 @@ void fill_job(const JobRow& r, v1::Job* j) {
   j->set_sigma_yy_mpa(r.sigma_yy_mpa.value_or(0));
   j->set_eta_s(r.eta_s);
   j->set_code_version(r.code_version);
+  j->set_physics_version(r.physics_version);
+  j->set_worker_build(r.worker_build);
   j->set_wall_s(r.wall_s);
 }
 

@@ -1,5 +1,7 @@
 #include "server/schema.h"
 
+#include <string>
+
 namespace granlab::server {
 
 // Conventions: times the server computes with (leases, timings) are unix
@@ -7,7 +9,21 @@ namespace granlab::server {
 // status is lower-case text so ad-hoc SQL reads naturally. Numeric columns of
 // reported rows are NULL where the worker wrote null (a non-finite value or a
 // fit that failed); the full row is always kept in `json`.
-static const char* kV1 = R"SQL(
+static const char* kStatesView = R"SQL(
+-- One row per state with its job's parameters.
+CREATE VIEW v_states AS
+SELECT s.job_id AS job_id, s.idx AS idx, s.cycle AS cycle, s.phase AS phase,
+       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
+       j.seed AS seed,
+       s.eps_yy AS eps_yy, s.sigma_yy_mpa AS sigma_yy_mpa, s.sigma_xx_mpa AS sigma_xx_mpa,
+       s.sigma_xx_lw_mpa AS sigma_xx_lw_mpa, s.coordination AS coordination,
+       s.coordination_no_rattlers AS coordination_no_rattlers, s.porosity AS porosity, s.entropy AS entropy,
+       s.mean_overlap AS mean_overlap, s.max_overlap AS max_overlap, s.steps AS steps,
+       s.converged AS converged, s.wall_s AS wall_s, s.json AS json
+FROM states s JOIN jobs j ON j.id = s.job_id;
+)SQL";
+
+static const char* kV1Tables = R"SQL(
 CREATE TABLE users (
   id         INTEGER PRIMARY KEY,
   name       TEXT NOT NULL UNIQUE,
@@ -158,17 +174,6 @@ FROM jobs j
 LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
   j.limit_cycle, (SELECT MAX(c2.cycle) FROM cycles c2 WHERE c2.job_id = j.id));
 
--- One row per state with its job's parameters.
-CREATE VIEW v_states AS
-SELECT s.job_id AS job_id, s.idx AS idx, s.cycle AS cycle, s.phase AS phase,
-       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
-       j.seed AS seed,
-       s.eps_yy AS eps_yy, s.sigma_yy_mpa AS sigma_yy_mpa, s.sigma_xx_mpa AS sigma_xx_mpa,
-       s.sigma_xx_lw_mpa AS sigma_xx_lw_mpa, s.coordination AS coordination,
-       s.coordination_no_rattlers AS coordination_no_rattlers, s.porosity AS porosity, s.entropy AS entropy,
-       s.mean_overlap AS mean_overlap, s.max_overlap AS max_overlap, s.steps AS steps,
-       s.converged AS converged, s.wall_s AS wall_s, s.json AS json
-FROM states s JOIN jobs j ON j.id = s.job_id;
 )SQL";
 
 // Snapshots (dem/snapshot.h): positions, radii and contact forces
@@ -207,10 +212,87 @@ SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS pol
 FROM cycles c JOIN jobs j ON j.id = c.job_id;
 )SQL";
 
+
+// Jobs keyed by their physics version (common/physics_key.cmake) instead of
+// the build that queued them: de-duplication and leases match across builds
+// that compute the same numbers. code_version stays, as provenance (the
+// server build that queued the job); worker_build is the build of the worker
+// that holds or last held the lease. Existing jobs keep their build id as
+// their physics version, so workers of that build still find them. A table
+// rebuild because the UNIQUE constraint changes; the views that read jobs are
+// dropped first and recreated unchanged (v_job_summary gains the two columns).
+static const char* kV6 = R"SQL(
+DROP VIEW v_cycle_table;
+DROP VIEW v_state_table;
+DROP VIEW v_states;
+DROP VIEW v_job_summary;
+CREATE TABLE jobs_v6 (
+  id               INTEGER PRIMARY KEY,
+  scene_json       TEXT NOT NULL,
+  scene_hash       TEXT NOT NULL,
+  seed             INTEGER NOT NULL,
+  code_version     TEXT NOT NULL,       -- the build (git describe) of the server that queued it
+  mu               REAL NOT NULL,
+  polydispersity   REAL NOT NULL,
+  angularity       REAL NOT NULL,
+  rotation         INTEGER NOT NULL,
+  cycles_planned   INTEGER NOT NULL,
+  until_stationary INTEGER NOT NULL,
+  states_per_cycle REAL NOT NULL,
+  status           TEXT NOT NULL DEFAULT 'queued'
+                   CHECK (status IN ('queued', 'running', 'done', 'failed', 'cancelled')),
+  attempts         INTEGER NOT NULL DEFAULT 0,
+  worker_host      TEXT NOT NULL DEFAULT '',
+  worker_id        TEXT NOT NULL DEFAULT '',
+  leased_by        TEXT NOT NULL DEFAULT '',
+  lease_id         INTEGER,
+  lease_expires    REAL,
+  created_at       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now')),
+  started_at       REAL,
+  finished_at      REAL,
+  states_done      INTEGER NOT NULL DEFAULT 0,
+  last_idx         INTEGER NOT NULL DEFAULT -1,
+  last_cycle       INTEGER NOT NULL DEFAULT 0,
+  last_eps_yy      REAL,
+  last_sigma_yy_mpa REAL,
+  state_wall_s     REAL NOT NULL DEFAULT 0,
+  limit_cycle      INTEGER,
+  job_json         TEXT,
+  profile_json     TEXT,
+  error            TEXT NOT NULL DEFAULT '',
+  changed_seq      INTEGER NOT NULL DEFAULT 0,
+  confirmed        INTEGER NOT NULL DEFAULT 0,
+  unheard_leases   INTEGER NOT NULL DEFAULT 0,
+  physics_version  TEXT NOT NULL,       -- what determines its numbers; the de-duplication and lease key
+  worker_build     TEXT NOT NULL DEFAULT '',
+  UNIQUE (scene_hash, physics_version)
+);
+INSERT INTO jobs_v6 SELECT *, code_version, '' FROM jobs;
+DROP TABLE jobs;
+ALTER TABLE jobs_v6 RENAME TO jobs;
+CREATE INDEX jobs_status ON jobs(status, physics_version, id);
+
+CREATE VIEW v_job_summary AS
+SELECT j.id AS job_id, j.status AS status,
+       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
+       j.seed AS seed, j.scene_hash AS scene_hash, j.code_version AS code_version,
+       c.cycle AS summary_cycle,
+       c.mu_m AS mu_m, c.cohesion_mpa AS cohesion_mpa, c.k_final_mpa AS k_final_mpa, c.alpha AS alpha,
+       c.coordination AS coordination, c.porosity AS porosity, c.entropy AS entropy,
+       j.limit_cycle AS limit_cycle, j.physics_version AS physics_version, j.worker_build AS worker_build
+FROM jobs j
+LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
+  j.limit_cycle, (SELECT MAX(c2.cycle) FROM cycles c2 WHERE c2.job_id = j.id));
+)SQL";
+
+static const std::string kV1 = std::string(kV1Tables) + kStatesView;
+// The views below read jobs too; migration 6 recreates them as they were.
+static const std::string kV6All = std::string(kV6) + kStatesView + kV5;
+
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> kAll = {
       {1, "initial schema: users, tokens, sweeps, jobs, sweep_jobs, states, cycles, histograms, checkpoints, views",
-       kV1},
+       kV1.c_str()},
       {2, "snapshots: positions, radii and contact forces at chosen states", kV2},
       // A shared job is cancelled per sweep: the job stops only when no
       // sweep that still wants it is left (Store::cancel_sweep).
@@ -224,6 +306,7 @@ const std::vector<Migration>& migrations() {
        "ALTER TABLE jobs ADD COLUMN unheard_leases INTEGER NOT NULL DEFAULT 0;"},
       {5, "v_state_table and v_cycle_table: the states and cycles tables as the CLI and the Python reader print them",
        kV5},
+      {6, "jobs.physics_version (the de-duplication and lease key) and jobs.worker_build", kV6All.c_str(), true},
   };
   return kAll;
 }

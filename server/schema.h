@@ -11,6 +11,9 @@ struct Migration {
   int version;
   const char* description;
   const char* sql;
+  // A table rebuild (SQLite's way to change a constraint): run with foreign
+  // keys off, checked with foreign_key_check before the commit.
+  bool rebuilds_tables = false;
 };
 
 const std::vector<Migration>& migrations();

@@ -79,6 +79,16 @@ Status migrate(Db& db, const std::string& path) {
   for (const Migration& m : migrations()) {
     // Read the version inside the write transaction: a second process
     // opening the same new file waits here and then sees the first's work.
+    // Foreign keys can only be switched outside a transaction; a rebuild
+    // needs them off (DROP TABLE would otherwise delete through them).
+    if (m.rebuilds_tables) GL_TRY(db.exec("PRAGMA foreign_keys=OFF"));
+    struct KeysBackOn {
+      Db& db;
+      bool on;
+      ~KeysBackOn() {
+        if (on) (void)db.exec("PRAGMA foreign_keys=ON");
+      }
+    } keys_back_on{db, m.rebuilds_tables};
     GL_ASSIGN(auto txn, Txn::begin(db));
     GL_ASSIGN(const std::int64_t have, db.query_int("SELECT COALESCE(MAX(version), 0) FROM schema_version"));
     if (have > Store::latest_schema_version())
@@ -89,6 +99,14 @@ Status migrate(Db& db, const std::string& path) {
     if (Status st = db.exec(m.sql); !st.ok())
       return Status::WithCode(st.code(), "migration " + std::to_string(m.version) + " (" + m.description +
                                              "): " + st.message());
+    if (m.rebuilds_tables) {
+      GL_ASSIGN(Stmt fk, db.prepare("PRAGMA foreign_key_check"));
+      GL_ASSIGN(bool broken, fk.step());
+      if (broken)
+        return Status::DataLoss("migration " + std::to_string(m.version) + " (" + m.description +
+                                "): a row of table " + fk.text(0) + " refers to a missing " + fk.text(2) +
+                                " row; the store was left unchanged");
+    }
     GL_ASSIGN(Stmt ins, db.prepare("INSERT INTO schema_version(version, description) VALUES (?, ?)"));
     GL_TRY(ins.bind(1, m.version).bind(2, m.description).run());
     GL_TRY(txn->commit());

@@ -74,12 +74,12 @@ Status Store::rewind_to_checkpoint(std::int64_t job_id) {
   return st.bind(1, job_id).run();
 }
 
-// Why a worker of `code_version` gets no job although others are queued:
-// the versions they were queued for, the most common first.
-Result<std::string> Store::no_work_for(Db& db, const std::string& code_version) {
+// Why a worker of `physics_version` gets no job although others are queued:
+// the physics versions they were queued for, the most common first.
+Result<std::string> Store::no_work_for(Db& db, const std::string& physics_version) {
   GL_ASSIGN(Stmt st, db.prepare(
-                         "SELECT code_version, COUNT(*) AS n FROM jobs WHERE status = 'queued' "
-                         "GROUP BY code_version ORDER BY n DESC, code_version LIMIT 4"));
+                         "SELECT physics_version, COUNT(*) AS n FROM jobs WHERE status = 'queued' "
+                         "GROUP BY physics_version ORDER BY n DESC, physics_version LIMIT 4"));
   std::string versions;
   std::int64_t total = 0;
   int listed = 0;
@@ -91,21 +91,22 @@ Result<std::string> Store::no_work_for(Db& db, const std::string& code_version) 
     else versions += ", ...";
   }
   if (total == 0) return std::string();
-  return "no work for version " + code_version + ": the " + std::to_string(total) +
-         " queued job(s) are of version(s) " + versions + "; run a worker of that build";
+  return "no work for physics version " + physics_version + ": the " + std::to_string(total) +
+         " queued job(s) are of physics version(s) " + versions +
+         "; run a worker built from sources and flags of that version (granlab-worker --version)";
 }
 
 // The grant of a job this worker holds but never confirmed (no heartbeat, no
 // row): it asks again because the reply to its Lease was lost, and gets the
 // same lease back.
 Result<bool> Store::lost_grant(const std::string& worker_id, const std::string& leased_by,
-                               const std::string& code_version, LeaseGrant& g) {
+                               const std::string& physics_version, LeaseGrant& g) {
   if (worker_id.empty()) return false;
   GL_ASSIGN(Stmt st, writer_->prepare(
                          "SELECT id, scene_json, attempts, lease_id FROM jobs WHERE status = 'running' AND "
-                         "worker_id = ? AND leased_by = ? AND code_version = ? AND confirmed = 0 "
+                         "worker_id = ? AND leased_by = ? AND physics_version = ? AND confirmed = 0 "
                          "ORDER BY id LIMIT 1"));
-  GL_ASSIGN(bool row, st.bind(1, worker_id).bind(2, leased_by).bind(3, code_version).step());
+  GL_ASSIGN(bool row, st.bind(1, worker_id).bind(2, leased_by).bind(3, physics_version).step());
   if (!row) return false;
   g.job_id = st.i64(0);
   g.scene_json = st.text(1);
@@ -134,18 +135,18 @@ Result<LeaseGrant> Store::lease(const LeaseAsk& ask, std::int64_t lease_id, int 
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
   LeaseGrant g;
-  GL_ASSIGN(const bool again, lost_grant(ask.worker_id, ask.leased_by, ask.code_version, g));
+  GL_ASSIGN(const bool again, lost_grant(ask.worker_id, ask.leased_by, ask.physics_version, g));
   if (again) {
     GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET lease_expires = ? WHERE id = ?"));
     GL_TRY(st.bind(1, now + lease_seconds).bind(2, g.job_id).run());
   } else {
     {
       GL_ASSIGN(Stmt st, db.prepare(
-                             "SELECT id, scene_json, attempts FROM jobs WHERE status = 'queued' AND code_version = ? "
+                             "SELECT id, scene_json, attempts FROM jobs WHERE status = 'queued' AND physics_version = ? "
                              "ORDER BY id LIMIT 1"));
-      GL_ASSIGN(bool row, st.bind(1, ask.code_version).step());
-      if (!row) {  // nothing for this build; the transaction rolls back (it changed nothing)
-        GL_ASSIGN(g.no_work, no_work_for(db, ask.code_version));
+      GL_ASSIGN(bool row, st.bind(1, ask.physics_version).step());
+      if (!row) {  // nothing for this physics; the transaction rolls back (it changed nothing)
+        GL_ASSIGN(g.no_work, no_work_for(db, ask.physics_version));
         return g;
       }
       g.job_id = st.i64(0);
@@ -155,9 +156,9 @@ Result<LeaseGrant> Store::lease(const LeaseAsk& ask, std::int64_t lease_id, int 
     GL_ASSIGN(Stmt st, db.prepare(
                            "UPDATE jobs SET status = 'running', lease_id = ?, lease_expires = ?, confirmed = 0, "
                            "worker_host = ?, worker_id = ?, leased_by = ?, started_at = COALESCE(started_at, ?), "
-                           "changed_seq = ? WHERE id = ?"));
+                           "changed_seq = ?, worker_build = ? WHERE id = ?"));
     GL_TRY(st.bind_all(lease_id, now + lease_seconds, ask.worker_host, ask.worker_id, ask.leased_by, now, next_seq(),
-                       g.job_id)
+                       ask.worker_build, g.job_id)
                .run());
     g.lease_id = lease_id;
   }

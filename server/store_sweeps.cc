@@ -17,7 +17,7 @@ constexpr const char* kJobCols =
     "j.id, j.scene_json, j.scene_hash, j.code_version, j.seed, j.mu, j.polydispersity, j.angularity, j.rotation, "
     "j.status, j.attempts, j.worker_host, j.states_done, j.last_cycle, j.cycles_planned, j.until_stationary, "
     "j.error, j.last_eps_yy, j.last_sigma_yy_mpa, j.state_wall_s, j.job_json, j.states_per_cycle, j.changed_seq, "
-    "(SELECT MIN(sj.sweep_id) FROM sweep_jobs sj WHERE sj.job_id = j.id)";
+    "(SELECT MIN(sj.sweep_id) FROM sweep_jobs sj WHERE sj.job_id = j.id), j.physics_version, j.worker_build";
 
 JobRow read_job(const Stmt& st) {
   JobRow r;
@@ -44,6 +44,8 @@ JobRow read_job(const Stmt& st) {
   const double states_per_cycle = st.f64(21);
   r.changed_seq = st.i64(22);
   r.sweep_id = st.is_null(23) ? 0 : st.i64(23);
+  r.physics_version = st.text(24);
+  r.worker_build = st.text(25);
   if (r.status == JobState::kDone && !st.is_null(20)) {
     // The job row's own wall time includes deposition; prefer it when known.
     auto j = nlohmann::json::parse(st.text(20), nullptr, false);
@@ -101,8 +103,8 @@ SweepRow read_sweep(const Stmt& st) {
 }  // namespace
 
 Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::string& name, const std::string& spec_json,
-                                         const std::string& code_version, const std::vector<NewJob>& jobs,
-                                         double now) {
+                                         const std::string& physics_version, const std::vector<NewJob>& jobs,
+                                         double now, const std::string& build) {
   std::lock_guard<std::mutex> lk(write_mu_);
   Db& db = *writer_;
   GL_ASSIGN(auto txn, Txn::begin(db));
@@ -111,27 +113,29 @@ Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::strin
     GL_ASSIGN(Stmt st, db.prepare(
                            "INSERT INTO sweeps(name, owner_id, spec_json, code_version, created_at) "
                            "VALUES (?, ?, ?, ?, ?)"));
-    GL_TRY(st.bind_all(name, owner_id, spec_json, code_version, iso_time(now)).run());
+    GL_TRY(st.bind_all(name, owner_id, spec_json, build, iso_time(now)).run());
     res.sweep_id = db.last_insert_rowid();
   }
   for (const NewJob& j : jobs) {
     std::int64_t job_id = 0;
     {
       GL_ASSIGN(Stmt st, db.prepare(
-                             "INSERT INTO jobs(scene_json, scene_hash, seed, code_version, mu, polydispersity, "
-                             "angularity, rotation, cycles_planned, until_stationary, states_per_cycle, changed_seq) "
-                             "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
-                             "ON CONFLICT(scene_hash, code_version) DO NOTHING"));
-      GL_TRY(st.bind_all(j.scene_json, j.scene_hash, j.seed, code_version, j.mu, j.polydispersity, j.angularity,
-                         j.rotation, j.cycles_planned, j.until_stationary, j.states_per_cycle, next_seq()).run());
+                             "INSERT INTO jobs(scene_json, scene_hash, seed, code_version, physics_version, mu, "
+                             "polydispersity, angularity, rotation, cycles_planned, until_stationary, "
+                             "states_per_cycle, changed_seq) "
+                             "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
+                             "ON CONFLICT(scene_hash, physics_version) DO NOTHING"));
+      GL_TRY(st.bind_all(j.scene_json, j.scene_hash, j.seed, build, physics_version, j.mu, j.polydispersity,
+                         j.angularity, j.rotation, j.cycles_planned, j.until_stationary, j.states_per_cycle,
+                         next_seq()).run());
     }
     if (db.changes() == 1) {
       job_id = db.last_insert_rowid();
     } else {
       std::string status;
       {
-        GL_ASSIGN(Stmt st, db.prepare("SELECT id, status FROM jobs WHERE scene_hash = ? AND code_version = ?"));
-        GL_ASSIGN(bool row, st.bind(1, j.scene_hash).bind(2, code_version).step());
+        GL_ASSIGN(Stmt st, db.prepare("SELECT id, status FROM jobs WHERE scene_hash = ? AND physics_version = ?"));
+        GL_ASSIGN(bool row, st.bind(1, j.scene_hash).bind(2, physics_version).step());
         if (!row) return Status::Internal("job with scene hash " + j.scene_hash + " vanished");
         job_id = st.i64(0);
         status = st.text(1);

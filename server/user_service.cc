@@ -30,7 +30,8 @@ class GranlabService final : public v1::Granlab::Service {
     jo.preserve_proto_field_names = true;
     if (!google::protobuf::util::MessageToJsonString(spec, &spec_json, jo).ok())
       return {StatusCode::INTERNAL, "cannot render the spec as JSON"};
-    auto r = c_.store.submit_sweep(who.user_id, spec.name(), spec_json, c_.opt.code_version, *jobs, wall_clock());
+    auto r = c_.store.submit_sweep(who.user_id, spec.name(), spec_json, c_.opt.physics_version, *jobs,
+                                   wall_clock());
     if (!r.ok()) return to_grpc(r.status());
     spdlog::info("sweep {} '{}' by {}: {} jobs ({} known, {} requeued)", r->sweep_id, log_text(spec.name()), who.name, r->jobs,
                  r->known, r->revived);

@@ -109,3 +109,10 @@ if(TARGET granlab-worker)
                    --worker $<TARGET_FILE:granlab-worker>)
   set_tests_properties(lammps_protocol PROPERTIES LABELS lammps SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+
+# The physics version (common/physics_key.cmake): the build's key is the
+# tree's, and only edits that can change results change it.
+add_test(NAME physics_key
+         COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} "-DFLAGS=${GRANLAB_PHYSICS_FLAGS}"
+                 -DVERSION_CC=${CMAKE_BINARY_DIR}/common/version.cc -DWORK=${CMAKE_CURRENT_BINARY_DIR}/physics_key
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/common/physics_key_test.cmake)

@@ -149,6 +149,7 @@ struct LeaseLoop {
       req.set_worker_host(host);
       req.set_worker_id(worker_id);
       req.set_code_version(granlab::kGitDescribe);
+      req.set_physics_version(granlab::kPhysicsVersion);
       v1::LeaseResponse lease;
       const grpc::Status s = client.lease(req, &lease, kLeaseTimeout);
       switch (classify(s)) {

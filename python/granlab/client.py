@@ -282,7 +282,7 @@ class JobList(list):
 
     COLUMNS = ["job_id", "sweep_id", "status", "mu", "polydispersity", "angularity", "rotation", "seed", "cycle",
                "cycles_planned", "states_done", "attempts", "wall_s", "worker_host", "error", "scene_hash",
-               "code_version"]
+               "code_version", "physics_version", "worker_build"]
 
     def to_frame(self) -> pd.DataFrame:
         return _tables.frame(self.COLUMNS, [[getattr(j, "id" if c == "job_id" else c) for c in self.COLUMNS]
@@ -480,7 +480,8 @@ class Job:
 
     # The Job message's fields kept as they are.
     _COPIED = ("id", "sweep_id", "seed", "scene_json", "scene_hash", "attempts", "worker_host", "states_done",
-               "cycle", "cycles_planned", "error", "eps_yy", "sigma_yy_mpa", "eta_s", "code_version", "wall_s")
+               "cycle", "cycles_planned", "error", "eps_yy", "sigma_yy_mpa", "eta_s", "code_version", "wall_s",
+               "physics_version", "worker_build")
 
     def _set(self, m) -> None:
         for name in self._COPIED:

@@ -111,7 +111,8 @@ constexpr const char* kJobSelect =
     "s.id = sj.sweep_id WHERE sj.job_id = j.id AND (IFNULL(?11, 0) = 0 OR s.owner_id = ?11)), 0), "
     "j.scene_json, j.scene_hash, j.seed, j.status, j.attempts, j.worker_host, j.states_done, j.last_cycle, "
     "j.cycles_planned, j.error, j.last_eps_yy, j.last_sigma_yy_mpa, j.code_version, j.state_wall_s, j.job_json, "
-    "j.mu, j.polydispersity, j.angularity, j.rotation, j.until_stationary, j.states_per_cycle, j.limit_cycle "
+    "j.mu, j.polydispersity, j.angularity, j.rotation, j.until_stationary, j.states_per_cycle, j.limit_cycle, "
+    "j.physics_version, j.worker_build "
     "FROM jobs j ";
 
 std::string upper(std::string s) {
@@ -161,6 +162,8 @@ Result<Json> job_object(Db& db, const Stmt& st, bool with_eta) {
   o["eta_s"] = eta;
   o["code_version"] = st.text(14);
   o["wall_s"] = wall;
+  o["physics_version"] = st.text(24);
+  o["worker_build"] = st.text(25);
   // Not in the CLI's Job message, but the dashboard filters and groups by them.
   o["mu"] = st.f64(17);
   o["polydispersity"] = st.f64(18);
@@ -253,7 +256,8 @@ Result<Page> list_jobs(Db& db, const JobQuery& q) {
   Page p;
   p.columns = {"id", "sweep_id", "scene_json", "scene_hash", "seed", "status", "attempts", "worker_host",
                "states_done", "cycle", "cycles_planned", "error", "eps_yy", "sigma_yy_mpa", "eta_s",
-               "code_version", "wall_s", "mu", "polydispersity", "angularity", "rotation", "limit_cycle"};
+               "code_version", "wall_s", "physics_version", "worker_build", "mu", "polydispersity", "angularity",
+               "rotation", "limit_cycle"};
   for (;;) {
     GL_ASSIGN(bool row, st.step());
     if (!row) break;

@@ -99,11 +99,12 @@ inline std::string job_json(std::int64_t states, int cycles = 1) {
 }
 
 // A tiny valid scene for sweeps that are never run (fast to validate).
-// A Lease request as granlab-worker sends one: with its build's version,
-// which jobs queued by a server of the same build carry.
-inline v1::LeaseRequest worker_lease(const std::string& code_version = granlab::kGitDescribe) {
+// A Lease request as granlab-worker sends one: with its build and its
+// physics version, which jobs queued by a server of the same build carry.
+inline v1::LeaseRequest worker_lease(const std::string& physics_version = granlab::kPhysicsVersion) {
   v1::LeaseRequest r;
-  r.set_code_version(code_version);
+  r.set_code_version(granlab::kGitDescribe);
+  r.set_physics_version(physics_version);
   return r;
 }
 

@@ -1,6 +1,8 @@
-// A job's rows all come from one build: a worker says its version when it
-// asks for work and is leased only jobs queued for that version; one of
-// another build hears why there is no work for it and polls slowly.
+// A job's rows all come from one physics version: a worker says its version
+// when it asks for work and is leased only jobs queued for that version; one
+// of another version hears why there is no work for it and polls slowly.
+// (Physics-equal builds sharing jobs, and stores from before physics
+// versions: test_physics_versions.cc.)
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -41,26 +43,27 @@ TEST(CodeVersions, AWorkerIsLeasedOnlyJobsOfItsOwnBuild) {
   v1::LeaseResponse lease;
   const grpc::Status unnamed = srv.worker().Lease(LiveServer::ctx().get(), v1::LeaseRequest{}, &lease);
   EXPECT_EQ(unnamed.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(unnamed.error_message().find("code_version: empty"), std::string::npos) << unnamed.error_message();
+  EXPECT_NE(unnamed.error_message().find("physics_version: empty"), std::string::npos) << unnamed.error_message();
 
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), worker_lease("build-b"), &lease).ok());
   EXPECT_FALSE(lease.has_job());
   EXPECT_EQ(lease.no_work(),
-            "no work for version build-b: the 3 queued job(s) are of version(s) build-a (2), build-c (1); run a "
-            "worker of that build");
+            "no work for physics version build-b: the 3 queued job(s) are of physics version(s) build-a (2), build-c "
+            "(1); run a worker built from sources and flags of that version (granlab-worker --version)");
 
   for (int i = 0; i < 2; ++i) {
     v1::LeaseResponse a;
     ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), worker_lease("build-a"), &a).ok());
     ASSERT_TRUE(a.has_job());
-    EXPECT_EQ(srv.store().get_job(a.job_id()).value()->code_version, "build-a");
+    EXPECT_EQ(srv.store().get_job(a.job_id()).value()->physics_version, "build-a");
+    EXPECT_EQ(srv.store().get_job(a.job_id()).value()->worker_build, granlab::kGitDescribe);
   }
   v1::LeaseResponse none;
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), worker_lease("build-a"), &none).ok());
   EXPECT_FALSE(none.has_job());
   EXPECT_EQ(none.no_work(),
-            "no work for version build-a: the 1 queued job(s) are of version(s) build-c (1); run a worker of that "
-            "build");
+            "no work for physics version build-a: the 1 queued job(s) are of physics version(s) build-c (1); run a "
+            "worker built from sources and flags of that version (granlab-worker --version)");
   v1::LeaseResponse c;
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), worker_lease("build-c"), &c).ok());
   ASSERT_TRUE(c.has_job());
@@ -82,8 +85,9 @@ TEST(CodeVersions, AWorkerOfAnotherBuildSaysWhyItHasNoWork) {
   const int rc = std::system(cmd.c_str());
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << testing::slurp(log);
   const std::string out = testing::slurp(log);
-  const std::string said = std::string("no work for version ") + granlab::kGitDescribe +
-                           ": the 1 queued job(s) are of version(s) an-older-build (1); run a worker of that build";
+  const std::string said = std::string("no work for physics version ") + granlab::kPhysicsVersion +
+                           ": the 1 queued job(s) are of physics version(s) an-older-build (1); run a worker built "
+                           "from sources and flags of that version (granlab-worker --version)";
   EXPECT_NE(out.find(said), std::string::npos) << out;
   EXPECT_EQ(out.find(said), out.rfind(said)) << "said more than once: " << out;
   auto jobs = srv.store().get_job(1);

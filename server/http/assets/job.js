@@ -31,7 +31,8 @@
       ['parameters', `μ ${j.mu}, δ ${j.polydispersity}, β ${j.angularity}, rotation ${GL.onOff(j.rotation)}, seed ${j.seed}`],
       ['progress', `cycle ${j.cycle} of ${j.cycles_planned}, ${j.states_done} states`],
       ['wall time', GL.duration(j.wall_s) + (GL.statusName(j.status) === 'running' ? ', ETA ' + GL.duration(j.eta_s) : '')],
-      ['worker', j.worker_host || '–'], ['code', j.code_version],
+      ['worker', j.worker_host || '–'], ['physics', j.physics_version],
+      ['queued by build', j.code_version], ['run by build', j.worker_build || '–'],
       ['grains', sc.grains !== undefined ? String(sc.grains) : (sc.width_rmax ? `box ${sc.width_rmax} × ${sc.height_rmax} r_max` : '–')],
     ];
     if (j.error) rows.push(['error', el('span', { class: 'error' }, j.error)]);
