@@ -2,6 +2,7 @@
 # The library holds everything but main.cc, so the tests link the real thing.
 add_library(granlab_server_lib STATIC
   auth.cc
+  activity.cc
   auth_failures.cc
   log_text.cc
   pool.cc

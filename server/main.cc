@@ -24,6 +24,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "common/version.h"
 #include "server/http/dashboard.h"
 #include "server/pool.h"
 #include "server/server.h"
@@ -73,6 +74,8 @@ struct ServeArgs {
   int http_max_per_client = 32;
   std::string http_port_file;
   std::string reports;  // programme reports served at /reports
+  std::string physics_version = granlab::kPhysicsVersion;
+  double stats_every_s = 60;
 };
 
 void write_port_file(const std::string& path, int port) {
@@ -108,6 +111,8 @@ ServerOptions server_options(const ServeArgs& a, AuthMode mode) {
   so.max_watch_streams_per_user = a.max_watches_per_user;
   so.memory_quota_bytes = static_cast<std::size_t>(a.max_memory_mib) << 20;
   so.max_threads = a.max_threads;
+  so.physics_version = a.physics_version;
+  so.stats_every_s = a.stats_every_s;
   so.local_plaintext_port = a.workers > 0;
   return so;
 }
@@ -164,6 +169,7 @@ Status start_dashboard(const ServeArgs& a, AuthMode mode, Running& r) {
   dopt.tls_key_file = a.tls_key;
   dopt.auth = mode;
   dopt.reports_dir = a.reports;
+  dopt.activity = &r.server->activity();
   dopt.limits.threads = a.http_threads;
   dopt.limits.max_connections = a.http_max_connections;
   dopt.limits.max_connections_per_client = a.http_max_per_client;
@@ -207,6 +213,10 @@ int serve(const ServeArgs& a) {
   auto store = Store::open(a.db);
   if (!store.ok()) return fail(exit_code(store.status()), store.status().message());
   spdlog::info("database {} (schema version {})", a.db, Store::latest_schema_version());
+  spdlog::info("build {}, physics version {}{}", granlab::kGitDescribe, granlab::kPhysicsVersion,
+               a.physics_version == granlab::kPhysicsVersion
+                   ? std::string()
+                   : "; new jobs are queued for physics version " + a.physics_version + " (--physics-version)");
 
   Running r;
   r.store = store->get();
@@ -317,6 +327,15 @@ CLI::App* add_serve_command(CLI::App& app, ServeArgs& sa) {
                         "a folder of programme reports (granlab-programme ... --out DIR/NAME) the dashboard serves "
                         "at /reports, to admins")
       ->check(CLI::ExistingDirectory);
+  serve_cmd->add_option("--stats-every-s", sa.stats_every_s,
+                        "log a 'load:' line this often while workers call: workers, rows/s, the store's commit time "
+                        "and how busy its writer is, queue depth (0: never; also on the dashboard's /server page)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
+  serve_cmd->add_option("--physics-version", sa.physics_version,
+                        "queue new jobs for workers of this physics version (granlab-worker --version) instead of the "
+                        "server's own: for workers built with other flags or another compiler")
+      ->capture_default_str();
   serve_cmd->add_option("--log-level", sa.log_level, "trace, debug, info, warn, error")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
@@ -359,6 +378,7 @@ int main(int argc, char** argv) {
 
   CLI::App app{"granlab-server: the granlab job server (gRPC API, SQLite store, local worker pool)"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", granlab::version_text("granlab-server"));
   ServeArgs sa;
   CLI::App* serve_cmd = add_serve_command(app, sa);
   TokenArgs t;

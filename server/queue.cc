@@ -83,15 +83,19 @@ Status check_size(const char* field, const std::string& value, std::size_t limit
 }  // namespace
 
 Result<LeaseGrant> Queue::lease(const std::string& worker_host, const std::string& worker_id,
-                                const std::string& leased_by, const std::string& code_version) {
-  if (code_version.empty())
-    return Status::InvalidArgument("code_version: empty; a worker says which build it is (granlab-worker sends its "
-                                   "`git describe`) and is leased only jobs queued for that build");
-  GL_TRY(check_size("code_version", code_version, opt_.max_host_bytes));
+                                const std::string& leased_by, const std::string& physics_version,
+                                const std::string& worker_build) {
+  if (physics_version.empty())
+    return Status::InvalidArgument("physics_version: empty; a worker says which physics it computes (granlab-worker "
+                                   "sends its physics version, older workers their `git describe` as code_version) "
+                                   "and is leased only jobs queued for it");
+  GL_TRY(check_size("physics_version", physics_version, opt_.max_host_bytes));
+  GL_TRY(check_size("code_version", worker_build, opt_.max_host_bytes));
   GL_TRY(check_size("worker_host", worker_host, opt_.max_host_bytes));
   GL_TRY(check_size("worker_id", worker_id, opt_.max_host_bytes));
   GL_ASSIGN(const std::int64_t lease_id, new_lease_id());
-  return store_.lease({worker_host, worker_id, leased_by, code_version, opt_.inline_checkpoint_bytes}, lease_id,
+  return store_.lease({worker_host, worker_id, leased_by, physics_version, worker_build, opt_.inline_checkpoint_bytes},
+                      lease_id,
                       opt_.lease_seconds, clock_());
 }
 
@@ -99,24 +103,49 @@ Result<bool> Queue::heartbeat(std::int64_t job_id, std::int64_t lease_id) {
   return store_.heartbeat(job_id, lease_id, opt_.lease_seconds, clock_());
 }
 
-Status Queue::report(std::int64_t job_id, std::int64_t lease_id, ReportKind kind, std::int64_t index,
-                     const std::string& json) {
-  const size_t limit = kind == ReportKind::kSnapshot ? opt_.max_snapshot_bytes : opt_.max_report_bytes;
+namespace {
+
+// One reported row checked and parsed into its columns.
+Result<ReportRow> parse_row(const QueueOptions& opt, ReportKind kind, std::int64_t index, const std::string& json) {
+  const size_t limit = kind == ReportKind::kSnapshot ? opt.max_snapshot_bytes : opt.max_report_bytes;
   GL_TRY(check_size("json", json, limit));
   if (index < 0) return Status::InvalidArgument("index = " + std::to_string(index) + ": must be >= 0");
-  if (kind == ReportKind::kState) {
-    auto c = parse_state_row(json, index);
-    if (!c.ok()) return Status::InvalidArgument("json: " + c.status().message());
-    return store_.report_state(job_id, lease_id, *c, json);
+  auto wrap = [&](auto parsed) -> Result<ReportRow> {
+    if (!parsed.ok()) return Status::InvalidArgument("json: " + parsed.status().message());
+    return ReportRow{std::move(*parsed), &json};
+  };
+  if (kind == ReportKind::kState) return wrap(parse_state_row(json, index));
+  if (kind == ReportKind::kSnapshot) return wrap(parse_snapshot_row(json, index));
+  return wrap(parse_cycle_row(json, index));
+}
+
+const char* kind_name(ReportKind k) {
+  return k == ReportKind::kState ? "state" : k == ReportKind::kCycle ? "cycle" : "snapshot of state";
+}
+
+}  // namespace
+
+Status Queue::report(std::int64_t job_id, std::int64_t lease_id, ReportKind kind, std::int64_t index,
+                     const std::string& json) {
+  GL_ASSIGN(ReportRow row, parse_row(opt_, kind, index, json));
+  return store_.report_batch(job_id, lease_id, {row});
+}
+
+Status Queue::report_batch(std::int64_t job_id, std::int64_t lease_id, const std::vector<BatchRow>& rows) {
+  if (rows.empty()) return Status::InvalidArgument("rows: empty; a batch carries at least one row");
+  if (rows.size() > opt_.max_batch_rows)
+    return Status::InvalidArgument("rows: " + std::to_string(rows.size()) + " rows, at most " +
+                                   std::to_string(opt_.max_batch_rows) + " in one batch");
+  std::vector<ReportRow> parsed;
+  parsed.reserve(rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    auto r = parse_row(opt_, rows[i].kind, rows[i].index, *rows[i].json);
+    if (!r.ok())
+      return Status::WithCode(r.status().code(), "rows[" + std::to_string(i) + "] (" + kind_name(rows[i].kind) + " " +
+                                                     std::to_string(rows[i].index) + "): " + r.status().message());
+    parsed.push_back(std::move(*r));
   }
-  if (kind == ReportKind::kSnapshot) {
-    auto c = parse_snapshot_row(json, index);
-    if (!c.ok()) return Status::InvalidArgument("json: " + c.status().message());
-    return store_.report_snapshot(job_id, lease_id, *c, json);
-  }
-  auto c = parse_cycle_row(json, index);
-  if (!c.ok()) return Status::InvalidArgument("json: " + c.status().message());
-  return store_.report_cycle(job_id, lease_id, *c, json);
+  return store_.report_batch(job_id, lease_id, parsed);
 }
 
 Status Queue::checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index,

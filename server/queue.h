@@ -46,6 +46,7 @@ struct QueueOptions {
   double reap_interval_s = 1.0;
   size_t max_report_bytes = 1 << 20;          // report json, job json, profile json
   size_t max_snapshot_bytes = 32u << 20;      // snapshot rows (~50 bytes per grain)
+  size_t max_batch_rows = 4096;               // rows in one ReportBatch (granlab-worker sends at most 256)
   // A larger checkpoint is not in the lease reply: the worker downloads it
   // in chunks, under a deadline that grows with its size.
   size_t inline_checkpoint_bytes = 4u << 20;
@@ -67,12 +68,22 @@ class Queue {
   void start_reaper();
   void stop_reaper();
 
+  // Leases a job queued for `physics_version` (the worker's
+  // kPhysicsVersion); `worker_build` (its git describe) is recorded with it.
   Result<LeaseGrant> lease(const std::string& worker_host, const std::string& worker_id, const std::string& leased_by,
-                           const std::string& code_version);
+                           const std::string& physics_version, const std::string& worker_build = "");
   // True when the job was cancelled: the worker stops at the next state.
   Result<bool> heartbeat(std::int64_t job_id, std::int64_t lease_id);
   Status report(std::int64_t job_id, std::int64_t lease_id, ReportKind kind, std::int64_t index,
                 const std::string& json);
+  // Rows of one job, each checked as report() checks one, then stored in one
+  // transaction (Store::report_batch). At most max_batch_rows rows.
+  struct BatchRow {
+    ReportKind kind;
+    std::int64_t index;
+    const std::string* json;
+  };
+  Status report_batch(std::int64_t job_id, std::int64_t lease_id, const std::vector<BatchRow>& rows);
   Status checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index, const std::string& data);
   Status complete(std::int64_t job_id, std::int64_t lease_id, const std::string& job_json,
                   const std::string& profile_json);

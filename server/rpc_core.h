@@ -57,6 +57,7 @@ struct Core {
   std::mutex watch_mu;
   std::map<std::int64_t, int> watches_by_user;  // open Watch streams per user id
   AuthFailureLog auth_failures;
+  Activity activity;
   const UnixListener* unix_listener = nullptr;  // set when listening on a plaintext unix: socket
 
   Core(Store& s, ServerOptions o, bool req)

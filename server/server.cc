@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "server/rpc_core.h"
 #include "server/token_gate.h"
@@ -86,7 +87,33 @@ struct Server::Impl {
   std::unique_ptr<UnixListener> unix_listener;
   int port = 0, local_port = 0;
   std::once_flag shutdown_once;
+  // The operator's sampler: the store's counters every kSampleS, one log
+  // line every opt.stats_every_s while workers call or rows arrive.
+  std::thread sampler;
+  void sample_loop();
 };
+
+void Server::Impl::sample_loop() {
+  constexpr double kSampleS = 5;
+  rpc::Core& c = *core;
+  double last_log = wall_clock();
+  std::int64_t rows_logged = -1;
+  std::unique_lock<std::mutex> lk(c.stop_mu);
+  while (!c.stop_cv.wait_for(lk, std::chrono::duration<double>(kSampleS), [&] { return c.stopping; })) {
+    lk.unlock();
+    const double now = wall_clock();
+    c.activity.sample(c.store.group_commit_stats(), now);
+    if (c.opt.stats_every_s > 0 && now - last_log >= c.opt.stats_every_s) {
+      auto v = c.activity.view(c.store, now, c.opt.stats_every_s);
+      if (v.ok() && (v->workers > 0 || v->rows_total != rows_logged)) {
+        spdlog::info("load: {}", Activity::line(*v));
+        rows_logged = v->rows_total;
+      }
+      last_log = now;
+    }
+    lk.lock();
+  }
+}
 
 Server::Server(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Server::~Server() { shutdown(0.5); }
@@ -95,6 +122,7 @@ int Server::port() const { return impl_->port; }
 int Server::local_port() const { return impl_->local_port ? impl_->local_port : impl_->port; }
 bool Server::tokens_required() const { return impl_->core->tokens_required; }
 Queue& Server::queue() { return impl_->core->queue; }
+Activity& Server::activity() { return impl_->core->activity; }
 
 namespace {
 
@@ -204,6 +232,7 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
     spdlog::info("{} job(s) were running before this start; their workers have {} s to heartbeat", *n,
                  opt.queue.lease_seconds);
   impl->core->queue.start_reaper();
+  impl->sampler = std::thread(&Impl::sample_loop, impl.get());
   spdlog::info("listening on {} (port {}), {}, tokens {}", opt.listen, impl->port, tls ? "TLS" : "plaintext",
                required ? "required" : "optional on loopback (none = admin 'local')");
   return std::unique_ptr<Server>(new Server(std::move(impl)));
@@ -220,6 +249,7 @@ void Server::shutdown(double grace_s) {
     impl_->server->Shutdown(std::chrono::system_clock::now() +
                             std::chrono::milliseconds(static_cast<int>(grace_s * 1000)));
     impl_->core->queue.stop_reaper();
+    if (impl_->sampler.joinable()) impl_->sampler.join();
   });
 }
 

@@ -12,6 +12,7 @@
 #include "server/auth.h"
 #include "server/queue.h"
 #include "server/store.h"
+#include "server/activity.h"
 #include "server/sweep.h"
 
 namespace granlab::server {
@@ -22,8 +23,13 @@ struct ServerOptions {
   std::string tls_cert_file, tls_key_file;  // PEM; both or neither
   QueueOptions queue;
   SweepLimits limits;
-  std::string code_version = granlab::kGitDescribe;   // stamped on queued jobs; part of the de-duplication key
-  double watch_poll_s = 0.5;                // Watch polls the store this often
+  // Queued jobs are keyed by it (de-duplication, leases): workers of this
+  // physics version run them. The server's own by default; --physics-version.
+  std::string physics_version = granlab::kPhysicsVersion;
+  double watch_poll_s = 0.5;
+  // A "load:" log line this often while workers call or rows arrive
+  // (workers, rows/s, store write time, queue depth); 0: never. --stats-every-s.
+  double stats_every_s = 60;                // Watch polls the store this often
   // Concurrent Watch streams (each holds a server thread for its lifetime).
   // One more is refused with RESOURCE_EXHAUSTED (clients retry with backoff
   // or poll), so watchers cannot starve the workers' reports. --max-watches.
@@ -80,6 +86,7 @@ class Server {
   int local_port() const;      // where the local pool's workers connect (127.0.0.1)
   bool tokens_required() const;
   Queue& queue();
+  Activity& activity();  // the operator's view (server/activity.h)
   // Stops accepting calls, ends Watch streams, waits up to `grace_s` for
   // in-flight calls, stops the reaper. Idempotent.
   void shutdown(double grace_s = 5.0);

@@ -27,13 +27,16 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <condition_variable>
 #include <mutex>
 #include <optional>
+#include <variant>
 #include <string>
 #include <vector>
 
 #include "common/job_state.h"
 #include "common/status.h"
+#include "common/version.h"
 #include "server/auth.h"
 #include "server/records.h"
 
@@ -78,7 +81,10 @@ struct SweepRow {
 struct JobRow {
   std::int64_t id = 0;
   std::int64_t sweep_id = 0;  // the sweep asked about, else the job's first sweep
-  std::string scene_json, scene_hash, code_version;
+  std::string scene_json, scene_hash;
+  std::string physics_version;  // what determines its numbers: the de-duplication and lease key
+  std::string code_version;     // provenance: the server build that queued it
+  std::string worker_build;     // provenance: the build of the worker that holds or last held it
   std::int64_t seed = 0;
   double mu = 0, polydispersity = 0, angularity = 0;
   bool rotation = true;
@@ -106,8 +112,26 @@ struct JobFilter {
 
 // Who asks for a job, and how much of a checkpoint the reply may carry.
 struct LeaseAsk {
-  std::string worker_host, worker_id, leased_by, code_version;
+  std::string worker_host, worker_id, leased_by;
+  std::string physics_version;  // only jobs queued for it are leased
+  std::string worker_build;     // recorded with the job
+
   std::size_t inline_checkpoint_bytes = 4u << 20;
+};
+
+// What group commit did since the store opened (for the operator's view).
+struct GroupCommitStats {
+  std::int64_t commits = 0, batches = 0, rows = 0;
+  double commit_s = 0;       // wall time inside the write transactions
+  double max_commit_s = 0;   // the slowest one
+};
+
+// A parsed reported row (records.h) and its JSON text, for Store::report_batch.
+struct ReportRow {
+  std::variant<StateColumns, CycleColumns, SnapshotColumns> columns;
+  const std::string* json = nullptr;  // not owned: the request's
+  std::int64_t key() const;           // state index, cycle number or pictured state index
+  std::string what() const;           // "state 41", "cycle 3", "snapshot of state 40"
 };
 
 struct LeaseGrant {
@@ -200,9 +224,11 @@ class Store {
 
   // --- sweeps and jobs ---
   // One transaction: the sweep, its new jobs, links to reused identical jobs
-  // (same scene hash and code version).
+  // (same scene hash and physics version). The sweep and its new jobs
+  // record `build` (the submitting server's) as their code_version.
   Result<SubmitResult> submit_sweep(std::int64_t owner_id, const std::string& name, const std::string& spec_json,
-                                    const std::string& code_version, const std::vector<NewJob>& jobs, double now);
+                                    const std::string& physics_version, const std::vector<NewJob>& jobs, double now,
+                                    const std::string& build = kGitDescribe);
   Result<std::optional<SweepRow>> get_sweep(std::int64_t id);
   Result<std::vector<SweepRow>> list_sweeps(std::optional<std::int64_t> owner_id, const PageRequest& page = {},
                                             PageEnd* end = nullptr);
@@ -222,7 +248,7 @@ class Store {
                          double now);
 
   // --- the queue's operations (see queue.h for the policy) ---
-  // Leases the oldest queued job of the worker's build (`ask.code_version`);
+  // Leases the oldest queued job of the worker's physics version;
   // a worker that holds a job it never confirmed (no heartbeat, no row) gets
   // that grant again.
   Result<LeaseGrant> lease(const LeaseAsk& ask, std::int64_t lease_id, int lease_seconds, double now);
@@ -230,9 +256,17 @@ class Store {
   Result<std::string> leased_checkpoint(std::int64_t job_id, std::int64_t lease_id);
   // Extends the lease; returns true when the job has been cancelled.
   Result<bool> heartbeat(std::int64_t job_id, std::int64_t lease_id, int lease_seconds, double now);
+  // Rows of one job in one transaction, in order: all stored or none. A row
+  // already stored (same kind and key) is skipped, so a resent or
+  // overlapping batch is acknowledged and stores only its new rows. A
+  // snapshot's state must be stored already or come earlier in the batch
+  // (FailedPrecondition otherwise). An error names the row: "rows[3] ...".
+  // Concurrent calls are committed together (group commit, below).
+  Status report_batch(std::int64_t job_id, std::int64_t lease_id, const std::vector<ReportRow>& rows);
+  GroupCommitStats group_commit_stats();
+  // One-row batches.
   Status report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c, const std::string& json);
   Status report_cycle(std::int64_t job_id, std::int64_t lease_id, const CycleColumns& c, const std::string& json);
-  // The pictured state must be stored already (FailedPrecondition otherwise).
   Status report_snapshot(std::int64_t job_id, std::int64_t lease_id, const SnapshotColumns& c,
                          const std::string& json);
   Status store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index, const std::string& data,
@@ -291,18 +325,26 @@ class Store {
   std::optional<bool> any_lease_expired(double now);
   // The job's state if `lease_id` is its current lease, else FailedPrecondition.
   Result<JobState> check_lease(std::int64_t job_id, std::int64_t lease_id);
-  // The start of every report, inside the caller's write transaction: the
-  // lease must be the job's; a re-sent row (`stored_sql` finds job_id, key)
-  // is a duplicate (true: acknowledge, change nothing); a job that stopped
-  // running takes no more rows.
-  Result<bool> already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
-                                std::int64_t key);
-  // A report in its own write transaction: `already_reported`, then, unless
-  // the row is stored already, `write` on the writer connection.
-  Status report_row(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql, std::int64_t key,
-                    const std::function<Status(Db&)>& write);
-  Result<std::string> no_work_for(Db& db, const std::string& code_version);
-  Result<bool> lost_grant(const std::string& worker_id, const std::string& leased_by, const std::string& code_version,
+  // Group commit: concurrent report_batch calls queue here; one of them (the
+  // leader) stores every queued batch in one transaction, each under its own
+  // savepoint (a refused batch is rolled back alone), commits once and
+  // answers all. One fsync then serves many workers.
+  struct PendingBatch {
+    std::int64_t job_id, lease_id;
+    const std::vector<ReportRow>* rows;
+    Status result;
+    bool done = false;
+  };
+  void commit_group(const std::vector<PendingBatch*>& group);
+  Status store_batch(const PendingBatch& b);
+  // One row of a batch, inside its write transaction: skipped when stored
+  // already; refused when new and the job no longer runs.
+  Status store_row(std::int64_t job_id, JobState status, const ReportRow& row);
+  Status insert_state(std::int64_t job_id, const StateColumns& c, const std::string& json);
+  Status insert_cycle(std::int64_t job_id, const CycleColumns& c, const std::string& json);
+  Status insert_snapshot(std::int64_t job_id, const SnapshotColumns& c, const std::string& json);
+  Result<std::string> no_work_for(Db& db, const std::string& physics_version);
+  Result<bool> lost_grant(const std::string& worker_id, const std::string& leased_by, const std::string& physics_version,
                           LeaseGrant& g);
   Status attach_checkpoint(LeaseGrant& g, std::size_t inline_bytes);
   Status rewind_to_checkpoint(std::int64_t job_id);
@@ -315,6 +357,11 @@ class Store {
   Options opt_;
   std::mutex write_mu_;
   std::unique_ptr<Db> writer_;
+  std::mutex group_mu_;
+  std::condition_variable group_cv_;
+  std::vector<PendingBatch*> group_queue_;
+  bool group_leader_ = false;
+  GroupCommitStats group_stats_;  // under group_mu_
   std::mutex readers_mu_;
   std::vector<std::unique_ptr<Db>> readers_;
   // A store-wide change counter (held under write_mu_): stamped on every row

@@ -1,7 +1,10 @@
 // What a leased worker sends: state, cycle and snapshot rows, checkpoints,
 // and the job's end (complete or fail). Every call checks the lease first.
-#include <functional>
+#include <algorithm>
+#include <chrono>
 #include <mutex>
+#include <type_traits>
+#include <variant>
 
 #include "server/sqlite.h"
 #include "server/store.h"
@@ -28,98 +31,187 @@ constexpr const char* kInsertCycle =
 
 }  // namespace
 
-Result<bool> Store::already_reported(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql,
-                                     std::int64_t key) {
-  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+std::int64_t ReportRow::key() const {
+  return std::visit(
+      [](const auto& c) -> std::int64_t {
+        if constexpr (std::is_same_v<std::decay_t<decltype(c)>, CycleColumns>) return c.cycle;
+        else return c.idx;
+      },
+      columns);
+}
+
+std::string ReportRow::what() const {
+  const std::string k = std::to_string(key());
+  if (std::holds_alternative<StateColumns>(columns)) return "state " + k;
+  if (std::holds_alternative<CycleColumns>(columns)) return "cycle " + k;
+  return "snapshot of state " + k;
+}
+
+Status Store::report_batch(std::int64_t job_id, std::int64_t lease_id, const std::vector<ReportRow>& rows) {
+  PendingBatch me{job_id, lease_id, &rows, Status::Ok()};
+  std::unique_lock<std::mutex> lk(group_mu_);
+  group_queue_.push_back(&me);
+  while (!me.done) {
+    if (group_leader_) {
+      group_cv_.wait(lk);
+      continue;
+    }
+    // Lead: take everything queued so far (this batch among it) and commit
+    // it as one group; batches queued meanwhile go with the next leader.
+    group_leader_ = true;
+    std::vector<PendingBatch*> group;
+    group.swap(group_queue_);
+    lk.unlock();
+    commit_group(group);
+    lk.lock();
+    for (PendingBatch* b : group) b->done = true;
+    group_leader_ = false;
+    group_cv_.notify_all();
+  }
+  return me.result;
+}
+
+GroupCommitStats Store::group_commit_stats() {
+  std::lock_guard<std::mutex> lk(group_mu_);
+  return group_stats_;
+}
+
+void Store::commit_group(const std::vector<PendingBatch*>& group) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::lock_guard<std::mutex> lk(write_mu_);
+  auto everyone = [&](const Status& st) {
+    for (PendingBatch* b : group)
+      if (b->result.ok()) b->result = st;
+  };
+  auto txn = Txn::begin(*writer_);
+  if (!txn.ok()) return everyone(txn.status());
+  std::int64_t rows = 0;
+  for (PendingBatch* b : group) {
+    if (Status st = writer_->exec("SAVEPOINT batch"); !st.ok()) return everyone(st);
+    b->result = store_batch(*b);
+    // A refused batch is undone alone; the others of the group stay.
+    if (!b->result.ok() && !writer_->exec("ROLLBACK TO batch").ok()) return everyone(b->result);
+    if (Status st = writer_->exec("RELEASE batch"); !st.ok()) return everyone(st);
+    if (b->result.ok()) rows += static_cast<std::int64_t>(b->rows->size());
+  }
+  if (Status st = (*txn)->commit(); !st.ok()) {
+    // Nothing of the group is stored: every batch gets the commit's error
+    // (the refused ones keep their own) and its worker sends it again.
+    for (PendingBatch* b : group)
+      if (b->result.ok()) b->result = st;
+    return;
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::lock_guard<std::mutex> g(group_mu_);
+  ++group_stats_.commits;
+  group_stats_.batches += static_cast<std::int64_t>(group.size());
+  group_stats_.rows += rows;
+  group_stats_.commit_s += s;
+  group_stats_.max_commit_s = std::max(group_stats_.max_commit_s, s);
+}
+
+Status Store::store_batch(const PendingBatch& b) {
+  GL_ASSIGN(const JobState status, check_lease(b.job_id, b.lease_id));
+  const std::vector<ReportRow>& rows = *b.rows;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (Status st = store_row(b.job_id, status, rows[i]); !st.ok())
+      return Status::WithCode(st.code(), (rows.size() > 1 ? "rows[" + std::to_string(i) + "] (" + rows[i].what() +
+                                                                "): "
+                                                          : std::string()) +
+                                             st.message());
+  }
+  return Status::Ok();
+}
+
+Status Store::store_row(std::int64_t job_id, JobState status, const ReportRow& row) {
+  const char* stored_sql = std::holds_alternative<StateColumns>(row.columns)   ? kStateStored
+                           : std::holds_alternative<CycleColumns>(row.columns) ? kCycleStored
+                                                                                : kSnapshotStored;
   GL_ASSIGN(Stmt st, writer_->prepare(stored_sql));
-  GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, key).step());
-  if (dup) return true;
+  GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, row.key()).step());
+  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
   // A retried report of a stored row is acknowledged (above); a new row for
   // a job that is no longer running is refused.
   if (status != JobState::kRunning) return job_not_running(job_id, status, "it takes no more reports");
-  return false;
-}
-
-Status Store::report_row(std::int64_t job_id, std::int64_t lease_id, const char* stored_sql, std::int64_t key,
-                         const std::function<Status(Db&)>& write) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  GL_ASSIGN(auto txn, Txn::begin(*writer_));
-  GL_ASSIGN(bool dup, already_reported(job_id, lease_id, stored_sql, key));
-  if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
-  GL_TRY(write(*writer_));
-  return txn->commit();
+  return std::visit(
+      [&](const auto& c) -> Status {
+        using C = std::decay_t<decltype(c)>;
+        if constexpr (std::is_same_v<C, StateColumns>) return insert_state(job_id, c, *row.json);
+        else if constexpr (std::is_same_v<C, CycleColumns>) return insert_cycle(job_id, c, *row.json);
+        else return insert_snapshot(job_id, c, *row.json);
+      },
+      row.columns);
 }
 
 Status Store::report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c,
                            const std::string& json) {
-  return report_row(job_id, lease_id, kStateStored, c.idx, [&](Db& db) -> Status {
-    const std::int64_t seq = next_seq();
-    {
-      GL_ASSIGN(Stmt st, db.prepare(kInsertState));
-      GL_TRY(st.bind_all(job_id, c.idx, c.cycle, c.phase, c.eps_yy, c.sigma_yy_mpa, c.sigma_xx_mpa, c.sigma_xx_lw_mpa,
-                         c.coordination, c.coordination_no_rattlers, c.porosity, c.entropy, c.mean_overlap,
-                         c.max_overlap, c.steps, c.converged, c.wall_s, json, seq).run());
-    }
-    {
-      GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
-      GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "angle").bind(4, c.angle_counts_json).run());
-    }
-    {
-      GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
-      GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "overlap").bind(4, c.overlap_counts_json).run());
-    }
-    {
-      // SET expressions all see the old row, so every CASE compares with the
-      // previous last_idx.
-      GL_ASSIGN(Stmt st, db.prepare(
-                             "UPDATE jobs SET states_done = states_done + 1, state_wall_s = state_wall_s + ?2,"
-                             " last_cycle = CASE WHEN ?3 > last_idx THEN ?4 ELSE last_cycle END,"
-                             " last_eps_yy = CASE WHEN ?3 > last_idx THEN ?5 ELSE last_eps_yy END,"
-                             " last_sigma_yy_mpa = CASE WHEN ?3 > last_idx THEN ?6 ELSE last_sigma_yy_mpa END,"
-                             " last_idx = MAX(last_idx, ?3), confirmed = 1, changed_seq = ?7 WHERE id = ?1"));
-      GL_TRY(st.bind_all(job_id, c.wall_s, c.idx, c.cycle, c.eps_yy, c.sigma_yy_mpa, seq).run());
-    }
-    return Status::Ok();
-  });
+  return report_batch(job_id, lease_id, {ReportRow{c, &json}});
 }
 
 Status Store::report_cycle(std::int64_t job_id, std::int64_t lease_id, const CycleColumns& c,
                            const std::string& json) {
-  return report_row(job_id, lease_id, kCycleStored, c.cycle, [&](Db& db) -> Status {
-    const std::int64_t seq = next_seq();
-    {
-      GL_ASSIGN(Stmt st, db.prepare(kInsertCycle));
-      GL_TRY(st.bind_all(job_id, c.cycle, c.mu_m, c.cohesion_mpa, c.mu_m_c0, c.k_final_mpa, c.k0_mpa, c.a_mpa, c.alpha,
-                         c.coordination, c.porosity, c.entropy, c.complete, c.stationary, json, seq).run());
-    }
-    {
-      GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET confirmed = 1, changed_seq = ? WHERE id = ?"));
-      GL_TRY(st.bind(1, seq).bind(2, job_id).run());
-    }
-    return Status::Ok();
-  });
+  return report_batch(job_id, lease_id, {ReportRow{c, &json}});
 }
 
 Status Store::report_snapshot(std::int64_t job_id, std::int64_t lease_id, const SnapshotColumns& c,
                               const std::string& json) {
-  return report_row(job_id, lease_id, kSnapshotStored, c.idx, [&](Db& db) -> Status {
-    {
-      GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
-      GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());
-      if (!have)
-        return Status::FailedPrecondition("snapshot of state " + std::to_string(c.idx) +
-                                          ": that state is not stored; report it first");
-      if (st.i64(0) != c.cycle)
-        return Status::InvalidArgument("json: key 'cycle' = " + std::to_string(c.cycle) + " but state " +
-                                       std::to_string(c.idx) + " is in cycle " + std::to_string(st.i64(0)));
-    }
-    {
-      GL_ASSIGN(Stmt st,
-                db.prepare("INSERT INTO snapshots(job_id, idx, cycle, label, json, seq) VALUES (?, ?, ?, ?, ?, ?)"));
-      GL_TRY(st.bind_all(job_id, c.idx, c.cycle, c.label, json, next_seq()).run());
-    }
-    return Status::Ok();
-  });
+  return report_batch(job_id, lease_id, {ReportRow{c, &json}});
+}
+
+Status Store::insert_state(std::int64_t job_id, const StateColumns& c, const std::string& json) {
+  Db& db = *writer_;
+  const std::int64_t seq = next_seq();
+  {
+    GL_ASSIGN(Stmt st, db.prepare(kInsertState));
+    GL_TRY(st.bind_all(job_id, c.idx, c.cycle, c.phase, c.eps_yy, c.sigma_yy_mpa, c.sigma_xx_mpa, c.sigma_xx_lw_mpa,
+                       c.coordination, c.coordination_no_rattlers, c.porosity, c.entropy, c.mean_overlap,
+                       c.max_overlap, c.steps, c.converged, c.wall_s, json, seq).run());
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
+    GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "angle").bind(4, c.angle_counts_json).run());
+  }
+  {
+    GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
+    GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "overlap").bind(4, c.overlap_counts_json).run());
+  }
+  // SET expressions all see the old row, so every CASE compares with the
+  // previous last_idx.
+  GL_ASSIGN(Stmt st, db.prepare(
+                         "UPDATE jobs SET states_done = states_done + 1, state_wall_s = state_wall_s + ?2,"
+                         " last_cycle = CASE WHEN ?3 > last_idx THEN ?4 ELSE last_cycle END,"
+                         " last_eps_yy = CASE WHEN ?3 > last_idx THEN ?5 ELSE last_eps_yy END,"
+                         " last_sigma_yy_mpa = CASE WHEN ?3 > last_idx THEN ?6 ELSE last_sigma_yy_mpa END,"
+                         " last_idx = MAX(last_idx, ?3), confirmed = 1, changed_seq = ?7 WHERE id = ?1"));
+  return st.bind_all(job_id, c.wall_s, c.idx, c.cycle, c.eps_yy, c.sigma_yy_mpa, seq).run();
+}
+
+Status Store::insert_cycle(std::int64_t job_id, const CycleColumns& c, const std::string& json) {
+  Db& db = *writer_;
+  const std::int64_t seq = next_seq();
+  {
+    GL_ASSIGN(Stmt st, db.prepare(kInsertCycle));
+    GL_TRY(st.bind_all(job_id, c.cycle, c.mu_m, c.cohesion_mpa, c.mu_m_c0, c.k_final_mpa, c.k0_mpa, c.a_mpa, c.alpha,
+                       c.coordination, c.porosity, c.entropy, c.complete, c.stationary, json, seq).run());
+  }
+  GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET confirmed = 1, changed_seq = ? WHERE id = ?"));
+  return st.bind(1, seq).bind(2, job_id).run();
+}
+
+Status Store::insert_snapshot(std::int64_t job_id, const SnapshotColumns& c, const std::string& json) {
+  Db& db = *writer_;
+  {
+    GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
+    GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());
+    if (!have)
+      return Status::FailedPrecondition("snapshot of state " + std::to_string(c.idx) +
+                                        ": that state is not stored; report it first");
+    if (st.i64(0) != c.cycle)
+      return Status::InvalidArgument("json: key 'cycle' = " + std::to_string(c.cycle) + " but state " +
+                                     std::to_string(c.idx) + " is in cycle " + std::to_string(st.i64(0)));
+  }
+  GL_ASSIGN(Stmt st, db.prepare("INSERT INTO snapshots(job_id, idx, cycle, label, json, seq) VALUES (?, ?, ?, ?, ?, ?)"));
+  return st.bind_all(job_id, c.idx, c.cycle, c.label, json, next_seq()).run();
 }
 
 Status Store::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index,

@@ -3,6 +3,10 @@
 // the queue checks the lease of every call.
 #include <spdlog/spdlog.h>
 
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
+
 #include "dem/protocol.h"
 #include "server/log_text.h"
 #include "server/rpc_core.h"
@@ -10,15 +14,31 @@
 namespace granlab::server::rpc {
 namespace {
 
+// GRANLAB_FAULT_KILL_AFTER_BATCH=N: the server SIGKILLs itself after
+// committing its N-th batch and before acknowledging it, the one moment a
+// random kill rarely hits (the fault test of a lost acknowledgement). 0: off.
+long kill_after_batch_from_env() {
+  const char* v = std::getenv("GRANLAB_FAULT_KILL_AFTER_BATCH");
+  if (!v || !*v) return 0;
+  const long n = std::strtol(v, nullptr, 10);
+  if (n > 0) spdlog::warn("fault injection: the server kills itself after committing batch {}", n);
+  return n > 0 ? n : 0;
+}
+
 class WorkerService final : public v1::Worker::Service {
  public:
-  explicit WorkerService(Core& c) : c_(c) {}
+  explicit WorkerService(Core& c) : c_(c), kill_after_batch_(kill_after_batch_from_env()) {}
 
   grpc::Status Lease(ServerContext* ctx, const v1::LeaseRequest* req, v1::LeaseResponse* resp) override {
     Identity who;
     if (auto s = c_.worker(ctx, who); !s.ok()) return s;
-    auto g = c_.queue.lease(req->worker_host(), req->worker_id(), who.name, req->code_version());
+    // A worker older than physics versions sends only its build; the jobs
+    // queued before them carry that build as their physics version.
+    const std::string& physics = req->physics_version().empty() ? req->code_version() : req->physics_version();
+    auto g = c_.queue.lease(req->worker_host(), req->worker_id(), who.name, physics, req->code_version());
     if (!g.ok()) return to_grpc(g.status());
+    c_.activity.leased(req->worker_id().empty() ? req->worker_host() : req->worker_id(), g->has_job ? g->job_id : 0,
+                       wall_clock());
     resp->set_lease_seconds(c_.opt.queue.lease_seconds);
     if (!g->has_job) {
       resp->set_no_work(g->no_work);
@@ -63,6 +83,33 @@ class WorkerService final : public v1::Worker::Service {
                   kind == ReportKind::kState ? "state" : kind == ReportKind::kCycle ? "cycle" : "snapshot",
                   req->index(), req->json().size(), who.name);
     return to_grpc(c_.queue.report(req->job_id(), req->lease_id(), kind, req->index(), req->json()));
+  }
+
+  grpc::Status ReportBatch(ServerContext* ctx, const v1::ReportBatchRequest* req, v1::ReportResponse*) override {
+    Identity who;
+    if (auto s = check(ctx, who, req->job_id()); !s.ok()) return s;
+    std::vector<Queue::BatchRow> rows;
+    rows.reserve(static_cast<std::size_t>(req->rows_size()));
+    for (int i = 0; i < req->rows_size(); ++i) {
+      const auto& r = req->rows(i);
+      ReportKind kind;
+      if (r.kind() == v1::ReportRequest::STATE) kind = ReportKind::kState;
+      else if (r.kind() == v1::ReportRequest::CYCLE) kind = ReportKind::kCycle;
+      else if (r.kind() == v1::ReportRequest::SNAPSHOT) kind = ReportKind::kSnapshot;
+      else
+        return invalid("rows[" + std::to_string(i) + "]: kind = " + std::to_string(r.kind()) +
+                       ": must be STATE, CYCLE or SNAPSHOT");
+      rows.push_back({kind, r.index(), &r.json()});
+    }
+    spdlog::trace("report batch job {}: {} row(s) ({} bytes) by '{}'", req->job_id(), rows.size(), req->ByteSizeLong(),
+                  who.name);
+    Status st = c_.queue.report_batch(req->job_id(), req->lease_id(), rows);
+    if (st.ok() && kill_after_batch_ > 0 && ++batches_ == kill_after_batch_) {
+      spdlog::warn("fault injection: batch {} committed; SIGKILL before its acknowledgement", batches_.load());
+      spdlog::default_logger()->flush();
+      std::raise(SIGKILL);
+    }
+    return to_grpc(st);
   }
 
   grpc::Status UploadCheckpoint(ServerContext* ctx, const v1::CheckpointRequest* req, v1::ReportResponse*) override {
@@ -167,9 +214,13 @@ class WorkerService final : public v1::Worker::Service {
 
   grpc::Status check(ServerContext* ctx, Identity& who, std::int64_t job_id) {
     if (auto s = c_.worker(ctx, who); !s.ok()) return s;
-    return positive_id("job_id", job_id);
+    if (auto s = positive_id("job_id", job_id); !s.ok()) return s;
+    c_.activity.job_call(job_id, wall_clock());
+    return grpc::Status::OK;
   }
   Core& c_;
+  const long kill_after_batch_;
+  std::atomic<long> batches_{0};
 };
 
 }  // namespace

@@ -1,11 +1,14 @@
 // One leased job (job_run.h).
 //
-// Threads: the calling thread runs the protocol and sends every row
-// synchronously from the observer, so rows leave in the order the core
-// produces them and a checkpoint is uploaded only after every row before its
-// next_index has been acknowledged (the server deletes rows >= next_index on
-// requeue, so nothing is lost or duplicated). A heartbeat thread keeps the
-// lease and learns about cancellation.
+// Threads: the calling thread runs the protocol and sends the rows
+// synchronously from the observer, in batches (ServeOptions::batch_s), so
+// rows leave in the order the core produces them, and a checkpoint is
+// uploaded only after every row before its next_index has been acknowledged
+// (the server deletes rows >= next_index on requeue, so nothing is lost or
+// duplicated; a batch resent after a lost acknowledgement stores nothing
+// twice). A worker killed with an unacknowledged batch loses only rows after
+// its last checkpoint, which the resumed job recomputes. A heartbeat thread
+// keeps the lease and learns about cancellation.
 #include "job_run.h"
 
 #include <algorithm>
@@ -244,6 +247,7 @@ class JobRun {
         {"particles", sys.scene().clumps() ? sys.state().b.size() : sys.state().p.size()},
         {"pipeline", sys.pipeline()},
         {"rows_reported", rows_reported_},
+        {"batches", batches_},
         {"call_retries", call_retries_},
         {"checkpoints", checkpoints_},
         {"worker_host", host_},
@@ -276,7 +280,7 @@ class JobRun {
   double setup_s_ = 0;
   std::atomic<bool> cancelled_{false}, lost_{false}, auth_{false};
   bool server_fault_ = false;  // a call was given up after kServerFaultRetries
-  std::int64_t rows_reported_ = 0, call_retries_ = 0, checkpoints_ = 0;
+  std::int64_t rows_reported_ = 0, batches_ = 0, call_retries_ = 0, checkpoints_ = 0;
   std::string restarted_because_;
   std::string checkpoint_;  // the lease's, or downloaded when too large for the lease reply
   // Heartbeat thread.
@@ -300,7 +304,7 @@ class JobRun::Observer : public ProtocolObserver {
       return;
     }
     ++expect_index_;
-    if (!deliver(v1::ReportRequest::STATE, r.index, dump(to_json(r)), "state " + std::to_string(r.index))) return;
+    if (!add(v1::ReportRequest::STATE, r.index, dump(to_json(r)))) return;
     if (!j_.opt_.quiet)
       logf("job %lld cycle %d %-6s state %lld eps_yy %+.4f sigma_yy %.4g MPa%s", j_.job(), r.cycle,
            phase_name(r.phase), static_cast<long long>(r.index), r.m.eps_yy, r.m.sigma_yy * 1e-6,
@@ -308,7 +312,7 @@ class JobRun::Observer : public ProtocolObserver {
   }
   void on_cycle(const CycleRecord& c) override {
     if (abandon_) return;
-    if (!deliver(v1::ReportRequest::CYCLE, c.cycle, dump(to_json(c)), "cycle " + std::to_string(c.cycle))) return;
+    if (!add(v1::ReportRequest::CYCLE, c.cycle, dump(to_json(c))) || !flush()) return;
     cycle_done_ = true;
     if (!j_.opt_.quiet) {
       char mu[32] = "n/a";
@@ -320,33 +324,33 @@ class JobRun::Observer : public ProtocolObserver {
   void on_job(const JobRecord& jr) override { job_json_ = dump(to_json(jr)); }
   void on_snapshot(const SnapshotRecord& s) override {
     if (abandon_) return;
-    deliver(v1::ReportRequest::SNAPSHOT, s.index, dump(to_json(s)), "snapshot of state " + std::to_string(s.index));
+    add(v1::ReportRequest::SNAPSHOT, s.index, dump(to_json(s)));
   }
   bool should_stop() override {
     return abandon_ || j_.lost_ || j_.auth_ || j_.cancelled_ || Control::get().stopping() || cycle_done_ ||
            secs_since(last_ckpt_) >= j_.opt_.checkpoint_every_s;
   }
 
-  void checkpointed() {
-    cycle_done_ = false;
-    last_ckpt_ = Clock::now();
-  }
-  const std::string& error() const { return error_; }
-  bool gave_up() const { return gave_up_; }
-  const std::string& job_json() const { return job_json_; }
-
- private:
-  bool deliver(v1::ReportRequest::Kind kind, std::int64_t index, std::string json, const std::string& what) {
-    v1::ReportRequest req;
-    req.set_job_id(j_.lease_.job_id());
-    req.set_lease_id(j_.lease_.lease_id());
-    req.set_kind(kind);
-    req.set_index(index);
-    req.set_json(std::move(json));
+  // Sends the rows not sent yet; false when they could not be delivered
+  // (error() or gave_up() says why, or the lease, credential or server).
+  bool flush() {
+    if (abandon_) return false;
+    if (batch_.rows_size() == 0) return true;
+    batch_.set_job_id(j_.lease_.job_id());
+    batch_.set_lease_id(j_.lease_.lease_id());
+    const auto& first = batch_.rows(0);
+    const auto& last = batch_.rows(batch_.rows_size() - 1);
+    const std::string what = batch_.rows_size() == 1
+                                 ? row_name(first)
+                                 : std::to_string(batch_.rows_size()) + " rows (" + row_name(first) + " to " +
+                                       row_name(last) + ")";
     std::string detail;
-    switch (j_.until_ack(what, [&] { return j_.client_.report(req, kCallTimeout); }, &detail)) {
+    switch (j_.until_ack(what, [&] { return j_.client_.report_batch(batch_, kCallTimeout); }, &detail)) {
       case Call::kOk:
-        ++j_.rows_reported_;
+        j_.rows_reported_ += batch_.rows_size();
+        ++j_.batches_;
+        batch_.clear_rows();
+        batch_bytes_ = 0;
         return true;
       case Call::kRejected:
         error_ = "the server rejected " + what + ": " + detail;
@@ -363,8 +367,45 @@ class JobRun::Observer : public ProtocolObserver {
     return false;
   }
 
+  void checkpointed() {
+    cycle_done_ = false;
+    last_ckpt_ = Clock::now();
+  }
+  const std::string& error() const { return error_; }
+  bool gave_up() const { return gave_up_; }
+  const std::string& job_json() const { return job_json_; }
+
+ private:
+  static std::string row_name(const v1::ReportBatchRequest::Row& r) {
+    const std::string k = std::to_string(r.index());
+    return r.kind() == v1::ReportRequest::STATE   ? "state " + k
+           : r.kind() == v1::ReportRequest::CYCLE ? "cycle " + k
+                                                  : "snapshot of state " + k;
+  }
+
+  // Queues a row and sends the batch when it is full or old enough; a row
+  // that would take the batch past kBatchBytes goes in the next one (alone
+  // if it is that large itself, as a big snapshot is).
+  bool add(v1::ReportRequest::Kind kind, std::int64_t index, std::string json) {
+    static constexpr std::size_t kBatchBytes = 1u << 20;
+    if (batch_.rows_size() > 0 && batch_bytes_ + json.size() > kBatchBytes && !flush()) return false;
+    if (batch_.rows_size() == 0) batch_started_ = Clock::now();
+    batch_bytes_ += json.size();
+    auto* row = batch_.add_rows();
+    row->set_kind(kind);
+    row->set_index(index);
+    row->set_json(std::move(json));
+    if (batch_.rows_size() >= j_.opt_.batch_rows || batch_bytes_ >= kBatchBytes ||
+        secs_since(batch_started_) >= j_.opt_.batch_s)
+      return flush();
+    return true;
+  }
+
   JobRun& j_;
   std::int64_t expect_index_;
+  v1::ReportBatchRequest batch_;  // rows not sent yet
+  std::size_t batch_bytes_ = 0;
+  Clock::time_point batch_started_;
   bool abandon_ = false, gave_up_ = false, cycle_done_ = false;
   std::string error_, job_json_;
   Clock::time_point last_ckpt_;
@@ -449,6 +490,9 @@ JobEnd JobRun::run_job() {
   Observer obs(*this, pr.next_index());
   for (;;) {
     const Status st = pr.run(obs);
+    // The rows not sent yet go before the checkpoint, the Complete or the
+    // failure report (a lost or cancelled job's rows are not wanted).
+    if (!auth_ && !lost_ && !cancelled_) obs.flush();
     if (auth_) return JobEnd::kAuth;
     if (lost_) {
       logf("job %lld: abandoned (lease lost) at state %lld", job(), static_cast<long long>(pr.next_index()));

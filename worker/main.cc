@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "common/version.h"
 #include "common/remaining_time.h"
 #include "dem/protocol.h"
 #include "dem/records_json.h"
@@ -280,6 +281,14 @@ void add_serve_command(CLI::App& app, ServeCommand& c) {
                     "checkpoint at least this often (s, at a state boundary); also after every cycle")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  serve->add_option("--batch-s", so.batch_s,
+                    "send rows in batches of what this many seconds produced (also at each cycle's end and before "
+                    "each checkpoint)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 60.0));
+  serve->add_option("--batch-rows", so.batch_rows, "at most this many rows in one batch (1: every row alone)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
   serve->add_option("--stop-grace-s", so.stop_grace_s,
                     "after SIGTERM/SIGINT, keep retrying the final uploads this long (s)")
       ->capture_default_str()
@@ -309,6 +318,7 @@ std::string read_token_file(const std::string& path) {
 int main(int argc, char** argv) {
   CLI::App app{"granlab-worker: runs granlab's DEM loading protocol (docs/physics.md, section Protocol) on one scene"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", granlab::version_text("granlab-worker"));
   auto* run = app.add_subcommand("run", "run one scene file standalone; progress on stderr");
   std::string scene_path, ckpt, resume;
   bool json = false, no_snapshots = false;

@@ -94,6 +94,10 @@ grpc::Status WorkerClient::report(const v1::ReportRequest& req, double timeout_s
   return acknowledged(&v1::Worker::Stub::Report, req, timeout_s);
 }
 
+grpc::Status WorkerClient::report_batch(const v1::ReportBatchRequest& req, double timeout_s) {
+  return acknowledged(&v1::Worker::Stub::ReportBatch, req, timeout_s);
+}
+
 // In chunks of 1 MiB, well below the server's message limit, so a
 // checkpoint of any allowed size gets through.
 grpc::Status WorkerClient::upload_checkpoint(const v1::CheckpointRequest& req, double timeout_s) {

@@ -49,6 +49,7 @@ class WorkerClient {
   grpc::Status lease(const v1::LeaseRequest& req, v1::LeaseResponse* resp, double timeout_s);
   grpc::Status heartbeat(const v1::HeartbeatRequest& req, v1::HeartbeatResponse* resp, double timeout_s);
   grpc::Status report(const v1::ReportRequest& req, double timeout_s);
+  grpc::Status report_batch(const v1::ReportBatchRequest& req, double timeout_s);
   grpc::Status upload_checkpoint(const v1::CheckpointRequest& req, double timeout_s);
   grpc::Status complete(const v1::CompleteRequest& req, double timeout_s);
   grpc::Status fail(const v1::FailRequest& req, double timeout_s);

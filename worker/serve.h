@@ -19,6 +19,12 @@ struct ServeOptions {
   bool once = false;                       // exit after one job
   double max_idle_s = 0;                   // exit after this long without work; 0 = never
   double checkpoint_every_s = 300;         // wall-time checkpoint interval (also after every cycle)
+  // Rows leave in batches (ReportBatch): everything of the last batch_s
+  // seconds, at most batch_rows rows or 1 MiB, and always at a cycle's end,
+  // before a checkpoint and before Complete. batch_rows 1 sends every row
+  // alone, as workers before batches did.
+  double batch_s = 1.0;
+  int batch_rows = 256;
   double stop_grace_s = 20;                // after SIGTERM: how long to keep retrying the last uploads
   bool quiet = false;                      // no per-state progress lines
   // Send the token without TLS to a server that is not on this machine.

@@ -107,15 +107,20 @@ grpc::Status with_retry(Fn fn, Lat* lat, WorkerStats& st) {
 // failed call abandons it.
 class LeasedJob {
  public:
-  LeasedJob(pb::Worker::Stub& stub, const pb::LeaseResponse& lr, const Rows& rows, Shared& sh, WorkerStats& st)
-      : stub_(stub), job_(lr.job_id()), lease_(lr.lease_id()), scene_json_(lr.scene_json()), rows_(rows), sh_(sh),
-        st_(st) {}
+  LeasedJob(pb::Worker::Stub& stub, const pb::LeaseResponse& lr, const Rows& rows, int batch_rows, Shared& sh,
+            WorkerStats& st)
+      : stub_(stub), job_(lr.job_id()), lease_(lr.lease_id()), scene_json_(lr.scene_json()), rows_(rows),
+        batch_rows_(batch_rows), sh_(sh), st_(st) {}
 
   void run(int first_index) {
     const int n = static_cast<int>(rows_.states.size());
     heartbeat();
-    for (int i = first_index; ok_ && i < n; ++i)
-      if (report(pb::ReportRequest::STATE, i, rows_.states[i], "Report")) ++st_.acked_states, st_.acks.push_back({job_, 1, i});
+    if (batch_rows_ == 1) {
+      for (int i = first_index; ok_ && i < n; ++i)
+        if (report(pb::ReportRequest::STATE, i, rows_.states[i], "Report")) ++st_.acked_states, st_.acks.push_back({job_, 1, i});
+    } else {
+      for (int i = first_index; ok_ && i < n; i += batch_rows_) report_batch(i, std::min(n, i + batch_rows_));
+    }
     // the cycle row, then the checkpoint "after the finished cycle"
     if (ok_ && report(pb::ReportRequest::CYCLE, 1, rows_.cycle_json, "Report cycle"))
       ++st_.acked_cycles, st_.acks.push_back({job_, 2, 1});
@@ -152,6 +157,20 @@ class LeasedJob {
     pb::ReportResponse r;
     return call(what, &st_.report, [&](grpc::ClientContext& c) { return stub_.Report(&c, q, &r); });
   }
+  // States [from, to) in one ReportBatch.
+  void report_batch(int from, int to) {
+    auto q = leased<pb::ReportBatchRequest>();
+    for (int i = from; i < to; ++i) {
+      auto* r = q.add_rows();
+      r->set_kind(pb::ReportRequest::STATE);
+      r->set_index(i);
+      r->set_json(rows_.states[i]);
+    }
+    pb::ReportResponse r;
+    if (!call("ReportBatch", &st_.report, [&](grpc::ClientContext& c) { return stub_.ReportBatch(&c, q, &r); }))
+      return;
+    for (int i = from; i < to; ++i) ++st_.acked_states, st_.acks.push_back({job_, 1, i});
+  }
   void checkpoint(int next_index) {
     auto q = leased<pb::CheckpointRequest>();
     q.set_next_index(next_index);
@@ -181,6 +200,7 @@ class LeasedJob {
   const int64_t job_, lease_;
   const std::string scene_json_;
   const Rows& rows_;
+  const int batch_rows_;
   Shared& sh_;
   WorkerStats& st_;
   bool ok_ = true;
@@ -306,13 +326,14 @@ void client_loop(const std::string& addr, int id, Shared& sh, ClientStats& st) {
   }
 }
 
-void worker_loop(const std::string& addr, int id, const Rows& rows, Shared& sh, WorkerStats& st) {
+void worker_loop(const std::string& addr, int id, const Rows& rows, int batch_rows, Shared& sh, WorkerStats& st) {
   auto stub = pb::Worker::NewStub(channel(addr));
   while (!sh.stop.load()) {
     pb::LeaseRequest lq;
     lq.set_worker_host("bench-host");
     lq.set_worker_id("bench-worker-" + std::to_string(id));
     lq.set_code_version(granlab::kGitDescribe);  // the server child is of this build
+    lq.set_physics_version(granlab::kPhysicsVersion);
     pb::LeaseResponse lr;
     if (!timed_call("Lease", st.lease, st.errors, sh, [&](grpc::ClientContext& c) { return stub->Lease(&c, lq, &lr); })) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -324,7 +345,7 @@ void worker_loop(const std::string& addr, int id, const Rows& rows, Shared& sh, 
       continue;
     }
     ++st.jobs;
-    LeasedJob(*stub, lr, rows, sh, st).run(static_cast<int>(lr.next_index()));
+    LeasedJob(*stub, lr, rows, batch_rows, sh, st).run(static_cast<int>(lr.next_index()));
   }
 }
 

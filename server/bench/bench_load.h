@@ -68,7 +68,7 @@ struct Ack {
 };
 
 struct WorkerStats {
-  Lat lease, report, checkpoint, complete;
+  Lat lease, report, checkpoint, complete;  // report: per call (one row, or one batch)
   int64_t leases_empty = 0, jobs = 0, completed = 0, abandoned = 0, errors = 0, retries = 0;
   int64_t acked_states = 0, acked_cycles = 0;
   std::vector<Ack> acks;
@@ -80,6 +80,7 @@ void client_loop(const std::string& addr, int id, Shared& sh, ClientStats& st);
 
 // A fake worker until sh.stop: leases jobs and reports rows' states, cycle,
 // checkpoint and completion; finishes the job it holds at the stop.
-void worker_loop(const std::string& addr, int id, const Rows& rows, Shared& sh, WorkerStats& st);
+// States go in ReportBatch calls of batch_rows rows (1: one Report per row).
+void worker_loop(const std::string& addr, int id, const Rows& rows, int batch_rows, Shared& sh, WorkerStats& st);
 
 }  // namespace granlab::bench

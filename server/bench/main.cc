@@ -12,6 +12,9 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", o.seconds, "duration of the load phase")->check(CLI::Range(0.1, 86400.0))->capture_default_str();
   app.add_option("--states-per-job", o.states_per_job, "state reports per leased job")
       ->check(CLI::Range(1, 100000))->capture_default_str();
+  app.add_option("--batch-rows", o.batch_rows,
+                 "states per ReportBatch call (1: one Report call per row, the protocol before batches)")
+      ->check(CLI::Range(1, 4096))->capture_default_str();
   app.add_option("--preload-jobs", o.preload_jobs, "jobs queued before the timed phase (e.g. with --clients 0)")
       ->check(CLI::Range(0, 10000000))->capture_default_str();
   app.add_option("--server-bin", o.server_bin, "granlab-server executable (default: next to this one)");

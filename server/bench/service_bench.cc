@@ -185,7 +185,7 @@ Load run_load(const Options& opt, const std::string& addr, const Rows& rows, pid
   const double cpu0 = proc_cpu_s(server).value_or(NAN);
   const auto t0 = Clock::now();
   std::vector<std::thread> th;
-  for (int i = 0; i < opt.workers; ++i) th.emplace_back(worker_loop, addr, i, std::cref(rows), std::ref(sh), std::ref(ws[i]));
+  for (int i = 0; i < opt.workers; ++i) th.emplace_back(worker_loop, addr, i, std::cref(rows), opt.batch_rows, std::ref(sh), std::ref(ws[i]));
   for (int i = 0; i < opt.clients; ++i) th.emplace_back(client_loop, addr, i, std::ref(sh), std::ref(cs[i]));
   std::this_thread::sleep_for(std::chrono::duration<double>(opt.seconds));
   sh.stop = true;
@@ -226,6 +226,7 @@ void print_report(const Options& opt, const Rows& rows, int64_t preloaded, Load&
   kv("host_cores", static_cast<int64_t>(std::thread::hardware_concurrency()));
   kv("db_filesystem", fs_type);
   kv("states_per_job", static_cast<int64_t>(opt.states_per_job));
+  kv("batch_rows", static_cast<int64_t>(opt.batch_rows));
   kv("state_row_bytes", static_cast<int64_t>(rows.states.empty() ? 0 : rows.states[0].size()));
   kv("checkpoint_bytes", static_cast<int64_t>(rows.checkpoint.size()));
   const std::pair<const char*, int64_t> counts[] = {
@@ -246,7 +247,8 @@ void print_report(const Options& opt, const Rows& rows, int64_t preloaded, Load&
   for (const auto& [k, lat] : worker_latencies) print_latencies(k, *lat);
   kv("server_cpu_s", cpu);
   kv("server_cpu_per_wall_s", cpu / wall);
-  kv("server_cpu_per_report_ms", cpu_per_report * 1e3);
+  kv("server_cpu_per_report_ms", cpu_per_report * 1e3);  // per stored row
+  kv("rows_per_s", rows_per_s);
   kv("server_max_rss", l.server_rss.empty() ? std::string("?") : l.server_rss);
   kv("server_exit", server_exit);
   kv("db_states", v.db_states);

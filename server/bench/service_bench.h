@@ -11,6 +11,7 @@ struct Options {
   int workers = 16;              // fake worker threads (Lease, Heartbeat, Report, UploadCheckpoint, Complete)
   double seconds = 20;           // load phase; workers then finish the job they hold
   int states_per_job = 50;       // state reports per leased job (plus one cycle report)
+  int batch_rows = 64;           // states per ReportBatch (1: one Report per row, as before batches)
   int preload_jobs = 0;          // jobs submitted before the timed phase (for a --clients 0 run)
   std::string server_bin;        // default: granlab-server next to this executable
   std::string worker_bin;        // default: granlab-worker next to this executable

@@ -15,6 +15,7 @@ set(DASHBOARD_ASSETS
   ${CMAKE_CURRENT_SOURCE_DIR}/assets/sweep.js
   ${CMAKE_CURRENT_SOURCE_DIR}/assets/job.js
   ${CMAKE_CURRENT_SOURCE_DIR}/assets/compare.js
+  ${CMAKE_CURRENT_SOURCE_DIR}/assets/server.js
   ${GRANLAB_CHARTJS})
 set(ASSETS_CC ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cc)
 add_custom_command(

@@ -6,6 +6,7 @@
 
 #include "server/http/csv.h"
 #include "server/http/params.h"
+#include "server/queue.h"
 #include "server/tables.h"
 
 namespace granlab::server::http {
@@ -223,6 +224,28 @@ void add_api_routes(Router& srv, Context& ctx, const Wrap& wrap) {
     Params p(req, {});
     const Identity who = ctx.identify(req);
     send_json(res, Json{{"user", who.name}, {"role", role_name(who.role)}, {"tokens_required", ctx.tokens_required}});
+  }));
+  srv.get("/api/v1/server", wrap([&](const Request& req, Response& res) {
+    Params p(req, {});
+    const Identity who = ctx.identify(req);
+    if (!who.is_admin()) throw HttpError(403, "the server's load concerns every user's jobs: admins only");
+    if (!ctx.activity) throw HttpError(404, "no gRPC server in this process");
+    auto v = ctx.activity->view(ctx.store, granlab::server::wall_clock());
+    if (!v.ok()) throw HttpError(503, "store: " + v.status().message());
+    Json o = Json::object();
+    o["window_s"] = v->window_s;
+    o["workers"] = v->workers;
+    o["queued"] = v->queued;
+    o["running"] = v->running;
+    o["rows_per_s"] = v->rows_per_s;
+    o["batches_per_s"] = v->batches_per_s;
+    o["commits_per_s"] = v->commits_per_s;
+    o["rows_per_commit"] = v->rows_per_commit;
+    o["commit_mean_ms"] = v->commit_mean_ms;
+    o["commit_max_ms"] = v->commit_max_ms;
+    o["writer_busy"] = v->writer_busy;
+    o["rows_total"] = v->rows_total;
+    send_json(res, o);
   }));
   srv.get("/api/v1/sweeps", wrap([&](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);

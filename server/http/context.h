@@ -12,6 +12,7 @@
 #include "server/auth.h"
 #include "server/http/queries.h"
 #include "server/http/read_pool.h"
+#include "server/activity.h"
 #include "server/store.h"
 
 namespace granlab::server::http {
@@ -34,6 +35,7 @@ struct Context {
   bool tokens_required = false;
   bool tls = false;
   std::string reports_dir;  // serve --reports: programme reports, one folder each ("": none)
+  const Activity* activity = nullptr;  // the gRPC server's operator view (null: none)
 
   Context(Store& s, const std::string& db_path, bool required, bool with_tls)
       : store(s), pool(db_path, 5000), tokens_required(required), tls(with_tls) {}

@@ -148,6 +148,7 @@ Result<std::unique_ptr<Dashboard>> Dashboard::start(Store& store, const Dashboar
   impl->ctx = std::make_unique<Context>(store, opt.db_path, tokens, tls);
   Context& ctx = *impl->ctx;
   ctx.reports_dir = opt.reports_dir;
+  ctx.activity = opt.activity;
   auto same = [](Handler h) { return h; };
   add_api_routes(impl->router, ctx, same);
   add_page_routes(impl->router, ctx, same);

@@ -22,6 +22,7 @@
 #include <string>
 
 #include "common/status.h"
+#include "server/activity.h"
 #include "server/auth.h"
 #include "server/http/http_server.h"
 #include "server/store.h"
@@ -40,6 +41,9 @@ struct DashboardOptions {
   // Programme reports (granlab-programme --out DIR/NAME) served at /reports;
   // empty: none.
   std::string reports_dir;
+  // The gRPC server's view of its workers and store (/server, admins);
+  // null: no gRPC server in this process, the page says so.
+  const Activity* activity = nullptr;
   HttpLimits limits;
 };
 

@@ -53,7 +53,7 @@ std::string login_page(const std::string& next, const std::string& message) {
 // scheme, control character or backslash (which browsers may read as a
 // slash), so the form is never an open redirect.
 std::string safe_next(const std::string& next) {
-  static const std::regex own(R"(/((sweeps|jobs)/[0-9]{1,18}|compare(\?jobs=[0-9,]{1,200})?)?)");
+  static const std::regex own(R"(/((sweeps|jobs)/[0-9]{1,18}|compare(\?jobs=[0-9,]{1,200})?|server)?)");
   return std::regex_match(next, own) ? next : "/";
 }
 
@@ -191,6 +191,11 @@ void add_page_routes(Router& srv, Context& ctx, const Wrap& wrap) {
   srv.get("/", wrap([&ctx](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     html(res, shell("sweeps", "sweeps.js", {{"page", "sweeps"}}, who.name));
+  }));
+  srv.get("/server", wrap([&ctx](const Request& req, Response& res) {
+    const Identity who = ctx.identify(req);
+    if (!who.is_admin()) throw HttpError(403, "the server's load concerns every user's jobs: admins only");
+    html(res, shell("server load", "server.js", {{"page", "server"}}, who.name));
   }));
   srv.get(R"(/sweeps/(\d+))", wrap([&ctx](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);

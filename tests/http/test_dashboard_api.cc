@@ -95,7 +95,7 @@ TEST_F(DashboardApi, JobCarriesTheFieldsOfGranlabShowJob) {
   // The keys of `granlab show job ID --format json` (the Job message).
   for (const char* k : {"id", "sweep_id", "scene_json", "scene_hash", "seed", "status", "attempts", "worker_host",
                         "states_done", "cycle", "cycles_planned", "error", "eps_yy", "sigma_yy_mpa", "eta_s",
-                        "code_version", "wall_s"})
+                        "code_version", "wall_s", "physics_version", "worker_build"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_EQ(j["status"], "DONE");
   EXPECT_EQ(j["states_done"], kStatesPerJob);
@@ -104,6 +104,19 @@ TEST_F(DashboardApi, JobCarriesTheFieldsOfGranlabShowJob) {
   EXPECT_TRUE(j["scene_json"].is_object());
   EXPECT_DOUBLE_EQ(j["wall_s"].get<double>(), 2.5);  // the job row's own wall time
   EXPECT_EQ(j["eta_s"], 0.0);
+}
+
+// The operator's view: admins only; its queue depth is the store's (the
+// fixture: bob's job queued, alice's four done).
+TEST_F(DashboardApi, ServerLoadIsForAdminsAndCountsTheQueue) {
+  get_json("/api/v1/server", 403, store_->tokens["alice"]);
+  json v = get_json("/api/v1/server", 200, store_->tokens["root"]);
+  for (const char* k : {"window_s", "workers", "queued", "running", "rows_per_s", "batches_per_s", "commits_per_s",
+                        "rows_per_commit", "commit_mean_ms", "commit_max_ms", "writer_busy", "rows_total"})
+    EXPECT_TRUE(v.contains(k)) << k;
+  EXPECT_EQ(v["queued"], 1);
+  EXPECT_EQ(v["running"], 0);
+  EXPECT_EQ(v["workers"], 0);  // this server has no worker and none called
 }
 
 TEST_F(DashboardApi, PagesConcatenatedAreTheWholeTable) {

@@ -126,7 +126,7 @@ inline int free_port() {
 class ServerProc {
  public:
   ServerProc(const TempDir& dir, const std::string& db, int port, std::vector<std::string> extra, const std::string& tag,
-             int workers = 0)
+             int workers = 0, const std::vector<std::string>& env = {})
       : port_file_(dir.file("port-" + tag)) {
     std::filesystem::remove(port_file_);
     std::vector<std::string> argv = {GRANLAB_SERVER_BIN, "serve",       "--listen",
@@ -134,7 +134,7 @@ class ServerProc {
                                      "--workers",        std::to_string(workers), "--port-file",
                                      port_file_};
     for (auto& e : extra) argv.push_back(std::move(e));
-    proc_ = Proc(argv, dir.file("server-" + tag + ".log"));
+    proc_ = Proc(argv, dir.file("server-" + tag + ".log"), env);
     const auto deadline = Clock::now() + std::chrono::seconds(30);
     while (Clock::now() < deadline && !std::filesystem::exists(port_file_))
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -153,9 +153,10 @@ class ServerProc {
 
 // granlab-worker serve against `address`, checkpointing every `ckpt_s`.
 inline Proc start_worker(const TempDir& dir, const std::string& address, const std::string& tag, double ckpt_s = 0.2,
-                         const std::string& token = "") {
+                         const std::string& token = "", const std::vector<std::string>& extra = {}) {
   std::vector<std::string> argv = {GRANLAB_WORKER_BIN, "serve", "--server", address, "--checkpoint-every-s",
                                    std::to_string(ckpt_s), "--quiet"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
   std::vector<std::string> env;
   if (!token.empty()) env.push_back("GRANLAB_TOKEN=" + token);
   return Proc(argv, dir.file("worker-" + tag + ".log"), env);

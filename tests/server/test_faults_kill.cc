@@ -365,6 +365,47 @@ void server_kill_trials(int want, std::uint64_t seed) {
   EXPECT_GE(mid_sweep, std::min(want, 3)) << "the sweep ended before the kills";
 }
 
+// The one moment a random server kill rarely hits: a batch committed, its
+// acknowledgement not yet sent. The server kills itself there
+// (GRANLAB_FAULT_KILL_AFTER_BATCH); the worker, which never heard the
+// answer, resends the whole batch to the restarted server, which finds every
+// row stored and acknowledges without storing any twice. The job's rows then
+// equal an uninterrupted run's, indices 0..n-1, none duplicated.
+TEST(FaultsKill, AKillBetweenABatchCommitAndItsAcknowledgementLosesAndDuplicatesNothing) {
+  TempDir dir;
+  const std::string db = dir.file("ack.db");
+  const int port = free_port();
+  auto server = std::make_unique<ServerProc>(dir, db, port, std::vector<std::string>{}, "a", 0,
+                                             std::vector<std::string>{"GRANLAB_FAULT_KILL_AFTER_BATCH=3"});
+  ASSERT_EQ(server->port(), port) << server->log();
+  v1::SubmitSweepResponse sweep;
+  ASSERT_TRUE(user_stub(server->address())->SubmitSweep(LiveServer::ctx().get(), tiny_sweep("ack", 1, 2), &sweep).ok());
+  // Small batches, so the third one lands mid-job; no checkpoint in between
+  // (the lease and the rows are those of one attempt).
+  Proc worker = start_worker(dir, server->address(), "w", 3600, "", {"--batch-rows", "4", "--batch-s", "60"});
+  auto died = server->proc().wait_for(60);
+  ASSERT_TRUE(died.has_value()) << "the server did not kill itself:\n" << server->log();
+  EXPECT_TRUE(WIFSIGNALED(*died) && WTERMSIG(*died) == SIGKILL) << server->log();
+  EXPECT_NE(server->log().find("batch 3 committed; SIGKILL before its acknowledgement"), std::string::npos)
+      << server->log();
+  // The committed batches are stored: 3 batches of 4 rows (states and the
+  // snapshots of some of them).
+  std::int64_t stored = 0;
+  for (const char* t : {"states", "cycles", "snapshots"})
+    stored += std::atoll(sql_one(db, std::string("SELECT COUNT(*) FROM ") + t).c_str());
+  EXPECT_EQ(stored, 12);
+  server = std::make_unique<ServerProc>(dir, db, port, std::vector<std::string>{}, "b");
+  ASSERT_EQ(server->port(), port) << server->log();
+  const auto end = Clock::now() + std::chrono::seconds(120);
+  while (unfinished_jobs(db) > 0 && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(unfinished_jobs(db), 0) << worker.log() << server->log();
+  EXPECT_NE(worker.log().find("delivered after"), std::string::npos) << worker.log();
+  const std::int64_t job = sweep.sweep_id() > 0 ? std::atoll(sql_one(db, "SELECT MIN(id) FROM jobs").c_str()) : 0;
+  EXPECT_GT(expect_job_matches_reference(dir, db, job), 12);
+  EXPECT_EQ(sql_one(db, "SELECT attempts FROM jobs WHERE id = " + std::to_string(job)), "0");
+  worker.kill9();
+}
+
 TEST(FaultsKill, ServerSigkilledMidSweepRestartsWithNothingLost) {
   with_clock_seed([](std::uint64_t seed) { server_kill_trials(trials(5), seed); });
 }

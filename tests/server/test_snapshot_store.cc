@@ -1,5 +1,6 @@
 // Snapshot rows in the store: stored after their state, checked,
-// idempotent, listed without their bulk, and rewound with their states.
+// idempotent, listed without their bulk, and rewound with their states;
+// and batches of rows, stored wholly or not at all.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -111,6 +112,54 @@ TEST(SnapshotStore, ARewoundJobLosesTheSnapshotsOfTheStatesItLoses) {
   f.now += 31;  // the worker goes silent
   ASSERT_TRUE(f.queue.expire_now().ok());
   EXPECT_EQ(f.one("SELECT group_concat(idx) FROM snapshots"), "0");
+}
+
+// A batch is one transaction: all its rows or none, a bad row named by its
+// place; a resent or overlapping batch stores only the rows not stored yet.
+TEST(SnapshotStore, ABatchIsStoredWhollyOrNotAtAllAndResendingItStoresNothingTwice) {
+  Fixture f;
+  const LeaseGrant& g = f.g;
+  std::vector<std::string> rows;
+  for (int i = 0; i < 6; ++i) rows.push_back(testing::state_json(i));
+  auto batch = [&](int from, int to) {
+    std::vector<Queue::BatchRow> b;
+    for (int i = from; i < to; ++i) b.push_back({ReportKind::kState, i, &rows[i]});
+    return b;
+  };
+  ASSERT_TRUE(f.queue.report_batch(g.job_id, g.lease_id, batch(0, 3)).ok());
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM states"), "3");
+  // The same batch again (its acknowledgement was lost), then one that
+  // overlaps it: only states 3 and 4 are new.
+  ASSERT_TRUE(f.queue.report_batch(g.job_id, g.lease_id, batch(0, 3)).ok());
+  ASSERT_TRUE(f.queue.report_batch(g.job_id, g.lease_id, batch(2, 5)).ok());
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM states"), "5");
+  EXPECT_EQ(f.one("SELECT states_done || ' ' || last_idx FROM jobs"), "5 4");
+  // A bad row refuses the whole batch, named by its place; state 5, before
+  // it in the batch, is not stored either.
+  const std::string bad = "{\"type\": \"state\"";
+  std::vector<Queue::BatchRow> b = batch(5, 6);
+  b.push_back({ReportKind::kState, 6, &bad});
+  Status s = f.queue.report_batch(g.job_id, g.lease_id, b);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("rows[1] (state 6): json: "), std::string::npos) << s.message();
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM states"), "5");
+  // A row the store refuses (a snapshot of a state not stored) rolls the
+  // earlier rows back too.
+  const std::string snap = snapshot_json(7, 1);
+  b = batch(5, 6);
+  b.push_back({ReportKind::kSnapshot, 7, &snap});
+  s = f.queue.report_batch(g.job_id, g.lease_id, b);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
+  EXPECT_NE(s.message().find("rows[1] (snapshot of state 7): "), std::string::npos) << s.message();
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM states"), "5");
+  // A snapshot may follow its state in the same batch.
+  const std::string snap5 = snapshot_json(5, 1);
+  b = batch(5, 6);
+  b.push_back({ReportKind::kSnapshot, 5, &snap5});
+  ASSERT_TRUE(f.queue.report_batch(g.job_id, g.lease_id, b).ok());
+  EXPECT_EQ(f.one("SELECT COUNT(*) FROM snapshots"), "1");
+  EXPECT_EQ(f.queue.report_batch(g.job_id, g.lease_id, {}).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(f.queue.report_batch(g.job_id, g.lease_id + 1, batch(0, 1)).code(), StatusCode::kFailedPrecondition);
 }
 
 }  // namespace

@@ -79,7 +79,7 @@ TEST(Store, ViewsHaveTheDocumentedColumns) {
   const std::vector<std::string> summary = {"job_id", "status", "mu", "polydispersity", "angularity", "rotation",
                                             "seed", "scene_hash", "code_version", "summary_cycle", "mu_m",
                                             "cohesion_mpa", "k_final_mpa", "alpha", "coordination", "porosity",
-                                            "entropy", "limit_cycle"};
+                                            "entropy", "limit_cycle", "physics_version", "worker_build"};
   EXPECT_EQ(cols("v_job_summary"), summary);
   const std::vector<std::string> states = {
       "job_id", "idx", "cycle", "phase", "mu", "polydispersity", "angularity", "rotation", "seed", "eps_yy",
