@@ -88,7 +88,8 @@ struct Server::Impl {
   int port = 0, local_port = 0;
   std::once_flag shutdown_once;
   // The operator's sampler: the store's counters every kSampleS, one log
-  // line every opt.stats_every_s while workers call or rows arrive.
+  // line every opt.stats_every_s when rows arrived or the number of workers
+  // calling changed since the last line (a steady idle cluster stays quiet).
   std::thread sampler;
   void sample_loop();
 };
@@ -97,7 +98,9 @@ void Server::Impl::sample_loop() {
   constexpr double kSampleS = 5;
   rpc::Core& c = *core;
   double last_log = wall_clock();
-  std::int64_t rows_logged = -1;
+  c.activity.sample(c.store.group_commit_stats(), last_log);
+  std::int64_t rows_logged = 0;
+  int workers_logged = 0;
   std::unique_lock<std::mutex> lk(c.stop_mu);
   while (!c.stop_cv.wait_for(lk, std::chrono::duration<double>(kSampleS), [&] { return c.stopping; })) {
     lk.unlock();
@@ -105,9 +108,10 @@ void Server::Impl::sample_loop() {
     c.activity.sample(c.store.group_commit_stats(), now);
     if (c.opt.stats_every_s > 0 && now - last_log >= c.opt.stats_every_s) {
       auto v = c.activity.view(c.store, now, c.opt.stats_every_s);
-      if (v.ok() && (v->workers > 0 || v->rows_total != rows_logged)) {
+      if (v.ok() && (v->workers != workers_logged || v->rows_total != rows_logged)) {
         spdlog::info("load: {}", Activity::line(*v));
         rows_logged = v->rows_total;
+        workers_logged = v->workers;
       }
       last_log = now;
     }

@@ -339,9 +339,17 @@ class Store {
   Status store_batch(const PendingBatch& b);
   // One row of a batch, inside its write transaction: skipped when stored
   // already; refused when new and the job no longer runs.
-  Status store_row(std::int64_t job_id, JobState status, const ReportRow& row);
-  Status insert_state(std::int64_t job_id, const StateColumns& c, const std::string& json);
-  Status insert_cycle(std::int64_t job_id, const CycleColumns& c, const std::string& json);
+  // What a batch's new rows change in their job's row (update_job).
+  struct JobDelta {
+    bool changed = false;  // a new state or cycle: confirmed, changed_seq
+    std::int64_t seq = 0, states = 0;
+    double wall_s = 0;
+    const StateColumns* last = nullptr;  // the new state of the highest index
+  };
+  Status store_row(std::int64_t job_id, JobState status, const ReportRow& row, JobDelta& delta);
+  Status insert_state(std::int64_t job_id, const StateColumns& c, const std::string& json, JobDelta& delta);
+  Status insert_cycle(std::int64_t job_id, const CycleColumns& c, const std::string& json, JobDelta& delta);
+  Status update_job(std::int64_t job_id, const JobDelta& delta);
   Status insert_snapshot(std::int64_t job_id, const SnapshotColumns& c, const std::string& json);
   Result<std::string> no_work_for(Db& db, const std::string& physics_version);
   Result<bool> lost_grant(const std::string& worker_id, const std::string& leased_by, const std::string& physics_version,

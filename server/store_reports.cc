@@ -113,17 +113,37 @@ void Store::commit_group(const std::vector<PendingBatch*>& group) {
 Status Store::store_batch(const PendingBatch& b) {
   GL_ASSIGN(const JobState status, check_lease(b.job_id, b.lease_id));
   const std::vector<ReportRow>& rows = *b.rows;
+  JobDelta delta;
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    if (Status st = store_row(b.job_id, status, rows[i]); !st.ok())
+    if (Status st = store_row(b.job_id, status, rows[i], delta); !st.ok())
       return Status::WithCode(st.code(), (rows.size() > 1 ? "rows[" + std::to_string(i) + "] (" + rows[i].what() +
                                                                 "): "
                                                           : std::string()) +
                                              st.message());
   }
-  return Status::Ok();
+  return update_job(b.job_id, delta);
 }
 
-Status Store::store_row(std::int64_t job_id, JobState status, const ReportRow& row) {
+// The job row's progress columns, once per batch: the new states' count and
+// wall time, the latest state's cycle, strain and stress when it is later
+// than the stored one (SET expressions all see the old row, so every CASE
+// compares with the previous last_idx), and a new changed_seq for Watch.
+Status Store::update_job(std::int64_t job_id, const JobDelta& d) {
+  if (!d.changed) return Status::Ok();
+  GL_ASSIGN(Stmt st, writer_->prepare(
+                         "UPDATE jobs SET states_done = states_done + ?2, state_wall_s = state_wall_s + ?3,"
+                         " last_cycle = CASE WHEN ?4 > last_idx THEN ?5 ELSE last_cycle END,"
+                         " last_eps_yy = CASE WHEN ?4 > last_idx THEN ?6 ELSE last_eps_yy END,"
+                         " last_sigma_yy_mpa = CASE WHEN ?4 > last_idx THEN ?7 ELSE last_sigma_yy_mpa END,"
+                         " last_idx = MAX(last_idx, ?4), confirmed = 1, changed_seq = ?8 WHERE id = ?1"));
+  const StateColumns none;
+  const StateColumns& last = d.last ? *d.last : none;
+  return st.bind_all(job_id, d.states, d.wall_s, d.last ? last.idx : std::int64_t{-1}, last.cycle, last.eps_yy,
+                     last.sigma_yy_mpa, d.seq)
+      .run();
+}
+
+Status Store::store_row(std::int64_t job_id, JobState status, const ReportRow& row, JobDelta& delta) {
   const char* stored_sql = std::holds_alternative<StateColumns>(row.columns)   ? kStateStored
                            : std::holds_alternative<CycleColumns>(row.columns) ? kCycleStored
                                                                                 : kSnapshotStored;
@@ -136,8 +156,8 @@ Status Store::store_row(std::int64_t job_id, JobState status, const ReportRow& r
   return std::visit(
       [&](const auto& c) -> Status {
         using C = std::decay_t<decltype(c)>;
-        if constexpr (std::is_same_v<C, StateColumns>) return insert_state(job_id, c, *row.json);
-        else if constexpr (std::is_same_v<C, CycleColumns>) return insert_cycle(job_id, c, *row.json);
+        if constexpr (std::is_same_v<C, StateColumns>) return insert_state(job_id, c, *row.json, delta);
+        else if constexpr (std::is_same_v<C, CycleColumns>) return insert_cycle(job_id, c, *row.json, delta);
         else return insert_snapshot(job_id, c, *row.json);
       },
       row.columns);
@@ -158,7 +178,7 @@ Status Store::report_snapshot(std::int64_t job_id, std::int64_t lease_id, const 
   return report_batch(job_id, lease_id, {ReportRow{c, &json}});
 }
 
-Status Store::insert_state(std::int64_t job_id, const StateColumns& c, const std::string& json) {
+Status Store::insert_state(std::int64_t job_id, const StateColumns& c, const std::string& json, JobDelta& delta) {
   Db& db = *writer_;
   const std::int64_t seq = next_seq();
   {
@@ -175,27 +195,22 @@ Status Store::insert_state(std::int64_t job_id, const StateColumns& c, const std
     GL_ASSIGN(Stmt st, db.prepare("INSERT INTO histograms(job_id, idx, kind, counts) VALUES (?, ?, ?, ?)"));
     GL_TRY(st.bind(1, job_id).bind(2, c.idx).bind(3, "overlap").bind(4, c.overlap_counts_json).run());
   }
-  // SET expressions all see the old row, so every CASE compares with the
-  // previous last_idx.
-  GL_ASSIGN(Stmt st, db.prepare(
-                         "UPDATE jobs SET states_done = states_done + 1, state_wall_s = state_wall_s + ?2,"
-                         " last_cycle = CASE WHEN ?3 > last_idx THEN ?4 ELSE last_cycle END,"
-                         " last_eps_yy = CASE WHEN ?3 > last_idx THEN ?5 ELSE last_eps_yy END,"
-                         " last_sigma_yy_mpa = CASE WHEN ?3 > last_idx THEN ?6 ELSE last_sigma_yy_mpa END,"
-                         " last_idx = MAX(last_idx, ?3), confirmed = 1, changed_seq = ?7 WHERE id = ?1"));
-  return st.bind_all(job_id, c.wall_s, c.idx, c.cycle, c.eps_yy, c.sigma_yy_mpa, seq).run();
+  delta.changed = true;
+  delta.seq = seq;
+  ++delta.states;
+  delta.wall_s += c.wall_s;
+  if (!delta.last || c.idx > delta.last->idx) delta.last = &c;
+  return Status::Ok();
 }
 
-Status Store::insert_cycle(std::int64_t job_id, const CycleColumns& c, const std::string& json) {
-  Db& db = *writer_;
+Status Store::insert_cycle(std::int64_t job_id, const CycleColumns& c, const std::string& json, JobDelta& delta) {
   const std::int64_t seq = next_seq();
-  {
-    GL_ASSIGN(Stmt st, db.prepare(kInsertCycle));
-    GL_TRY(st.bind_all(job_id, c.cycle, c.mu_m, c.cohesion_mpa, c.mu_m_c0, c.k_final_mpa, c.k0_mpa, c.a_mpa, c.alpha,
-                       c.coordination, c.porosity, c.entropy, c.complete, c.stationary, json, seq).run());
-  }
-  GL_ASSIGN(Stmt st, db.prepare("UPDATE jobs SET confirmed = 1, changed_seq = ? WHERE id = ?"));
-  return st.bind(1, seq).bind(2, job_id).run();
+  GL_ASSIGN(Stmt st, writer_->prepare(kInsertCycle));
+  GL_TRY(st.bind_all(job_id, c.cycle, c.mu_m, c.cohesion_mpa, c.mu_m_c0, c.k_final_mpa, c.k0_mpa, c.a_mpa, c.alpha,
+                     c.coordination, c.porosity, c.entropy, c.complete, c.stationary, json, seq).run());
+  delta.changed = true;
+  delta.seq = seq;
+  return Status::Ok();
 }
 
 Status Store::insert_snapshot(std::int64_t job_id, const SnapshotColumns& c, const std::string& json) {
