@@ -261,7 +261,12 @@ void set_coordination(StateMeasure& m, const std::vector<std::int32_t>& count,
       }
     m.rattlers = static_cast<std::int64_t>(n_grains) - kept;
     m.coordination_no_rattlers = kept ? static_cast<double>(ksum) / static_cast<double>(kept) : 0.0;
+    m.rattler_fraction = n_grains ? static_cast<double>(m.rattlers) / static_cast<double>(n_grains) : 0.0;
   }
+  std::int64_t n0 = 0, n1 = 0;
+  for (auto c : count) n0 += c == 0, n1 += c == 1;
+  const std::int64_t nm = static_cast<std::int64_t>(n_grains) - n0 - n1;
+  m.mechanical_coordination = nm > 0 ? static_cast<double>(zsum - n1) / static_cast<double>(nm) : 0.0;
 }
 
 // Strain and sigma_yy from the pistons.
@@ -283,6 +288,7 @@ struct ContactPass {
   std::vector<std::pair<std::int32_t, std::int32_t>> links;  // sample grain, other grain (or -1 for a piston)
   std::vector<double> cut_force;                              // x force across each cut
   LoveWeber lw;
+  FabricAccumulator fabric;
   double ov_sum = 0;
 };
 
@@ -305,6 +311,16 @@ Status pass_over_contacts(const System& sys, const MeasureParams& prm, StateMeas
     if (!i_s && !j_s) continue;
     ContactForce c = contact_force(sys, k);
     if (!c.touching) continue;
+    if (i_s && j_s && c.xi > 0.0) {
+      // Branch: centre to centre (a clump's: body to body, j's image beside i).
+      double branch = pr.sumr - c.xi;
+      if (clumps) {
+        const double bx = s.b.x[pr.j / 3] + pr.shift - s.b.x[pr.i / 3], by = s.b.y[pr.j / 3] - s.b.y[pr.i / 3];
+        branch = std::hypot(bx, by);
+      }
+      // -f: the component along t = (-ny, nx) of the force on j (fabric.h).
+      cp.fabric.add(c.nx, c.ny, c.fn, -c.f, branch, clumps ? weight[k] : 1.0);
+    }
     if (clumps) {
       c.fn *= weight[k];
       c.f *= weight[k];
@@ -353,6 +369,7 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
   GL_ASSIGN(AngleHistogram hist, AngleHistogram::make(prm.angle_bins));
   m.overlap_counts.assign(prm.overlap_bins, 0);
   ContactPass cp;
+  cp.fabric = FabricAccumulator(prm.angle_bins, sc.mu);
   cp.count.assign(n_grains, 0);
   // Cuts one Rmax-diameter apart (at least one, the study's x = W/2): their
   // mean is the study's estimator with the noise of a single force-chain
@@ -369,6 +386,7 @@ Result<StateMeasure> measure(const System& sys, const MeasureParams& prm) {
   m.overlap_mean = m.contacts ? cp.ov_sum / static_cast<double>(m.contacts) : 0.0;
   GL_TRY(set_angles(m, hist));
   set_coordination(m, cp.count, cp.links);
+  m.fabric = cp.fabric.finish();
   m.porosity = porosity(s, m, clumps ? clump_union_area(sc.angularity) / (3.0 * kPi) : 1.0, area);
   m.kinetic = sys.kinetic_energy();
   m.elastic = sys.elastic_energy();

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "dem/fabric.h"
 #include "dem/system.h"
 
 namespace granlab {
@@ -41,6 +42,11 @@ struct StateMeasure {
   double coordination = 0;       // Z, piston contacts included, pistons not counted as grains
   double coordination_no_rattlers = 0;
   std::int64_t rattlers = 0;
+  // Z_m = (sum of contacts per grain - N1) / (N - N0 - N1), N0 and N1 the
+  // grains with no contact and with one (piston contacts count).
+  double mechanical_coordination = 0;
+  double rattler_fraction = 0;  // rattlers / grains
+  Fabric fabric;                // the sample-sample contacts' anisotropies (fabric.h)
   double porosity = 0;
   std::vector<std::uint64_t> angle_counts;
   double entropy = 0;            // of angle_counts, nats

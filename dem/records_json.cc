@@ -59,6 +59,29 @@ nlohmann::json to_json(const StateRecord& r) {
       {"overlap_overflow", m.overlap_overflow},
       {"wall_s", r.wall_s},
   };
+  // Why mu_M is what it is: the sample-sample contacts' anisotropies
+  // (fabric.h) and the measures granular mechanics reads beside them.
+  const Fabric& f = m.fabric;
+  const double lw_sum = m.lw_yy + m.lw_xx;
+  j["mechanical_coordination"] = num(m.mechanical_coordination);
+  j["rattler_fraction"] = num(m.rattler_fraction);
+  j["k0"] = m.sigma_yy > 0 ? num(m.sigma_xx_line / m.sigma_yy) : nlohmann::json(nullptr);
+  j["fabric_contacts"] = num(f.contacts);
+  j["a_c"] = num(f.contact.a);
+  j["theta_c_deg"] = num(f.contact.theta * kDeg);
+  j["a_n"] = num(f.normal_force.a);
+  j["theta_n_deg"] = num(f.normal_force.theta * kDeg);
+  j["a_t"] = num(f.tangential_force.a);
+  j["theta_t_deg"] = num(f.tangential_force.theta * kDeg);
+  j["a_l"] = num(f.branch.a);
+  j["theta_l_deg"] = num(f.branch.theta * kDeg);
+  j["q_over_p_sff"] = num(f.sff_q_over_p);
+  j["q_over_p_lw"] = lw_sum != 0 ? num((m.lw_yy - m.lw_xx) / lw_sum) : nlohmann::json(nullptr);
+  j["sliding_fraction"] = num(f.sliding_fraction);
+  j["strong_share"] = num(f.strong_share);
+  j["mean_fn_n"] = num(f.mean_fn);
+  j["fn_hist"] = f.fn_hist;  // P(fn/<fn>) in bins of 0.2 from 0, weighted counts
+  j["fn_overflow"] = num(f.fn_overflow);
   return j;
 }
 
