@@ -112,6 +112,15 @@ TEST(EndToEnd, LocalPoolRunsASweepAndItsRowsMatchAStandaloneRun) {
     ASSERT_EQ(job.status(), v1::DONE) << job.error();
     expect_rows_match_standalone(*store, job, dir);
   }
+  // The states table shows the rows' anisotropies: the view's column is the
+  // row's own number, for every loaded state that has force-carrying contacts.
+  auto aniso = store->query(
+      "SELECT COUNT(*), SUM(t.a_n = json_extract(s.json, '$.a_n')), SUM(t.q_over_p_sff IS NOT NULL) "
+      "FROM v_state_table t JOIN states s ON s.job_id = t.job_id AND s.idx = t.idx WHERE t.sigma_yy_mpa > 0");
+  ASSERT_TRUE(aniso.ok()) << aniso.status().ToString();
+  EXPECT_NE(aniso->rows[0][0], "0");
+  EXPECT_EQ(aniso->rows[0][1], aniso->rows[0][0]);
+  EXPECT_EQ(aniso->rows[0][2], aniso->rows[0][0]);
 
   // The same sweep again: every job is known, nothing is queued.
   v1::SubmitSweepResponse again;

@@ -84,7 +84,9 @@ TEST(Store, ViewsHaveTheDocumentedColumns) {
   const std::vector<std::string> states = {
       "job_id", "idx", "cycle", "phase", "mu", "polydispersity", "angularity", "rotation", "seed", "eps_yy",
       "sigma_yy_mpa", "sigma_xx_mpa", "sigma_xx_lw_mpa", "coordination", "coordination_no_rattlers", "porosity",
-      "entropy", "mean_overlap", "max_overlap", "steps", "converged", "wall_s", "json"};
+      "entropy", "mean_overlap", "max_overlap", "steps", "converged", "wall_s", "sigma_xy_lw_mpa", "k0",
+      "mechanical_coordination", "rattler_fraction", "a_c", "theta_c_deg", "a_n", "theta_n_deg", "a_t", "theta_t_deg",
+      "a_l", "theta_l_deg", "q_over_p_sff", "q_over_p_lw", "sliding_fraction", "strong_share", "json"};
   EXPECT_EQ(cols("v_states"), states);
 
   // And they have content once a job reports: one summary row per job.
