@@ -15,6 +15,8 @@
 #include <map>
 #include <vector>
 
+#include "dem/fabric.h"
+#include "dem/measure.h"
 #include "jammed.h"
 
 namespace {
@@ -96,7 +98,41 @@ struct Timing {
   double f0[2] = {0, 0}, f1[2] = {0, 0};
   std::size_t grains = 0;
   double dt = 0;
+  // One state's measurement (measure(), median of kMeasureRepeats) and, of
+  // it, the part the fabric and force anisotropies add: their contact loop
+  // (the contact law evaluated again and FabricAccumulator::add) and finish.
+  double measure_ms = 0, fabric_ms = 0;
 };
+
+constexpr int kMeasureRepeats = 21;
+
+void time_measure(const System& sys, Timing& t) {
+  auto median_ms = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return 1e3 * v[v.size() / 2];
+  };
+  std::vector<double> all, fab;
+  for (int r = 0; r < kMeasureRepeats; ++r) {
+    auto t0 = std::chrono::steady_clock::now();
+    auto m = measure(sys, MeasureParams{});
+    all.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (!m.ok()) return;
+    const State& s = sys.state();
+    t0 = std::chrono::steady_clock::now();
+    FabricAccumulator acc(36, sys.scene().mu);
+    for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+      const Pair& pr = s.pairs[k];
+      if (static_cast<std::size_t>(pr.i) >= s.n_sample || static_cast<std::size_t>(pr.j) >= s.n_sample) continue;
+      const ContactForce c = contact_force(sys, k);
+      if (c.touching && c.xi > 0) acc.add(c.nx, c.ny, c.fn, -c.f, pr.sumr - c.xi);
+    }
+    volatile double sink = acc.finish().sff_q_over_p;
+    (void)sink;
+    fab.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  t.measure_ms = median_ms(all);
+  t.fabric_ms = median_ms(fab);
+}
 
 // A warm-up run (caches, page faults, CPU frequency; it writes export_layout
 // once, then clears it), then `repeats` timed runs from a fresh system.
@@ -134,6 +170,7 @@ Result<Timing> time_case(const Scene& sc, const Layout& layout, ForceKernel fk, 
     t.f1[0] = sys->piston_force(0);
     t.f1[1] = sys->piston_force(1);
     t.dt = sys->dt();
+    if (r == repeats - 1) time_measure(*sys, t);
   }
   return t;
 }
@@ -146,12 +183,13 @@ void print_case(const std::string& name, const std::string& sname, const Timing&
       "case=%s size=%s grains=%zu contacts_per_grain=%.3f steps=%lld particle_steps_per_s=%.4g "
       "min=%.4g max=%.4g repeats=%d dt=%.6g rebuilds=%lld forces=%.0f%% integrate=%.0f%% neighbour=%.0f%% "
       "guards=%.0f%% contacts_start=%lld contacts_end=%lld fy_bottom_start=%.9g fy_bottom_end=%.9g "
-      "fy_top_start=%.9g fy_top_end=%.9g kernel=%s\n",
+      "fy_top_start=%.9g fy_top_end=%.9g kernel=%s measure_ms=%.3g fabric_ms=%.3g\n",
       name.c_str(), sname.c_str(), t.grains, 2.0 * static_cast<double>(t.c0) / static_cast<double>(t.grains),
       static_cast<long long>(steps), med, *std::min_element(t.rate.begin(), t.rate.end()),
       *std::max_element(t.rate.begin(), t.rate.end()), repeats, t.dt, static_cast<long long>(prof.rebuilds),
       100 * prof.forces_s / tot, 100 * prof.integrate_s / tot, 100 * prof.neighbour_s / tot, 100 * prof.guards_s / tot,
-      static_cast<long long>(t.c0), static_cast<long long>(t.c1), t.f0[0], t.f1[0], t.f0[1], t.f1[1], kernel.c_str());
+      static_cast<long long>(t.c0), static_cast<long long>(t.c1), t.f0[0], t.f1[0], t.f0[1], t.f1[1], kernel.c_str(),
+      t.measure_ms, t.fabric_ms);
   std::fflush(stdout);
 }
 
