@@ -328,4 +328,35 @@ Result<Figure> entropy_figure(const JobRows& rows) {
                           });
 }
 
+Result<Figure> anisotropy_figure(const JobRows& rows) {
+  if (Status st = need_states(rows); !st.ok()) return st;
+  bool any = false;
+  for (const json& st : rows.states) any |= st.contains("a_n");
+  if (!any)
+    return Status::FailedPrecondition(
+        "the job's state rows carry no anisotropies (a_c, a_n, ...): they were computed by a worker older than them");
+  Figure f = titled("Fabric and force anisotropies", "stress-state index", "anisotropy, q/p");
+  struct Line {
+    const char* key;
+    const char* title;
+    const char* style;
+  };
+  const Line lines[] = {
+      {"a_c", "a_c (contact normals)", "lines lw 2 lc rgb '#1b9e77'"},
+      {"a_n", "a_n (normal forces)", "lines lw 2 lc rgb '#d95f02'"},
+      {"a_t", "a_t (tangential forces)", "lines lw 2 lc rgb '#7570b3'"},
+      {"a_l", "a_l (branch lengths)", "lines lw 1 lc rgb '#999999'"},
+      {"q_over_p_lw", "q/p measured (Love-Weber)", "lines lw 2 lc rgb 'black'"},
+      {"q_over_p_sff", "q/p from {/Symbol S} a_k cos 2({/Symbol q}_k - 90{/Symbol \260})/2", "lines lw 2 dt 2 lc rgb '#e7298a'"},
+  };
+  for (const Line& l : lines) {
+    Series s{l.title, l.style, "1:2", {}};
+    for (const json& st : rows.states) s.rows.push_back({num(st, "index"), num(st, l.key)});
+    f.series.push_back(std::move(s));
+  }
+  f.preamble = {"set key outside bottom center maxrows 3", "set xzeroaxis"};
+  f.height = 700;
+  return f;
+}
+
 }  // namespace granlab::plot

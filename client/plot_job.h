@@ -32,6 +32,9 @@ Result<Figure> angle_histogram_figure(const JobRows& rows, const std::vector<lon
 Result<Figure> angle_rose_figure(const JobRows& rows, const std::vector<long long>& states);
 // Contact-angle entropy S against the state index, one series per cycle.
 Result<Figure> entropy_figure(const JobRows& rows);
+// a_c, a_n, a_t, a_l against the state index, and the stress-force-fabric
+// estimate of q/p beside the measured (Love-Weber) q/p (docs/physics.md).
+Result<Figure> anisotropy_figure(const JobRows& rows);
 
 // The states the angle pictures use by default (see above).
 std::vector<long long> default_angle_states(const JobRows& rows);

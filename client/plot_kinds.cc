@@ -16,6 +16,7 @@ const std::vector<KindInfo>& plot_kinds() {
       {"angles", false, "contact-angle histogram at chosen states"},
       {"rose", false, "contact-normal rose diagram at chosen states"},
       {"entropy", false, "contact-angle entropy against the state index"},
+      {"anisotropy", false, "fabric and force anisotropies a_c, a_n, a_t, a_l, and the stress-force-fabric q/p check"},
       {"sweep-mu-m", true, "mu_M against mu with the Eq. 9 theory (fitted phi_min)"},
       {"sweep-bulk", true, "K_final against mu"},
       {"sweep-coordination", true, "Z against mu"},
@@ -110,6 +111,8 @@ Result<std::vector<std::string>> render_job_plot(const PlotRequest& req, const J
     if (f.ok()) f->width = f->height = 650;
   } else if (k == "entropy") {
     f = entropy_figure(rows);
+  } else if (k == "anisotropy") {
+    f = anisotropy_figure(rows);
   } else if (const KindInfo* ki = find_kind(k); ki && ki->sweep) {
     return Status::InvalidArgument("kind '" + k + "' pictures a sweep: give --sweep ID");
   }

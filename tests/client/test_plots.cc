@@ -92,15 +92,36 @@ TEST(Plots, EveryJobPictureIsAnImageWithItsSeries) {
   Out out;
   // kind, series expected: loops and entropy one per cycle; bulk one per
   // cycle plus the fit; Mohr circles and envelopes of cycles 1, 2 and 3;
-  // angles and rose one per default state (deposit, final loading of 1, 3).
+  // angles and rose one per default state (deposit, final loading of 1, 3);
+  // anisotropy a_c, a_n, a_t, a_l and the two q/p.
   const std::vector<std::pair<std::string, int>> kinds = {
-      {"loops", 3}, {"bulk", 4}, {"mohr", 6}, {"angles", 3}, {"rose", 3}, {"entropy", 3}};
+      {"loops", 3}, {"bulk", 4}, {"mohr", 6}, {"angles", 3}, {"rose", 3}, {"entropy", 3}, {"anisotropy", 6}};
   for (const auto& [kind, n] : kinds) {
     auto files = render_job_plot(small(kind), rows, out.base(kind));
     ASSERT_TRUE(files.ok()) << kind << ": " << files.status().ToString();
     EXPECT_EQ(files->size(), 3u);  // .gp, .png, .svg
     expect_image(out.base(kind), 400, 300, n);
   }
+}
+
+// The anisotropy picture draws the rows' own numbers, and says why it
+// cannot when the rows predate the measures.
+TEST(Plots, TheAnisotropyPictureDrawsTheRowsNumbersOrSaysWhyNot) {
+  const JobRows& rows = three_cycles();
+  auto f = anisotropy_figure(rows);
+  ASSERT_TRUE(f.ok()) << f.status().ToString();
+  ASSERT_EQ(f->series.size(), 6u);
+  ASSERT_EQ(f->series[1].rows.size(), rows.states.size());
+  for (std::size_t i = 0; i < rows.states.size(); ++i) {
+    EXPECT_EQ(f->series[1].rows[i][0], num(rows.states[i], "index"));
+    EXPECT_TRUE(f->series[1].rows[i][1] == num(rows.states[i], "a_n") ||
+                (std::isnan(f->series[1].rows[i][1]) && std::isnan(num(rows.states[i], "a_n"))));
+  }
+  JobRows old = rows;
+  for (json& st : old.states) st.erase("a_n");
+  auto refused = anisotropy_figure(old);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("older than them"), std::string::npos) << refused.status().message();
 }
 
 TEST(Plots, PackingShowsGrainsPistonsAndForceChains) {
