@@ -9,9 +9,9 @@ namespace granlab::server {
 // status is lower-case text so ad-hoc SQL reads naturally. Numeric columns of
 // reported rows are NULL where the worker wrote null (a non-finite value or a
 // fit that failed); the full row is always kept in `json`.
-static const char* kStatesView = R"SQL(
--- One row per state with its job's parameters.
-CREATE VIEW v_states AS
+// v_states' columns up to wall_s, and v_state_table's: shared by the
+// first definitions (migrations 1 and 5) and migration 7, which adds to them.
+static const char* kStatesSelect = R"SQL(
 SELECT s.job_id AS job_id, s.idx AS idx, s.cycle AS cycle, s.phase AS phase,
        j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
        j.seed AS seed,
@@ -19,9 +19,17 @@ SELECT s.job_id AS job_id, s.idx AS idx, s.cycle AS cycle, s.phase AS phase,
        s.sigma_xx_lw_mpa AS sigma_xx_lw_mpa, s.coordination AS coordination,
        s.coordination_no_rattlers AS coordination_no_rattlers, s.porosity AS porosity, s.entropy AS entropy,
        s.mean_overlap AS mean_overlap, s.max_overlap AS max_overlap, s.steps AS steps,
-       s.converged AS converged, s.wall_s AS wall_s, s.json AS json
-FROM states s JOIN jobs j ON j.id = s.job_id;
-)SQL";
+       s.converged AS converged, s.wall_s AS wall_s)SQL";
+static const char* kStatesFrom = "\nFROM states s JOIN jobs j ON j.id = s.job_id;\n";
+static const char* kStateTableSelect = R"SQL(
+SELECT job_id, idx, cycle, phase, mu, polydispersity, angularity,
+       CASE WHEN rotation THEN 'true' ELSE 'false' END AS rotation, seed, eps_yy, sigma_yy_mpa,
+       sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap,
+       max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s)SQL";
+
+// One row per state with its job's parameters.
+static const std::string kStatesView =
+    std::string("\nCREATE VIEW v_states AS") + kStatesSelect + ", s.json AS json" + kStatesFrom;
 
 static const char* kV1Tables = R"SQL(
 CREATE TABLE users (
@@ -193,14 +201,8 @@ CREATE TABLE snapshots (
 
 // The CLI's `table states` and `table cycles` (and the dashboard's and the
 // Python reader's): one definition of their columns, booleans as text.
-static const char* kV5 = R"SQL(
-CREATE VIEW v_state_table AS
-SELECT job_id, idx, cycle, phase, mu, polydispersity, angularity,
-       CASE WHEN rotation THEN 'true' ELSE 'false' END AS rotation, seed, eps_yy, sigma_yy_mpa,
-       sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap,
-       max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s
-FROM v_states;
-
+static const std::string kV5 = std::string("\nCREATE VIEW v_state_table AS") + kStateTableSelect +
+                               "\nFROM v_states;\n" + R"SQL(
 CREATE VIEW v_cycle_table AS
 SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity,
        j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation,
@@ -288,45 +290,20 @@ LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
 // The fabric and force anisotropies and the measures beside them
 // (docs/physics.md, Measurements) as columns of v_states and of the states
 // table, read from each row's JSON: rows stored before them have NULL there.
-static const char* kV7 = R"SQL(
-DROP VIEW v_state_table;
-DROP VIEW v_states;
-CREATE VIEW v_states AS
-SELECT s.job_id AS job_id, s.idx AS idx, s.cycle AS cycle, s.phase AS phase,
-       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
-       j.seed AS seed,
-       s.eps_yy AS eps_yy, s.sigma_yy_mpa AS sigma_yy_mpa, s.sigma_xx_mpa AS sigma_xx_mpa,
-       s.sigma_xx_lw_mpa AS sigma_xx_lw_mpa, s.coordination AS coordination,
-       s.coordination_no_rattlers AS coordination_no_rattlers, s.porosity AS porosity, s.entropy AS entropy,
-       s.mean_overlap AS mean_overlap, s.max_overlap AS max_overlap, s.steps AS steps,
-       s.converged AS converged, s.wall_s AS wall_s,
-       json_extract(s.json, '$.sigma_xy_lw_mpa') AS sigma_xy_lw_mpa,
-       json_extract(s.json, '$.k0') AS k0,
-       json_extract(s.json, '$.mechanical_coordination') AS mechanical_coordination,
-       json_extract(s.json, '$.rattler_fraction') AS rattler_fraction,
-       json_extract(s.json, '$.a_c') AS a_c,
-       json_extract(s.json, '$.theta_c_deg') AS theta_c_deg,
-       json_extract(s.json, '$.a_n') AS a_n,
-       json_extract(s.json, '$.theta_n_deg') AS theta_n_deg,
-       json_extract(s.json, '$.a_t') AS a_t,
-       json_extract(s.json, '$.theta_t_deg') AS theta_t_deg,
-       json_extract(s.json, '$.a_l') AS a_l,
-       json_extract(s.json, '$.theta_l_deg') AS theta_l_deg,
-       json_extract(s.json, '$.q_over_p_sff') AS q_over_p_sff,
-       json_extract(s.json, '$.q_over_p_lw') AS q_over_p_lw,
-       json_extract(s.json, '$.sliding_fraction') AS sliding_fraction,
-       json_extract(s.json, '$.strong_share') AS strong_share,
-       s.json AS json
-FROM states s JOIN jobs j ON j.id = s.job_id;
-
-CREATE VIEW v_state_table AS
-SELECT job_id, idx, cycle, phase, mu, polydispersity, angularity,
-       CASE WHEN rotation THEN 'true' ELSE 'false' END AS rotation, seed, eps_yy, sigma_yy_mpa,
-       sigma_xx_mpa, sigma_xx_lw_mpa, coordination, coordination_no_rattlers, porosity, entropy, mean_overlap,
-       max_overlap, steps, CASE WHEN converged THEN 'true' ELSE 'false' END AS converged, wall_s,
-       sigma_xy_lw_mpa, k0, mechanical_coordination, rattler_fraction, a_c, theta_c_deg, a_n, theta_n_deg, a_t, theta_t_deg, a_l, theta_l_deg, q_over_p_sff, q_over_p_lw, sliding_fraction, strong_share
-FROM v_states;
-)SQL";
+static const char* const kStateExtras[] = {
+    "sigma_xy_lw_mpa", "k0",  "mechanical_coordination", "rattler_fraction", "a_c",          "theta_c_deg",
+    "a_n",             "theta_n_deg", "a_t",             "theta_t_deg",      "a_l",          "theta_l_deg",
+    "q_over_p_sff",    "q_over_p_lw", "sliding_fraction", "strong_share"};
+static const std::string kV7 = [] {
+  std::string extract, plain;
+  for (const char* k : kStateExtras) {
+    extract += std::string(",\n       json_extract(s.json, '$.") + k + "') AS " + k;
+    plain += std::string(", ") + k;
+  }
+  return std::string("DROP VIEW v_state_table;\nDROP VIEW v_states;\nCREATE VIEW v_states AS") + kStatesSelect +
+         extract + ",\n       s.json AS json" + kStatesFrom + "\nCREATE VIEW v_state_table AS" + kStateTableSelect +
+         plain + "\nFROM v_states;\n";
+}();
 
 static const std::string kV1 = std::string(kV1Tables) + kStatesView;
 // The views below read jobs too; migration 6 recreates them as they were.
@@ -348,10 +325,10 @@ const std::vector<Migration>& migrations() {
        "ALTER TABLE jobs ADD COLUMN confirmed INTEGER NOT NULL DEFAULT 0;"
        "ALTER TABLE jobs ADD COLUMN unheard_leases INTEGER NOT NULL DEFAULT 0;"},
       {5, "v_state_table and v_cycle_table: the states and cycles tables as the CLI and the Python reader print them",
-       kV5},
+       kV5.c_str()},
       {6, "jobs.physics_version (the de-duplication and lease key) and jobs.worker_build", kV6All.c_str(), true},
       {7, "v_states and v_state_table: the fabric and force anisotropies, Z_m, K0, sigma_xy and the sliding fraction",
-       kV7},
+       kV7.c_str()},
   };
   return kAll;
 }
