@@ -141,10 +141,14 @@ for row in con.execute(sys.argv[2], sys.argv[3:]):
 PY
 }
 
-# A small sweep: 3 jobs of a 10 x 30 Rmax box, 8 cycles (~1000 states each).
+# A small sweep: 3 jobs of a 10 x 30 Rmax box, 8 cycles (~1900 states each).
+# Damped dynamics at the pre-study numerics keep a job running ~4 s of a
+# core (FIRE would finish it in 0.4 s, before the scancel could land).
 GRANLAB_TOKEN=$USER_TOKEN "$BIN/granlab" submit --server "$ADDR" --quiet --name slurm-ci \
   --mu 0.1,0.3,0.6 --delta 0.5 --angularity 0 --rotation off --cycles 8 \
-  --set width_rmax=10 --set height_rmax=30 > "$W/sweep_id" || die "submit failed"
+  --set width_rmax=10 --set height_rmax=30 --set relaxation=damped --set relax_check_every=200 \
+  --set dt_safety=0.05 --set relax_criterion=kinetic_ratio --set relax_tol=1e-6 > "$W/sweep_id" \
+  || die "submit failed"
 NJOBS=$(sql "select count(*) from jobs")
 [ "$NJOBS" = 3 ] || die "expected 3 jobs, got $NJOBS"
 say "sweep $(cat "$W/sweep_id") submitted: $NJOBS jobs"
@@ -153,8 +157,11 @@ say "sweep $(cat "$W/sweep_id") submitted: $NJOBS jobs"
 export GRANLAB_SERVER=$ADDR GRANLAB_TOKEN_FILE=$W/worker.token GRANLAB_WORKER=$BIN/granlab-worker
 export GRANLAB_MAX_IDLE_S=3 GRANLAB_CHECKPOINT_EVERY_S=1
 unset GRANLAB_TOKEN
+# Batches of 16 rows: a cycle's rows reach the store before its end, so a
+# job can be caught with rows past its last checkpoint (by default a cycle
+# of this box is one batch, stored with its checkpoint).
 submit_array() { sbatch --parsable --array=0-1 --chdir="$W" --output="$LOG/w-%A_%a.out" \
-  "$HERE/granlab-worker.sbatch" --quiet; }
+  "$HERE/granlab-worker.sbatch" --quiet --batch-rows 16; }
 J1=$(submit_array) || die "sbatch failed"
 JOBS+=("$J1")
 say "array $J1 submitted"
