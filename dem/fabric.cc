@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "dem/math_constants.h"
 
 namespace granlab {
@@ -17,41 +19,27 @@ struct Harmonic {
 };
 Harmonic fit(const std::vector<double>& y, const std::vector<double>& w, bool constant) {
   const int n = static_cast<int>(y.size());
-  double m[3][3] = {}, r[3] = {};
+  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
   int used = 0;
   for (int b = 0; b < n; ++b) {
     if (w[b] <= 0) continue;
     ++used;
     const double th = kPi * (b + 0.5) / n;
-    const double f[3] = {constant ? 1.0 : 0.0, std::cos(2 * th), std::sin(2 * th)};
-    const double v = y[b] / w[b];  // the bin's mean
-    for (int i = 0; i < 3; ++i) {
-      r[i] += f[i] * v;
-      for (int j = 0; j < 3; ++j) m[i][j] += f[i] * f[j];
-    }
+    const Eigen::Vector3d f(constant ? 1.0 : 0.0, std::cos(2 * th), std::sin(2 * th));
+    m += f * f.transpose();
+    r += f * (y[b] / w[b]);  // the bin's mean
   }
   Harmonic h;
   if (used < 3) return h;
-  if (!constant) m[0][0] = 1;  // c0 = 0 then
-  // Gaussian elimination on 3 x 3 (symmetric positive definite when the
-  // bins span the angles).
-  for (int c = 0; c < 3; ++c) {
-    int p = c;
-    for (int i = c + 1; i < 3; ++i)
-      if (std::fabs(m[i][c]) > std::fabs(m[p][c])) p = i;
-    if (std::fabs(m[p][c]) < 1e-12) return h;
-    std::swap(m[c], m[p]);
-    std::swap(r[c], r[p]);
-    for (int i = 0; i < 3; ++i) {
-      if (i == c) continue;
-      const double k = m[i][c] / m[c][c];
-      for (int j = 0; j < 3; ++j) m[i][j] -= k * m[c][j];
-      r[i] -= k * r[c];
-    }
-  }
-  h.c0 = r[0] / m[0][0];
-  h.A = r[1] / m[1][1];
-  h.B = r[2] / m[2][2];
+  if (!constant) m(0, 0) = 1;  // c0 = 0 then
+  // Symmetric positive definite when the filled bins span the angles.
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(m);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() < 1e-12) return h;
+  const Eigen::Vector3d x = ldlt.solve(r);
+  h.c0 = x(0);
+  h.A = x(1);
+  h.B = x(2);
   h.ok = true;
   return h;
 }
