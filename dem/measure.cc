@@ -259,6 +259,7 @@ void set_coordination(StateMeasure& m, const std::vector<std::int32_t>& count,
         ++kept;
         ksum += deg[g];
       }
+    m.grain_rattler.assign(gone.begin(), gone.end());
     m.rattlers = static_cast<std::int64_t>(n_grains) - kept;
     m.coordination_no_rattlers = kept ? static_cast<double>(ksum) / static_cast<double>(kept) : 0.0;
     m.rattler_fraction = n_grains ? static_cast<double>(m.rattlers) / static_cast<double>(n_grains) : 0.0;
@@ -267,6 +268,7 @@ void set_coordination(StateMeasure& m, const std::vector<std::int32_t>& count,
   for (auto c : count) n0 += c == 0, n1 += c == 1;
   const std::int64_t nm = static_cast<std::int64_t>(n_grains) - n0 - n1;
   m.mechanical_coordination = nm > 0 ? static_cast<double>(zsum - n1) / static_cast<double>(nm) : 0.0;
+  m.grain_contacts = count;
 }
 
 // Strain and sigma_yy from the pistons.

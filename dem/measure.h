@@ -46,6 +46,10 @@ struct StateMeasure {
   // grains with no contact and with one (piston contacts count).
   double mechanical_coordination = 0;
   double rattler_fraction = 0;  // rattlers / grains
+  // Per sample grain (body), for snapshots: its contacts (as in Z) and
+  // whether the rattler removal took it out.
+  std::vector<std::int32_t> grain_contacts;
+  std::vector<std::uint8_t> grain_rattler;
   Fabric fabric;                // the sample-sample contacts' anisotropies (fabric.h)
   double porosity = 0;
   std::vector<std::uint64_t> angle_counts;

@@ -18,7 +18,9 @@ constexpr double kStrainEps = 1e-9;  // strain comparisons tolerate round-off of
 constexpr std::uint32_t kProtoMagic = 0x474c5052;  // "GLPR"
 // 4: the stationarity history (three vectors) in place of the previous
 // cycle's three values; version 3 bytes still resume (a history of one).
-constexpr std::uint32_t kProtoVersion = 4;
+// 5: the cycle's path (loop work, ratchet) and the final loading state's
+// anisotropies; older bytes resume without them for the cycle under way.
+constexpr std::uint32_t kProtoVersion = 5;
 constexpr std::uint32_t kOldestProtoVersion = 3;
 
 // FNV-1a over the payload: a flipped or truncated byte is an error, never a
@@ -67,6 +69,11 @@ Status Protocol::emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r
   rec.converged = r.converged;
   rec.dt = sys_.dt();
   rec.wall_s = wall;
+  if (rec.index == 0) {
+    cycle_eps_start_ = rec.m.eps_yy;
+  } else {
+    cycle_work_ += 0.5 * (rec.m.sigma_yy + last_sigma_yy_) * (rec.m.eps_yy - last_eps_);
+  }
   last_eps_ = rec.m.eps_yy;
   last_sigma_yy_ = rec.m.sigma_yy;
   last_sigma_xx_ = rec.m.sigma_xx_line;
@@ -78,6 +85,10 @@ Status Protocol::emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r
     cycle_tally_.porosity = rec.m.porosity;
     cycle_tally_.entropy = rec.m.entropy;
     cycle_tally_.angle_counts = rec.m.angle_counts;
+    cycle_tally_.a_c = rec.m.fabric.contact.a;
+    cycle_tally_.a_n = rec.m.fabric.normal_force.a;
+    cycle_tally_.a_t = rec.m.fabric.tangential_force.a;
+    cycle_tally_.q_over_p_sff = rec.m.fabric.sff_q_over_p;
     ++cycle_tally_.load_states;
   } else {
     ++cycle_tally_.unload_states;
@@ -85,12 +96,13 @@ Status Protocol::emit_state(ProtocolObserver& obs, Phase phase, const Relaxed& r
   cycle_tally_.steps += r.steps;
   job_tally_.steps += r.steps;
   obs.on_state(rec);
+  last_m_ = std::move(rec.m);
   return Status::Ok();
 }
 
 void Protocol::emit_snapshot(ProtocolObserver& obs, const char* label) {
   // The state just emitted: index_ already points past it.
-  obs.on_snapshot(take_snapshot(sys_, cycle_, index_ - 1, phase_ == Phase::kLoad, label));
+  obs.on_snapshot(take_snapshot(sys_, last_m_, cycle_, index_ - 1, phase_ == Phase::kLoad, label));
 }
 
 namespace {
@@ -107,6 +119,10 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   CycleRecord c = cycle_tally_;
   c.cycle = cycle_;
   c.complete = complete;
+  if (cycle_path_known_) {
+    c.loop_work = cycle_work_;
+    c.strain_ratchet = last_eps_ - cycle_eps_start_;
+  }
   // States that carry no stress (the deposit: round-off of ~1e-13 Pa) would
   // make sigma0 of the K fit meaningless; fits use states above 1e-6 of the
   // cycle's peak stress.
@@ -164,6 +180,9 @@ Status Protocol::finish_cycle(ProtocolObserver& obs, bool complete) {
   cycle_load_lw_xx_.assign(1, last_lw_xx_);
   cycle_tally_.steps = 0;
   cycle_tally_.wall_s = 0;
+  cycle_eps_start_ = last_eps_;
+  cycle_work_ = 0;
+  cycle_path_known_ = true;
   return Status::Ok();
 }
 
@@ -247,7 +266,7 @@ Status Protocol::run(ProtocolObserver& obs) {
   return Status::Ok();
 }
 
-// The order of the bytes of protocol versions 3 and 4 (`version`: of the
+// The order of the bytes of protocol versions 3 to 5 (`version`: of the
 // bytes being read; writing is always the current one).
 template <class P, class V>
 void Protocol::checkpointed_fields(P& p, std::uint32_t version, V&& v) {
@@ -279,6 +298,13 @@ void Protocol::checkpointed_fields(P& p, std::uint32_t version, V&& v) {
   v(p.last_angles_);
   for (auto* x : {&p.job_tally_.steps, &p.cycle_tally_.steps}) v(*x);
   for (auto* x : {&p.cycle_tally_.wall_s, &p.job_tally_.wall_s}) v(*x);
+  if (version >= 5) {
+    for (auto* x : {&p.cycle_eps_start_, &p.cycle_work_, &p.cycle_tally_.a_c, &p.cycle_tally_.a_n,
+                    &p.cycle_tally_.a_t, &p.cycle_tally_.q_over_p_sff})
+      v(*x);
+  } else if constexpr (!std::is_const_v<P>) {
+    p.cycle_path_known_ = false;
+  }
 }
 
 std::string Protocol::checkpoint() const {

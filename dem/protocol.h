@@ -66,6 +66,17 @@ struct CycleRecord {
   std::string bulk_error;
   double coordination = 0, porosity = 0, entropy = 0;  // at the final loading state
   std::vector<std::uint64_t> angle_counts;             // at the final loading state
+  // The anisotropies at the final loading state (fabric.h).
+  double a_c = 0, a_n = 0, a_t = 0, q_over_p_sff = 0;
+  // Over the cycle's path, from the state it starts at (the deposit, or the
+  // previous cycle's last state) through each of its states in order: the
+  // work the pistons did on the sample per unit deposit volume, the sum of
+  // trapezoids of sigma_yy d eps_yy (J/m^3; what the loop dissipates, plus
+  // the change of stored energy, small at a limit cycle), and the residual
+  // strain eps_yy(last) - eps_yy(start), the ratchet. Empty for a cycle
+  // resumed from a checkpoint of protocol version 4 or older, which did not
+  // keep them.
+  std::optional<double> loop_work, strain_ratchet;
   std::int64_t steps = 0;
   double wall_s = 0;
   bool stationary = false;       // the last stationary_window cycles met the rule (dem/stationarity.h)
@@ -136,6 +147,14 @@ class Protocol {
   std::vector<BulkLoadingState> cycle_load_;
   std::vector<double> cycle_load_lw_xx_;  // Love–Weber sigma_xx of the same states
   double last_eps_ = 0, last_sigma_yy_ = 0, last_sigma_xx_ = 0, last_lw_xx_ = 0;  // the latest state
+  // The cycle's path so far (CycleRecord::loop_work); known = false after a
+  // resume from bytes that lacked it.
+  double cycle_eps_start_ = 0, cycle_work_ = 0;
+  bool cycle_path_known_ = true;
+  // The latest state's measure, for the snapshot that may follow it (its
+  // per-grain counts). Not checkpointed: a snapshot follows its state in
+  // the same run.
+  StateMeasure last_m_;
   // What the cycle's and the job's records gather as states come: the state
   // counts, steps and wall time, and the cycle's final loading state. The
   // fits and the job's totals are added when each ends.

@@ -149,6 +149,12 @@ nlohmann::json to_json(const CycleRecord& c) {
     j["k_final_mpa"] = j["k0_mpa"] = j["a_mpa"] = j["alpha"] = nullptr;
     j["k_fit_error"] = c.bulk_error;
   }
+  j["a_c"] = num(c.a_c);
+  j["a_n"] = num(c.a_n);
+  j["a_t"] = num(c.a_t);
+  j["q_over_p_sff"] = num(c.q_over_p_sff);
+  j["loop_work_mj_m3"] = opt(c.loop_work, kMPa);  // J/m^3 -> MJ/m^3 (MPa times strain)
+  j["strain_ratchet"] = opt(c.strain_ratchet);
   j["angle_counts"] = c.angle_counts;
   return j;
 }

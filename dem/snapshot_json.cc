@@ -19,6 +19,8 @@ double decimal(const char* format, double v) {
 }
 double round_to_1e4(double v) { return decimal("%.4f", v); }
 double round_sig4(double v) { return decimal("%.4g", v); }
+double round_sig7(double v) { return decimal("%.7g", v); }
+double round_sig9(double v) { return decimal("%.9g", v); }
 
 Status bad(const std::string& key, const std::string& why) {
   return Status::InvalidArgument("snapshot key '" + key + "' " + why);
@@ -60,35 +62,44 @@ json to_json(const SnapshotRecord& s) {
   double fsum = 0;
   for (double f : s.fn) fsum += std::fabs(f);
   const double F = (!s.fn.empty() && fsum > 0) ? fsum / static_cast<double>(s.fn.size()) : 1.0;
-  auto lengths = [&](const std::vector<double>& v) {
+  const bool full = s.format >= 2;
+  auto scaled = [](const std::vector<double>& v, double unit, double (*round)(double)) {
     json a = json::array();
-    for (double x : v) a.push_back(round_to_1e4(x / L));
+    for (double x : v) a.push_back(round(x / unit));
     return a;
   };
-  auto forces = [&](const std::vector<double>& v) {
-    json a = json::array();
-    for (double f : v) a.push_back(round_sig4(f / F));
-    return a;
-  };
-  return json{{"type", "snapshot"},
-              {"cycle", s.cycle},
-              {"index", s.index},
-              {"phase", s.load ? "load" : "unload"},
-              {"label", s.label},
-              {"length_unit_m", L},
-              {"width", s.width / L},
-              {"face_bottom", s.face_bottom / L},
-              {"face_top", s.face_top / L},
-              {"particles_per_body", s.particles_per_body},
-              {"x", lengths(s.x)},
-              {"y", lengths(s.y)},
-              {"r", lengths(s.r)},
-              {"group", s.group},
-              {"force_unit_n", F},
-              {"ci", s.ci},
-              {"cj", s.cj},
-              {"fn", forces(s.fn)},
-              {"ft", forces(s.ft)}};
+  auto lengths = [&](const std::vector<double>& v) { return scaled(v, L, full ? round_sig9 : round_to_1e4); };
+  auto forces = [&](const std::vector<double>& v) { return scaled(v, F, full ? round_sig9 : round_sig4); };
+  json j{{"type", "snapshot"},
+         {"cycle", s.cycle},
+         {"index", s.index},
+         {"phase", s.load ? "load" : "unload"},
+         {"label", s.label},
+         {"length_unit_m", L},
+         {"width", s.width / L},
+         {"face_bottom", s.face_bottom / L},
+         {"face_top", s.face_top / L},
+         {"particles_per_body", s.particles_per_body},
+         {"x", lengths(s.x)},
+         {"y", lengths(s.y)},
+         {"r", lengths(s.r)},
+         {"group", s.group},
+         {"force_unit_n", F},
+         {"ci", s.ci},
+         {"cj", s.cj},
+         {"fn", forces(s.fn)},
+         {"ft", forces(s.ft)}};
+  if (full) {
+    j["format"] = 2;
+    j["vx"] = scaled(s.vx, 1.0, round_sig7);
+    j["vy"] = scaled(s.vy, 1.0, round_sig7);
+    j["spin"] = scaled(s.spin, 1.0, round_sig7);
+    j["grain_contacts"] = s.grain_contacts;
+    j["grain_rattler"] = s.grain_rattler;
+    j["overlap"] = lengths(s.overlap);
+    j["sliding"] = s.sliding;
+  }
+  return j;
 }
 
 namespace {
@@ -99,6 +110,12 @@ Status read_snapshot_header(const json& j, SnapshotRecord& s, double& L, double&
   auto t = j.find("type");
   if (t == j.end() || !t->is_string() || t->get<std::string>() != "snapshot")
     return bad("type", "must be \"snapshot\"");
+  s.format = 1;
+  if (auto f = j.find("format"); f != j.end()) {
+    if (!f->is_number_integer() || (f->get<std::int64_t>() != 1 && f->get<std::int64_t>() != 2))
+      return bad("format", "must be 1 or 2");
+    s.format = static_cast<int>(f->get<std::int64_t>());
+  }
   auto ints = [&](const char* key, std::int64_t& out) -> Status {
     auto it = j.find(key);
     if (it == j.end()) return bad(key, "is missing");
@@ -182,6 +199,45 @@ Status read_snapshot_contacts(const json& j, SnapshotRecord& s, double F) {
   return Status::Ok();
 }
 
+// A 0/1 flag array of `size` entries.
+Status get_flags(const json& j, const char* key, std::size_t size, std::vector<std::uint8_t>& out) {
+  std::vector<std::int64_t> v;
+  if (Status st = get_array(j, key, v); !st.ok()) return st;
+  if (v.size() != size) return bad(key, "has " + std::to_string(v.size()) + " entries, expected " + std::to_string(size));
+  out.resize(size);
+  for (std::size_t k = 0; k < size; ++k) {
+    if (v[k] != 0 && v[k] != 1) return bad(std::string(key) + "[" + std::to_string(k) + "]", "must be 0 or 1");
+    out[k] = static_cast<std::uint8_t>(v[k]);
+  }
+  return Status::Ok();
+}
+
+// Format 2's velocities, spins, overlaps, sliding flags and grain counts.
+Status read_snapshot_export_fields(const json& j, SnapshotRecord& s, double L) {
+  const std::size_t n = s.x.size(), m = s.ci.size();
+  std::size_t grains = 0;
+  for (auto g : s.group) grains += g == 0;
+  grains /= static_cast<std::size_t>(s.particles_per_body);
+  auto sized = [&](const char* key, std::vector<double>& v, std::size_t size, double scale) -> Status {
+    if (Status st = get_array(j, key, v, scale); !st.ok()) return st;
+    if (v.size() != size) return bad(key, "has " + std::to_string(v.size()) + " entries, expected " + std::to_string(size));
+    for (double x : v) if (!std::isfinite(x)) return bad(key, "holds a non-finite number");
+    return Status::Ok();
+  };
+  for (auto [key, vec] : {std::pair{"vx", &s.vx}, std::pair{"vy", &s.vy}, std::pair{"spin", &s.spin}})
+    if (Status st = sized(key, *vec, n, 1.0); !st.ok()) return st;
+  if (Status st = sized("overlap", s.overlap, m, L); !st.ok()) return st;
+  if (Status st = get_flags(j, "sliding", m, s.sliding); !st.ok()) return st;
+  if (Status st = get_flags(j, "grain_rattler", grains, s.grain_rattler); !st.ok()) return st;
+  if (Status st = get_array(j, "grain_contacts", s.grain_contacts); !st.ok()) return st;
+  if (s.grain_contacts.size() != grains)
+    return bad("grain_contacts", "has " + std::to_string(s.grain_contacts.size()) + " entries, expected " +
+                                     std::to_string(grains) + " (one per sample grain)");
+  for (std::size_t g = 0; g < grains; ++g)
+    if (s.grain_contacts[g] < 0) return bad("grain_contacts[" + std::to_string(g) + "]", "must be >= 0");
+  return Status::Ok();
+}
+
 }  // namespace
 
 Result<SnapshotRecord> snapshot_from_json(const json& j) {
@@ -191,6 +247,8 @@ Result<SnapshotRecord> snapshot_from_json(const json& j) {
   if (Status st = read_snapshot_header(j, s, L, F); !st.ok()) return st;
   if (Status st = read_snapshot_particles(j, s, L); !st.ok()) return st;
   if (Status st = read_snapshot_contacts(j, s, F); !st.ok()) return st;
+  if (s.format >= 2)
+    if (Status st = read_snapshot_export_fields(j, s, L); !st.ok()) return st;
   for (double v : s.x) if (!std::isfinite(v)) return bad("x", "holds a non-finite number");
   for (double v : s.y) if (!std::isfinite(v)) return bad("y", "holds a non-finite number");
   for (double v : s.fn) if (!std::isfinite(v)) return bad("fn", "holds a non-finite number");

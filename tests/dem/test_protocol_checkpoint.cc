@@ -197,7 +197,9 @@ std::string read_file(const std::string& path) {
 // version 3, commit 28fdae3, stopped after 300 states, in cycle 2) resumes:
 // its states are the uninterrupted run's, and its cycle rows too, since
 // version 3's previous-cycle values are the history of one the rule needs
-// at cycle 2.
+// at cycle 2. Only the path of the cycle under way (loop work and ratchet,
+// kept from version 5) is unknown: null in that cycle's row, not a number
+// from half a path.
 TEST(ProtocolCheckpoint, AVersion3CheckpointResumesWithTheSameRows) {
   const std::string dir = GRANLAB_TEST_DATA_DIR;
   const Scene sc = protocol_test::parse_or_die(read_file(dir + "/protocol-v3-cycle2.scene.json"));
@@ -219,6 +221,11 @@ TEST(ProtocolCheckpoint, AVersion3CheckpointResumesWithTheSameRows) {
   for (const json& r : got.rows)
     if (r["type"] != "snapshot") got_rows.push_back(r);
   std::erase_if(tail, [](const json& r) { return r["type"] == "snapshot"; });
+  for (json& r : tail)
+    if (r["type"] == "cycle" && r["cycle"] == 2) {
+      EXPECT_TRUE(r["loop_work_mj_m3"].is_number());
+      r["loop_work_mj_m3"] = r["strain_ratchet"] = nullptr;
+    }
   EXPECT_EQ(protocol_test::dumps_without_wall(got_rows), protocol_test::dumps_without_wall(tail));
 }
 

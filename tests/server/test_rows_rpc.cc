@@ -28,7 +28,7 @@ TEST(RowsRpc, JobRowsAndSnapshotsComeBackAsStored) {
   ASSERT_TRUE(lease.has_job());
   auto p = Protocol::create(*sc);
   ASSERT_TRUE(p.ok());
-  const std::string snap = to_json(take_snapshot(p->system(), 1, 0, true, "start")).dump();
+  const std::string snap = to_json(take_snapshot(p->system(), *measure(p->system(), MeasureParams{}), 1, 0, true, "start")).dump();
 
   auto report = [&](v1::ReportRequest::Kind kind, std::int64_t index, const std::string& j) {
     return srv.report(lease, kind, index, j);

@@ -25,7 +25,7 @@ std::string snapshot_json(std::int64_t index, int cycle = 1) {
     EXPECT_TRUE(sc.ok());
     auto p = Protocol::create(*sc);
     EXPECT_TRUE(p.ok());
-    return to_json(take_snapshot(p->system(), 1, 0, true, "start"));
+    return to_json(take_snapshot(p->system(), *measure(p->system(), MeasureParams{}), 1, 0, true, "start"));
   }();
   json j = base;
   j["index"] = index;
