@@ -305,6 +305,40 @@ static const std::string kV7 = [] {
          plain + "\nFROM v_states;\n";
 }();
 
+// The cycle's path (loop work, strain ratchet) and the final loading state's
+// anisotropies as columns of the cycles table, and the anisotropies in the
+// job summary, read from each cycle row's JSON (NULL for rows stored before).
+static const char* const kV8 = R"SQL(
+DROP VIEW v_cycle_table;
+DROP VIEW v_job_summary;
+CREATE VIEW v_cycle_table AS
+SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity,
+       j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation,
+       j.seed AS seed, c.mu_m AS mu_m,
+       c.cohesion_mpa AS cohesion_mpa, c.mu_m_c0 AS mu_m_c0, c.k_final_mpa AS k_final_mpa, c.k0_mpa AS k0_mpa,
+       c.a_mpa AS a_mpa, c.alpha AS alpha, c.coordination AS coordination, c.porosity AS porosity,
+       c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete,
+       CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary,
+       json_extract(c.json, '$.a_c') AS a_c, json_extract(c.json, '$.a_n') AS a_n,
+       json_extract(c.json, '$.a_t') AS a_t, json_extract(c.json, '$.q_over_p_sff') AS q_over_p_sff,
+       json_extract(c.json, '$.loop_work_mj_m3') AS loop_work_mj_m3,
+       json_extract(c.json, '$.strain_ratchet') AS strain_ratchet
+FROM cycles c JOIN jobs j ON j.id = c.job_id;
+CREATE VIEW v_job_summary AS
+SELECT j.id AS job_id, j.status AS status,
+       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
+       j.seed AS seed, j.scene_hash AS scene_hash, j.code_version AS code_version,
+       c.cycle AS summary_cycle,
+       c.mu_m AS mu_m, c.cohesion_mpa AS cohesion_mpa, c.k_final_mpa AS k_final_mpa, c.alpha AS alpha,
+       c.coordination AS coordination, c.porosity AS porosity, c.entropy AS entropy,
+       j.limit_cycle AS limit_cycle, j.physics_version AS physics_version, j.worker_build AS worker_build,
+       json_extract(c.json, '$.a_c') AS a_c, json_extract(c.json, '$.a_n') AS a_n,
+       json_extract(c.json, '$.a_t') AS a_t
+FROM jobs j
+LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
+  j.limit_cycle, (SELECT MAX(c2.cycle) FROM cycles c2 WHERE c2.job_id = j.id));
+)SQL";
+
 static const std::string kV1 = std::string(kV1Tables) + kStatesView;
 // The views below read jobs too; migration 6 recreates them as they were.
 static const std::string kV6All = std::string(kV6) + kStatesView + kV5;
@@ -329,6 +363,8 @@ const std::vector<Migration>& migrations() {
       {6, "jobs.physics_version (the de-duplication and lease key) and jobs.worker_build", kV6All.c_str(), true},
       {7, "v_states and v_state_table: the fabric and force anisotropies, Z_m, K0, sigma_xy and the sliding fraction",
        kV7.c_str()},
+      {8, "v_cycle_table and v_job_summary: loop work, strain ratchet and the final loading state's a_c, a_n, a_t",
+       kV8},
   };
   return kAll;
 }

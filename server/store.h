@@ -193,6 +193,7 @@ struct JobSummary {
   bool rotation = true;
   std::int64_t seed = 0;
   std::optional<double> mu_m, cohesion_mpa, k_final_mpa, alpha, coordination, porosity, entropy, limit_cycle;
+  std::optional<double> a_c, a_n, a_t;  // at the summary cycle's final loading state
 };
 
 class Store {

@@ -24,7 +24,7 @@ Result<std::vector<JobSummary>> Store::job_summaries(std::int64_t sweep_id, std:
   if (!rd.ok()) return rd.status();
   std::string sql =
       "SELECT job_id, status, mu, polydispersity, angularity, rotation, seed, mu_m, cohesion_mpa, k_final_mpa, "
-      "alpha, coordination, porosity, entropy, limit_cycle FROM v_job_summary WHERE ";
+      "alpha, coordination, porosity, entropy, limit_cycle, a_c, a_n, a_t FROM v_job_summary WHERE ";
   sql += sweep_id > 0 ? "job_id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)" : "job_id = ?";
   sql += " ORDER BY job_id";
   GL_ASSIGN(Stmt st, rd.db().prepare(sql));
@@ -47,7 +47,10 @@ Result<std::vector<JobSummary>> Store::job_summaries(std::int64_t sweep_id, std:
                    .coordination = st.opt_f64(11),
                    .porosity = st.opt_f64(12),
                    .entropy = st.opt_f64(13),
-                   .limit_cycle = st.opt_f64(14)});
+                   .limit_cycle = st.opt_f64(14),
+                   .a_c = st.opt_f64(15),
+                   .a_n = st.opt_f64(16),
+                   .a_t = st.opt_f64(17)});
   }
   return out;
 }

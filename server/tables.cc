@@ -46,11 +46,14 @@ const Quantity kQuantities[] = {{"mu_m", &JobSummary::mu_m},
                                 {"coordination", &JobSummary::coordination},
                                 {"porosity", &JobSummary::porosity},
                                 {"entropy", &JobSummary::entropy},
-                                {"limit_cycle", &JobSummary::limit_cycle}};
+                                {"limit_cycle", &JobSummary::limit_cycle},
+                                {"a_c", &JobSummary::a_c},
+                                {"a_n", &JobSummary::a_n},
+                                {"a_t", &JobSummary::a_t}};
 constexpr int kNq = std::size(kQuantities);
 // The Mohr table leads with mu_M and cohesion, the bulk table with K and alpha.
-constexpr int kMohrOrder[kNq] = {0, 1, 2, 3, 4, 5, 6, 7};
-constexpr int kBulkOrder[kNq] = {2, 3, 0, 1, 4, 5, 6, 7};
+constexpr int kMohrOrder[kNq] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+constexpr int kBulkOrder[kNq] = {2, 3, 0, 1, 4, 5, 6, 7, 8, 9, 10};
 
 Result<TableData> summary(Store& store, bool mohr, std::int64_t sweep_id, std::int64_t job_id) {
   auto rows = store.job_summaries(sweep_id, job_id);

@@ -3,8 +3,8 @@
 // "mohr" and "bulk": one row per parameter point (mu, polydispersity,
 // angularity, rotation), sorted by it, with jobs_done / jobs_total and the
 // mean and sample standard deviation over the point's finished seeds of
-// mu_m, cohesion_mpa, k_final_mpa, alpha, coordination, porosity, entropy and
-// limit_cycle (each job contributes its limit cycle's values, or its last
+// mu_m, cohesion_mpa, k_final_mpa, alpha, coordination, porosity, entropy,
+// limit_cycle and the anisotropies a_c, a_n, a_t (each job contributes its limit cycle's values, or its last
 // cycle's when no limit was reached; see v_job_summary). Both tables have the
 // same columns; "mohr" lists the Mohr quantities first, "bulk" the bulk
 // modulus ones. A std of fewer than two values, or a mean of none, is "".

@@ -40,11 +40,14 @@ __all__ = ["open", "Store", "KNOWN_SCHEMA_VERSION"]
 
 # The newest schema this reader knows (server/schema.cc); a newer file is read
 # as far as its tables and views are unchanged.
-KNOWN_SCHEMA_VERSION = 5
+KNOWN_SCHEMA_VERSION = 8
 
+# The anisotropies joined v_job_summary at schema version 8; before it they
+# are NULL, as the server's own table shows them for rows stored earlier.
 _SUMMARY_SQL = (
     "SELECT job_id, status, mu, polydispersity, angularity, rotation, seed, mu_m, cohesion_mpa, k_final_mpa, "
-    "alpha, coordination, porosity, entropy, limit_cycle FROM v_job_summary WHERE {where} ORDER BY job_id")
+    "alpha, coordination, porosity, entropy, limit_cycle, {anisotropies} FROM v_job_summary WHERE {where} "
+    "ORDER BY job_id")
 # The CLI's tables, one definition in the store (server/schema.cc, version 5).
 _STATES_SQL = "SELECT * FROM v_state_table WHERE {where} ORDER BY job_id, idx"
 _CYCLES_SQL = "SELECT * FROM v_cycle_table WHERE {where} ORDER BY job_id, cycle"
@@ -58,8 +61,10 @@ _SWEEPS_SQL = (
     "GROUP BY s.id ORDER BY s.id")
 
 # mohr lists the Mohr quantities first, bulk the bulk ones (server/tables.cc).
-_MOHR_FIRST = ["mu_m", "cohesion_mpa", "k_final_mpa", "alpha", "coordination", "porosity", "entropy", "limit_cycle"]
-_BULK_FIRST = ["k_final_mpa", "alpha", "mu_m", "cohesion_mpa", "coordination", "porosity", "entropy", "limit_cycle"]
+_MOHR_FIRST = ["mu_m", "cohesion_mpa", "k_final_mpa", "alpha", "coordination", "porosity", "entropy", "limit_cycle",
+               "a_c", "a_n", "a_t"]
+_BULK_FIRST = ["k_final_mpa", "alpha", "mu_m", "cohesion_mpa", "coordination", "porosity", "entropy", "limit_cycle",
+               "a_c", "a_n", "a_t"]
 
 
 def open(path) -> "Store":  # noqa: A001 - the documented name
@@ -164,7 +169,8 @@ class Store(Closeable):
         if sweep is None:
             raise UsageError(f"table {kind}: sweep= is required")
         where, params = self._where("", sweep, None, kind)
-        _, rows = self._rows(_SUMMARY_SQL.format(where=where), params)
+        anisotropies = "a_c, a_n, a_t" if self.schema_version >= 8 else "NULL, NULL, NULL"
+        _, rows = self._rows(_SUMMARY_SQL.format(where=where, anisotropies=anisotropies), params)
         qs = _MOHR_FIRST if kind == "mohr" else _BULK_FIRST
         index = {q: 7 + k for k, q in enumerate(_MOHR_FIRST)}  # column of q in _SUMMARY_SQL
         points = {}

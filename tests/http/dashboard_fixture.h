@@ -67,8 +67,17 @@ inline std::string big_snapshot_json(std::int64_t state_index, int cycle) {
         s.cj.push_back(b);
         s.fn.push_back(1.0 + (a * 31 + b * 17) % 97);
         s.ft.push_back(0.1);
+        s.overlap.push_back(1e-6);
+        s.sliding.push_back(0);
       }
     }
+  // Format 2, as workers write it: the dashboard reads the export's fields past.
+  s.vx.assign(s.x.size(), 1e-3);
+  s.vy.assign(s.x.size(), -2e-3);
+  s.spin.assign(s.x.size(), 0.0);
+  s.grain_contacts.assign(s.x.size(), 0);
+  for (std::size_t k = 0; k < s.ci.size(); ++k) ++s.grain_contacts[s.ci[k]], ++s.grain_contacts[s.cj[k]];
+  s.grain_rattler.assign(s.x.size(), 0);
   return to_json(s).dump();
 }
 

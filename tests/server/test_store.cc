@@ -79,7 +79,8 @@ TEST(Store, ViewsHaveTheDocumentedColumns) {
   const std::vector<std::string> summary = {"job_id", "status", "mu", "polydispersity", "angularity", "rotation",
                                             "seed", "scene_hash", "code_version", "summary_cycle", "mu_m",
                                             "cohesion_mpa", "k_final_mpa", "alpha", "coordination", "porosity",
-                                            "entropy", "limit_cycle", "physics_version", "worker_build"};
+                                            "entropy", "limit_cycle", "physics_version", "worker_build",
+                                            "a_c", "a_n", "a_t"};
   EXPECT_EQ(cols("v_job_summary"), summary);
   const std::vector<std::string> states = {
       "job_id", "idx", "cycle", "phase", "mu", "polydispersity", "angularity", "rotation", "seed", "eps_yy",
@@ -88,6 +89,11 @@ TEST(Store, ViewsHaveTheDocumentedColumns) {
       "mechanical_coordination", "rattler_fraction", "a_c", "theta_c_deg", "a_n", "theta_n_deg", "a_t", "theta_t_deg",
       "a_l", "theta_l_deg", "q_over_p_sff", "q_over_p_lw", "sliding_fraction", "strong_share", "json"};
   EXPECT_EQ(cols("v_states"), states);
+  const std::vector<std::string> cycles = {
+      "job_id", "cycle", "mu", "polydispersity", "angularity", "rotation", "seed", "mu_m", "cohesion_mpa", "mu_m_c0",
+      "k_final_mpa", "k0_mpa", "a_mpa", "alpha", "coordination", "porosity", "entropy", "complete", "stationary",
+      "a_c", "a_n", "a_t", "q_over_p_sff", "loop_work_mj_m3", "strain_ratchet"};
+  EXPECT_EQ(cols("v_cycle_table"), cycles);
 
   // And they have content once a job reports: one summary row per job.
   f.submit(2);
