@@ -7,6 +7,10 @@ add_library(granlab_client_lib STATIC
   args.cc
   commands.cc
   config.cc
+  export_files.cc
+  export_lammps.cc
+  export_snapshots.cc
+  export_vtk.cc
   gnuplot.cc
   plot_job.cc
   plot_kinds.cc

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <set>
+#include <sstream>
 
 namespace granlab::cli {
 namespace {
@@ -184,6 +185,26 @@ std::int64_t parse_id(std::string_view what, std::string_view text) {
   if (!parse_int64(text, id) || id < 1)
     throw UsageError(std::string(what) + ": '" + std::string(text) + "' is not an ID (a positive integer)");
   return id;
+}
+
+// Comma-separated state indices (0, 1, 2, ...) of an option such as --states.
+std::vector<long long> parse_index_list(const std::string& option, const std::string& text) {
+  std::vector<long long> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    long long v = -1;
+    try {
+      v = std::stoll(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || v < 0) throw UsageError(option + ": '" + item + "' is not a state index (0, 1, 2, ...)");
+    out.push_back(v);
+  }
+  if (out.empty()) throw UsageError(option + ": give at least one state index");
+  return out;
 }
 
 }  // namespace granlab::cli

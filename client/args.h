@@ -46,6 +46,8 @@ std::pair<std::string, nlohmann::json> parse_set(std::string_view option, std::s
 
 // A positive integer ID (job or sweep).
 std::int64_t parse_id(std::string_view what, std::string_view text);
+// "3,7,40": state indices of `option`, at least one; a UsageError names a bad item.
+std::vector<long long> parse_index_list(const std::string& option, const std::string& text);
 
 // Strict number parsing: the whole (trimmed) text, finite values only.
 bool parse_double(std::string_view text, double& out);

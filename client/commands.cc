@@ -401,6 +401,11 @@ int run_table(const Connection& c, const TableOptions& o) {
 // ------------------------------------------------------------------ export
 
 int run_export(const Connection& c, const ExportOptions& o) {
+  if (!o.vtk_dir.empty() || !o.lammps_dir.empty()) return run_export_snapshots(c, o);
+  if (!o.job.empty() || !o.run_file.empty())
+    throw UsageError("export --job/--run: exports snapshots; give --vtk DIR and/or --lammps DIR");
+  if (!o.states.empty()) throw UsageError("export --states: chooses snapshots; give --vtk DIR and/or --lammps DIR");
+  if (o.sweep.empty()) throw UsageError("export: give --sweep ID (rows), or --job ID / --run FILE with --vtk or --lammps");
   const std::int64_t sweep = parse_id("--sweep", o.sweep);
   const Format fmt = parse_format("--format", o.format);
   if (fmt == Format::kText) throw UsageError("--format: export writes csv or json");

@@ -58,6 +58,11 @@ struct ExportOptions {
   std::string sweep;
   std::string format = "csv";
   std::string out;
+  // Snapshots for ParaView / OVITO (export_files.h): one job's, from the
+  // server or a `granlab-worker run --json` file.
+  std::string job, run_file;
+  std::string vtk_dir, lammps_dir;
+  std::string states;  // comma-separated state indices; empty: every snapshot
 };
 
 struct PlotOptions {
@@ -80,6 +85,8 @@ int run_cancel(const Connection& c, const CancelOptions& o);
 int run_watch(const Connection& c, const WatchOptions& o);
 int run_table(const Connection& c, const TableOptions& o);
 int run_export(const Connection& c, const ExportOptions& o);
+// The --vtk / --lammps half of run_export (export_snapshots.cc).
+int run_export_snapshots(const Connection& c, const ExportOptions& o);
 // Needs no server with --run FILE (the connection is then not used).
 int run_plot(const Connection& c, const PlotOptions& o);
 // `study accuracy`: on the server (one sweep per setting) or, with o.local, here.

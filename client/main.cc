@@ -91,12 +91,23 @@ the sweep, redrawn in place on a terminal (plain lines otherwise or with --plain
 Reconnects with backoff if the server restarts. Exit code 0 when every job is done,
 1 when some failed.)";
 
-constexpr const char* kExportFooter = R"(csv: one table; its first column 'row' is 'state' or 'cycle', the other columns are the
-union of the states and cycles columns (empty where a row has no such field).
-json: {"sweep_id": ID, "states": [...], "cycles": [...]}, one object per row.
+constexpr const char* kExportFooter = R"(Rows of a sweep (--sweep):
+  csv: one table; its first column 'row' is 'state' or 'cycle', the other columns are the
+  union of the states and cycles columns (empty where a row has no such field).
+  json: {"sweep_id": ID, "states": [...], "cycles": [...]}, one object per row.
+Snapshots of one job (--job or --run, with --vtk and/or --lammps; new or empty directories):
+  --vtk DIR     grains_IIIIII.vtp and contacts_IIIIII.vtp per snapshot (IIIIII: the state index),
+                grains.pvd and contacts.pvd: open the .pvd files in ParaView
+  --lammps DIR  grains.dump (particles) and contacts.dump (a dump local) for OVITO,
+                states.csv (timestep = state index, cycle, label, eps_yy, sigma_yy_mpa)
+  SI units (m, m/s, rad/s, N). Jobs of older workers (snapshot format 1, without
+  velocities, spins or overlaps) cannot be exported. A directory is written whole or not
+  at all.
 
-Example:
-  granlab export --sweep 3 --format csv --out sweep3.csv)";
+Examples:
+  granlab export --sweep 3 --format csv --out sweep3.csv
+  granlab export --job 4 --vtk job4-vtk --lammps job4-lammps
+  granlab export --run rows.jsonl --states 0,40 --vtk packing   # rows of `granlab-worker run --json`)";
 
 constexpr const char* kShowSummary = "show one sweep with its jobs (show sweep ID) or one job (show job ID)";
 
@@ -246,11 +257,19 @@ Command add_table(CLI::App& app) {
 }
 
 Command add_export(CLI::App& app) {
-  auto [s, o] = subcommand<ExportOptions>(app, "export", "export every state and cycle row of a sweep");
+  auto [s, o] = subcommand<ExportOptions>(
+      app, "export", "export a sweep's state and cycle rows, or a job's snapshots for ParaView and OVITO");
   s->footer(kExportFooter);
-  s->add_option("--sweep", o->sweep, "sweep id")->type_name("ID")->required();
-  add_format(s, o->format, "csv (default) or json");
+  s->add_option("--sweep", o->sweep, "sweep id: its rows as csv or json")->type_name("ID");
+  add_format(s, o->format, "rows: csv (default) or json");
   add_out(s, o->out);
+  s->add_option("--job", o->job, "job id: its snapshots (with --vtk / --lammps)")->type_name("ID");
+  s->add_option("--run", o->run_file, "rows of `granlab-worker run --json` instead of a job (no server needed)")
+      ->type_name("FILE");
+  s->add_option("--vtk", o->vtk_dir, "write VTK PolyData files and .pvd series (ParaView) to DIR")->type_name("DIR");
+  s->add_option("--lammps", o->lammps_dir, "write LAMMPS dump files (OVITO) to DIR")->type_name("DIR");
+  s->add_option("--states", o->states, "only the snapshots of these states (e.g. 0,40); default: every snapshot")
+      ->type_name("LIST");
   return runs(s, o, run_export);
 }
 

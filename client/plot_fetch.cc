@@ -59,25 +59,6 @@ plot::JobRows fetch_job_rows(Client& client, std::int64_t job, const plot::PlotR
   return rows;
 }
 
-std::vector<long long> parse_index_list(const std::string& option, const std::string& text) {
-  std::vector<long long> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    std::size_t used = 0;
-    long long v = -1;
-    try {
-      v = std::stoll(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size() || v < 0) throw UsageError(option + ": '" + item + "' is not a state index (0, 1, 2, ...)");
-    out.push_back(v);
-  }
-  if (out.empty()) throw UsageError(option + ": give at least one state index");
-  return out;
-}
-
 plot::PlotRequest plot_request(const PlotOptions& o) {
   plot::PlotRequest req;
   req.kind = o.kind;

@@ -23,7 +23,8 @@ APT_PACKAGES=(build-essential cmake ninja-build git pkg-config
   gnuplot-nox lammps python3 systemd
   python3-grpcio python3-protobuf python3-pandas python3-pytest python3-matplotlib python3-tqdm
   python3-venv python3-pip
-  libboost-dev libcpp-httplib-dev libjs-chart.js chromium)
+  libboost-dev libcpp-httplib-dev libjs-chart.js chromium
+  python3-vtk9)
 
 install_deps() {  # install_deps [PACKAGE...] (default: APT_PACKAGES)
   local missing=() want=("$@")
