@@ -23,6 +23,7 @@ const std::vector<KindInfo>& plot_kinds() {
       {"sweep-porosity", true, "porosity against mu"},
       {"sweep-mu-m-delta", true, "mu_M against delta"},
       {"sweep-mu-m-angularity", true, "mu_M against mu, one series per angularity"},
+      {"sweep-anisotropy", true, "a_c, a_n, a_t and the stress-force-fabric estimate of q/p against mu"},
   };
   return k;
 }
@@ -130,6 +131,7 @@ Result<std::vector<std::string>> render_sweep_plot(const PlotRequest& req, const
   else if (k == "sweep-porosity") p.y = SweepQuantity::kPorosity;
   else if (k == "sweep-mu-m-delta") p.x = SweepAxis::kDelta;
   else if (k == "sweep-mu-m-angularity") p.angularity_first = true;
+  else if (k == "sweep-anisotropy") p.anisotropies = true;
   else return Status::InvalidArgument("kind '" + k + "': not a sweep picture; sweep kinds start with sweep-");
   auto f = sweep_figure(jobs, p);
   if (!f.ok()) return f.status();

@@ -27,6 +27,10 @@ double quantity(const SweepJob& j, SweepQuantity q) {
     case SweepQuantity::kBulk: return j.k_final_mpa;
     case SweepQuantity::kCoordination: return j.coordination;
     case SweepQuantity::kPorosity: return j.porosity;
+    case SweepQuantity::kAC: return j.a_c;
+    case SweepQuantity::kAN: return j.a_n;
+    case SweepQuantity::kAT: return j.a_t;
+    case SweepQuantity::kSff: return j.q_over_p_sff;
   }
   return NAN;
 }
@@ -60,6 +64,10 @@ Result<SweepJob> sweep_job(const json& scene, const JobRows& rows) {
   j.k_final_mpa = num(*c, "k_final_mpa");
   j.coordination = num(*c, "coordination");
   j.porosity = num(*c, "porosity");
+  j.a_c = num(*c, "a_c");
+  j.a_n = num(*c, "a_n");
+  j.a_t = num(*c, "a_t");
+  j.q_over_p_sff = num(*c, "q_over_p_sff");
   double total = 0;
   if (auto it = c->find("angle_counts"); it != c->end() && it->is_array())
     for (const auto& v : *it) {
@@ -116,8 +124,10 @@ namespace {
 using ByX = std::map<double, std::vector<const SweepJob*>>;
 
 // Mean ± std over the seeds at each x.
-Series mean_series(const ByX& at, SweepQuantity y, std::string name, const std::string& colour) {
-  Series s{std::move(name), "yerrorlines pt 7 ps 0.8 lw 1.5 lc rgb '" + colour + "'", "1:2:3", {}};
+Series mean_series(const ByX& at, SweepQuantity y, std::string name, const std::string& colour, int point = 7,
+                   const char* dash = "") {
+  Series s{std::move(name),
+           "yerrorlines pt " + std::to_string(point) + " ps 0.8 lw 1.5 " + dash + "lc rgb '" + colour + "'", "1:2:3", {}};
   for (const auto& [x, js] : at) {
     double sum = 0, sum2 = 0;
     int n = 0;
@@ -200,13 +210,23 @@ Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& 
   for (const auto& j : jobs) groups[key_of(j)].push_back(&j);
 
   Figure f;
-  static const char* kNames[] = {"{/Symbol m}_M", "K_{final} [MPa]", "Z", "porosity"};
+  static const char* kNames[] = {"{/Symbol m}_M", "K_{final} [MPa]", "Z", "porosity", "a_c", "a_n", "a_t",
+                                 "½{/Symbol S} a_k cos 2({/Symbol q}_k - 90°)"};
   static const char* kShort[] = {"{/Symbol m}_M", "K_{final}", "Z", "porosity"};
+  if (p.anisotropies) {
+    bool any = false;
+    for (const auto& j : jobs) any = any || std::isfinite(j.a_c);
+    if (!any)
+      return Status::FailedPrecondition("the sweep's cycle rows have no anisotropies (a_c, a_n, a_t): they were "
+                                        "stored by older workers");
+  }
   const int qi = static_cast<int>(p.y);
-  f.title = std::string(kShort[qi]) + (by_mu ? " against {/Symbol m}" : " against {/Symbol d}") +
-            ", mean ± std over seeds";
+  f.title = p.anisotropies ? std::string("fabric and force anisotropies at the final loading state") +
+                                 (by_mu ? " against {/Symbol m}" : " against {/Symbol d}") + ", mean ± std over seeds"
+                           : std::string(kShort[qi]) + (by_mu ? " against {/Symbol m}" : " against {/Symbol d}") +
+                                 ", mean ± std over seeds";
   f.xlabel = by_mu ? "{/Symbol m}" : "{/Symbol d}";
-  f.ylabel = kNames[qi];
+  f.ylabel = p.anisotropies ? "anisotropy" : kNames[qi];
   int k = 0;
   const int ng = static_cast<int>(groups.size());
   static const char* kColours[] = {"#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666"};
@@ -214,6 +234,17 @@ Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& 
     const std::string colour = ng == 1 ? "#2166ac" : kColours[k % 8];
     ByX at;
     for (const SweepJob* j : members) at[by_mu ? j->mu : j->delta].push_back(j);
+    if (p.anisotropies) {
+      // One colour per group; the quantity by point type (a_c, a_n, a_t) and
+      // the estimate of q/p dashed.
+      const std::pair<SweepQuantity, int> qs[] = {
+          {SweepQuantity::kAC, 7}, {SweepQuantity::kAN, 5}, {SweepQuantity::kAT, 9}, {SweepQuantity::kSff, 1}};
+      for (auto [q, pt] : qs)
+        f.series.push_back(mean_series(at, q, kNames[static_cast<int>(q)] + std::string(", ") + name_of(*members.front()),
+                                       colour, pt, q == SweepQuantity::kSff ? "dt 2 " : ""));
+      ++k;
+      continue;
+    }
     f.series.push_back(mean_series(at, p.y, name_of(*members.front()), colour));
     if (p.theory && by_mu && p.y == SweepQuantity::kMuM) {
       Series th;

@@ -5,6 +5,7 @@
 // the series' jobs.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,8 @@ struct SweepJob {
   bool rotation = false;
   long long seed = 0;
   double mu_m = 0, k_final_mpa = 0, coordination = 0, porosity = 0;  // NaN when the fit failed
+  // At the summary cycle's final loading state; NaN in rows of older workers.
+  double a_c = NAN, a_n = NAN, a_t = NAN, q_over_p_sff = NAN;
   std::vector<double> angle_probs;  // of the summary cycle's final loading state
 };
 
@@ -28,7 +31,7 @@ struct SweepJob {
 // missing (a job without cycles has nothing to show yet).
 Result<SweepJob> sweep_job(const nlohmann::json& scene, const JobRows& rows);
 
-enum class SweepQuantity { kMuM, kBulk, kCoordination, kPorosity };
+enum class SweepQuantity { kMuM, kBulk, kCoordination, kPorosity, kAC, kAN, kAT, kSff };
 enum class SweepAxis { kMu, kDelta };
 
 struct SweepPlot {
@@ -36,6 +39,7 @@ struct SweepPlot {
   SweepAxis x = SweepAxis::kMu;
   bool theory = false;             // mu_M against mu only
   bool angularity_first = false;   // series named by beta first (the per-angularity picture)
+  bool anisotropies = false;       // y: a_c, a_n, a_t and the stress-force-fabric estimate together
 };
 
 // The phi_min (radians) that minimises the squared misfit between the

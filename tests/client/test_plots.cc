@@ -247,6 +247,32 @@ TEST(Plots, SweepPicturesHaveErrorBarsAndTheTheory) {
             StatusCode::kInvalidArgument);
 }
 
+// a_c, a_n, a_t and the estimate of q/p from the jobs' summary cycle rows,
+// mean and std over seeds; rows without them (older workers) are refused.
+TEST(Plots, TheSweepAnisotropyPictureAveragesTheCycleRowsOverSeeds) {
+  const auto& jobs = sweep();
+  Out out;
+  auto files = render_sweep_plot(small("sweep-anisotropy"), jobs, out.base("aniso"));
+  ASSERT_TRUE(files.ok()) << files.status().ToString();
+  expect_image(out.base("aniso"), 400, 300, 4);
+  SweepPlot p;
+  p.anisotropies = true;
+  auto fig = sweep_figure(jobs, p);
+  ASSERT_TRUE(fig.ok());
+  ASSERT_EQ(fig->series.size(), 4u);
+  EXPECT_EQ(fig->series[1].title.rfind("a_n", 0), 0u) << fig->series[1].title;
+  ASSERT_TRUE(std::isfinite(jobs[0].a_n) && std::isfinite(jobs[1].a_n));
+  ASSERT_EQ(fig->series[1].rows.size(), 2u);
+  EXPECT_NEAR(fig->series[1].rows[0][1], 0.5 * (jobs[0].a_n + jobs[1].a_n), 1e-12);
+  EXPECT_NEAR(fig->series[1].rows[0][2], std::fabs(jobs[0].a_n - jobs[1].a_n) / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(fig->series[3].rows[1][1], 0.5 * (jobs[2].q_over_p_sff + jobs[3].q_over_p_sff), 1e-12);
+  std::vector<SweepJob> old = jobs;
+  for (auto& j : old) j.a_c = j.a_n = j.a_t = j.q_over_p_sff = NAN;
+  auto refused = sweep_figure(old, p);
+  EXPECT_EQ(refused.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.status().message().find("older workers"), std::string::npos);
+}
+
 TEST(Plots, FittedPhiMinOfOneJobIsItsOwnRoot) {
   const SweepJob& j = sweep().at(0);
   const double phi = fit_phi_min({j});
