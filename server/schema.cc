@@ -290,10 +290,13 @@ LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
 // The fabric and force anisotropies and the measures beside them
 // (docs/physics.md, Measurements) as columns of v_states and of the states
 // table, read from each row's JSON: rows stored before them have NULL there.
-static const char* const kStateExtras[] = {
+static const std::vector<const char*> kStateExtras = {
     "sigma_xy_lw_mpa", "k0",  "mechanical_coordination", "rattler_fraction", "a_c",          "theta_c_deg",
     "a_n",             "theta_n_deg", "a_t",             "theta_t_deg",      "a_l",          "theta_l_deg",
     "q_over_p_sff",    "q_over_p_lw", "sliding_fraction", "strong_share"};
+// The columns migration 8's v_cycle_table adds (its SQL spells them).
+static const std::vector<const char*> kCycleExtras = {"a_c", "a_n", "a_t", "q_over_p_sff", "loop_work_mj_m3",
+                                                       "strain_ratchet"};
 static const std::string kV7 = [] {
   std::string extract, plain;
   for (const char* k : kStateExtras) {
@@ -342,6 +345,9 @@ LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
 static const std::string kV1 = std::string(kV1Tables) + kStatesView;
 // The views below read jobs too; migration 6 recreates them as they were.
 static const std::string kV6All = std::string(kV6) + kStatesView + kV5;
+
+const std::vector<const char*>& state_json_columns() { return kStateExtras; }
+const std::vector<const char*>& cycle_json_columns() { return kCycleExtras; }
 
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> kAll = {

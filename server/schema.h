@@ -18,4 +18,9 @@ struct Migration {
 
 const std::vector<Migration>& migrations();
 
+// The measures the states and cycles tables read from each row's JSON
+// (migrations 7 and 8), in their column order.
+const std::vector<const char*>& state_json_columns();
+const std::vector<const char*>& cycle_json_columns();
+
 }  // namespace granlab::server

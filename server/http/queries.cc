@@ -1,5 +1,7 @@
 #include "server/http/queries.h"
 
+#include "server/schema.h"
+
 #include <google/protobuf/util/json_util.h>
 
 #include <cctype>
@@ -11,6 +13,7 @@
 #include "common/remaining_time.h"
 #include "granlab.pb.h"
 #include "proto/plain_json.h"
+#include "server/schema.h"
 #include "server/store.h"
 
 namespace granlab::server::http {
@@ -304,6 +307,16 @@ Result<std::vector<std::pair<std::int64_t, std::int64_t>>> job_sweeps(Db& db, st
   return sweeps_of_job(db, job_id);  // the store's query, on this read-only connection
 }
 
+namespace {
+// The measures the store's tables read from each row's JSON (schema.h), so
+// the dashboard's rows and CSV have the columns of `granlab table`.
+std::string extracts(const std::vector<const char*>& keys) {
+  std::string out;
+  for (const char* k : keys) out += std::string(", json_extract(s.json, '$.") + k + "') AS " + k;
+  return out;
+}
+}  // namespace
+
 Result<Page> list_rows(Db& db, const RowQuery& q) {
   // The columns of the GetTable "states" / "cycles" tables (store.cc
   // raw_rows), so CSV from here and from `granlab table` line up.
@@ -317,15 +330,16 @@ Result<Page> list_rows(Db& db, const RowQuery& q) {
         "s.sigma_xx_lw_mpa AS sigma_xx_lw_mpa, s.coordination AS coordination, "
         "s.coordination_no_rattlers AS coordination_no_rattlers, s.porosity AS porosity, s.entropy AS entropy, "
         "s.mean_overlap AS mean_overlap, s.max_overlap AS max_overlap, s.steps AS steps, "
-        "s.converged AS converged, s.wall_s AS wall_s FROM states s JOIN jobs j ON j.id = s.job_id WHERE ";
+        "s.converged AS converged, s.wall_s AS wall_s" + extracts(state_json_columns()) +
+        " FROM states s JOIN jobs j ON j.id = s.job_id WHERE ";
   } else {
     sql =
         "SELECT s.job_id AS job_id, s.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity, "
         "j.angularity AS angularity, j.rotation AS rotation, j.seed AS seed, s.mu_m AS mu_m, "
         "s.cohesion_mpa AS cohesion_mpa, s.mu_m_c0 AS mu_m_c0, s.k_final_mpa AS k_final_mpa, s.k0_mpa AS k0_mpa, "
         "s.a_mpa AS a_mpa, s.alpha AS alpha, s.coordination AS coordination, s.porosity AS porosity, "
-        "s.entropy AS entropy, s.complete AS complete, s.stationary AS stationary "
-        "FROM cycles s JOIN jobs j ON j.id = s.job_id WHERE ";
+        "s.entropy AS entropy, s.complete AS complete, s.stationary AS stationary" + extracts(cycle_json_columns()) +
+        " FROM cycles s JOIN jobs j ON j.id = s.job_id WHERE ";
   }
   const char* key = states ? "s.idx" : "s.cycle";
   if (q.job_id > 0) {

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "dashboard_fixture.h"
+#include "server/schema.h"
 
 namespace granlab::server::testing {
 namespace {
@@ -137,6 +138,22 @@ TEST_F(DashboardApi, PagesConcatenatedAreTheWholeTable) {
   EXPECT_EQ(pages, 5);
   EXPECT_EQ(all_pages("/api/v1/sweeps/1/cycles", 3).size(), 8u);
   EXPECT_EQ(all_pages("/api/v1/sweeps", 1).size(), 2u);
+}
+
+// The rows carry the measures the store's tables read from each row's JSON
+// (the anisotropies, loop work, ...), with the row's own numbers.
+TEST_F(DashboardApi, RowsCarryTheMeasuresOfTheStoresTables) {
+  const std::string job = "/api/v1/jobs/" + std::to_string(store_->alice_jobs[1]);
+  const json states = get_json(job + "/states?limit=5000")["items"];
+  ASSERT_FALSE(states.empty());
+  const json whole = get_json(job + "/states/" + std::to_string(states[3]["idx"].get<int>()));
+  for (const char* k : state_json_columns()) {
+    ASSERT_TRUE(states[3].contains(k)) << k;
+    EXPECT_EQ(states[3][k], whole[k]) << k;
+  }
+  const json cycles = get_json(job + "/cycles")["items"];
+  ASSERT_FALSE(cycles.empty());
+  for (const char* k : cycle_json_columns()) EXPECT_TRUE(cycles[0].contains(k)) << k;
 }
 
 TEST_F(DashboardApi, FiltersSelectJobsAndRows) {

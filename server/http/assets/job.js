@@ -13,6 +13,7 @@
   const loops = GL.chart(charts, 'σ_yy – ε_yy loops', 'ε_yy', 'σ_yy / MPa', { radius: 1.5 });
   const muChart = GL.chart(charts, 'μ_M per cycle', 'cycle', 'μ_M');
   const entropy = GL.chart(charts, 'contact-angle entropy over states', 'state', 'entropy', { radius: 1.5 });
+  const aniso = GL.chart(charts, 'fabric and force anisotropies; ½Σ a_k cos 2(θ_k − 90°) beside the measured q/p', 'state', 'anisotropy, q/p', { radius: 0 });
   const bulk = GL.chart(charts, 'K(σ_yy) along loading, with the fitted power law', 'σ_yy / MPa', 'K / MPa', { radius: 1.5 });
   const mohr = GL.chart(charts, 'Mohr circles of loading states, Mohr–Coulomb envelopes', 'σ / MPa', 'τ / MPa', { radius: 0 });
   const roseBox = el('div', { class: 'chart', id: 'rose' });
@@ -48,6 +49,10 @@
     }
     loops.setData([...byCycle].map(([c, data]) => ({ label: 'cycle ' + c, data, line: true })));
     entropy.setData([{ label: 'entropy', data: states.filter((s) => s.entropy !== null).map((s) => ({ x: s.idx, y: s.entropy })), line: true }]);
+    // Rows of older workers have no anisotropies (null): the chart stays empty.
+    const series = (key, label) => ({ label, line: true, data: states.filter((s) => s[key] !== null && s[key] !== undefined).map((s) => ({ x: s.idx, y: s[key] })) });
+    aniso.setData([series('a_c', 'a_c'), series('a_n', 'a_n'), series('a_t', 'a_t'), series('a_l', 'a_l'),
+      series('q_over_p_sff', '½Σ a_k cos 2(θ_k − 90°)'), series('q_over_p_lw', 'q/p (Love–Weber)')].filter((d) => d.data.length));
   }
 
   // The CLI's choice (client/plot_job.cc): first, middle and last cycle; per
@@ -159,6 +164,8 @@
     document.getElementById('cycles').replaceChildren(GL.table([
       { key: 'cycle' }, { key: 'mu_m', title: 'μ_M' }, { key: 'cohesion_mpa', title: 'c / MPa' }, { key: 'k_final_mpa', title: 'K_final / MPa' },
       { key: 'alpha', title: 'α' }, { key: 'coordination', title: 'Z' }, { key: 'porosity' }, { key: 'entropy' },
+      { key: 'a_c' }, { key: 'a_n' }, { key: 'a_t' }, { key: 'loop_work_mj_m3', title: 'loop work / MJ m⁻³' },
+      { key: 'strain_ratchet', title: 'ratchet' },
       { key: 'complete', fmt: GL.onOff }, { key: 'stationary', fmt: GL.onOff },
     ], cycles, { id: 'cycles-table' }));
   }

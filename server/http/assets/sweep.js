@@ -33,6 +33,8 @@
     ['k_final_mpa', 'K_final', 'K_final / MPa'],
     ['coordination', 'Z (coordination)', 'Z'],
     ['porosity', 'porosity', 'porosity'],
+    ['a_n', 'a_n (normal-force anisotropy, final loading state)', 'a_n'],
+    ['a_t', 'a_t (tangential-force anisotropy, final loading state)', 'a_t'],
   ].map(([q, title, y]) => ({ q, chart: GL.chart(charts, title, 'μ (grain friction)', y, { grace: '4%' }) }));
 
   // Filter state: '' = all. Options come from the table's own values.
@@ -77,7 +79,7 @@
         data: rows.filter((r) => r[p.q + '_mean'] !== null).map((r) => ({ x: r.mu, y: r[p.q + '_mean'], err: r[p.q + '_std'] })),
       })));
     }
-    mohrBox.replaceChildren(GL.table(sumCols(['mu_m', 'cohesion_mpa', 'coordination', 'porosity', 'entropy']), mohr, { id: 'mohr-table' }));
+    mohrBox.replaceChildren(GL.table(sumCols(['mu_m', 'cohesion_mpa', 'coordination', 'porosity', 'entropy', 'a_c', 'a_n', 'a_t']), mohr, { id: 'mohr-table' }));
     bulkBox.replaceChildren(GL.table(sumCols(['k_final_mpa', 'alpha', 'coordination', 'porosity']), data.bulk.filter(keep), { id: 'bulk-table' }));
     const jobs = data.jobs;
     const first = pager.at * kPage;
