@@ -17,6 +17,8 @@
 
 #include "dem/fabric.h"
 #include "dem/measure.h"
+#include "dem/snapshot.h"
+#include "dem/snapshot_json.h"
 #include "jammed.h"
 
 namespace {
@@ -102,6 +104,9 @@ struct Timing {
   // it, the part the fabric and force anisotropies add: their contact loop
   // (the contact law evaluated again and FabricAccumulator::add) and finish.
   double measure_ms = 0, fabric_ms = 0;
+  // One snapshot (take_snapshot and its JSON text, median) in format 2, and
+  // its size beside format 1's (the picture-only rounding) of the same state.
+  double snapshot_ms = 0, snapshot_kb = 0, snapshot_v1_kb = 0;
 };
 
 constexpr int kMeasureRepeats = 21;
@@ -111,12 +116,19 @@ void time_measure(const System& sys, Timing& t) {
     std::sort(v.begin(), v.end());
     return 1e3 * v[v.size() / 2];
   };
-  std::vector<double> all, fab;
+  std::vector<double> all, fab, snap;
   for (int r = 0; r < kMeasureRepeats; ++r) {
     auto t0 = std::chrono::steady_clock::now();
     auto m = measure(sys, MeasureParams{});
     all.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (!m.ok()) return;
+    t0 = std::chrono::steady_clock::now();
+    SnapshotRecord rec = take_snapshot(sys, *m, 1, 0, true, "final_load");
+    const std::string text = to_json(rec).dump();
+    snap.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    t.snapshot_kb = static_cast<double>(text.size()) / 1024.0;
+    rec.format = 1;
+    t.snapshot_v1_kb = static_cast<double>(to_json(rec).dump().size()) / 1024.0;
     const State& s = sys.state();
     t0 = std::chrono::steady_clock::now();
     FabricAccumulator acc(36, sys.scene().mu);
@@ -132,6 +144,7 @@ void time_measure(const System& sys, Timing& t) {
   }
   t.measure_ms = median_ms(all);
   t.fabric_ms = median_ms(fab);
+  t.snapshot_ms = median_ms(snap);
 }
 
 // A warm-up run (caches, page faults, CPU frequency; it writes export_layout
@@ -183,13 +196,14 @@ void print_case(const std::string& name, const std::string& sname, const Timing&
       "case=%s size=%s grains=%zu contacts_per_grain=%.3f steps=%lld particle_steps_per_s=%.4g "
       "min=%.4g max=%.4g repeats=%d dt=%.6g rebuilds=%lld forces=%.0f%% integrate=%.0f%% neighbour=%.0f%% "
       "guards=%.0f%% contacts_start=%lld contacts_end=%lld fy_bottom_start=%.9g fy_bottom_end=%.9g "
-      "fy_top_start=%.9g fy_top_end=%.9g kernel=%s measure_ms=%.3g fabric_ms=%.3g\n",
+      "fy_top_start=%.9g fy_top_end=%.9g kernel=%s measure_ms=%.3g fabric_ms=%.3g "
+      "snapshot_ms=%.3g snapshot_kb=%.0f snapshot_format1_kb=%.0f\n",
       name.c_str(), sname.c_str(), t.grains, 2.0 * static_cast<double>(t.c0) / static_cast<double>(t.grains),
       static_cast<long long>(steps), med, *std::min_element(t.rate.begin(), t.rate.end()),
       *std::max_element(t.rate.begin(), t.rate.end()), repeats, t.dt, static_cast<long long>(prof.rebuilds),
       100 * prof.forces_s / tot, 100 * prof.integrate_s / tot, 100 * prof.neighbour_s / tot, 100 * prof.guards_s / tot,
       static_cast<long long>(t.c0), static_cast<long long>(t.c1), t.f0[0], t.f1[0], t.f0[1], t.f1[1], kernel.c_str(),
-      t.measure_ms, t.fabric_ms);
+      t.measure_ms, t.fabric_ms, t.snapshot_ms, t.snapshot_kb, t.snapshot_v1_kb);
   std::fflush(stdout);
 }
 
