@@ -25,6 +25,11 @@ class Snapshot:
     piston, 2 top piston) are (N,); ``contacts`` is (M, 2) particle indices
     with normal forces ``fn`` and tangential forces ``ft`` (M,). Clumps have
     ``particles_per_body`` = 3 consecutive particles per body.
+
+    Format 2 (``format``; workers of this build) also has ``velocities``
+    (N, 2, m/s), ``spin`` (N, rad/s), ``overlap`` (M, Rmax units) and
+    ``sliding`` (M, bool), and per sample grain ``grain_contacts`` and
+    ``grain_rattler``; in format 1 rows (older workers) they are empty.
     """
 
     job_id: int
@@ -45,6 +50,13 @@ class Snapshot:
     force_unit_n: float
     particles_per_body: int
     row: dict = field(repr=False, default_factory=dict)
+    format: int = 1
+    velocities: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
+    spin: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    overlap: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    sliding: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0, dtype=bool))
+    grain_contacts: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0, dtype=np.int64))
+    grain_rattler: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0, dtype=bool))
 
     @classmethod
     def from_row(cls, job_id: int, row: dict) -> "Snapshot":
@@ -63,7 +75,15 @@ class Snapshot:
                    face_top=float(row.get("face_top", np.nan)),
                    length_unit_m=float(row.get("length_unit_m", np.nan)),
                    force_unit_n=float(row.get("force_unit_n", np.nan)),
-                   particles_per_body=int(row.get("particles_per_body", 1)), row=row)
+                   particles_per_body=int(row.get("particles_per_body", 1)), row=row,
+                   format=int(row.get("format", 1)),
+                   velocities=np.column_stack([np.asarray(row.get("vx", []), dtype=np.float64),
+                                               np.asarray(row.get("vy", []), dtype=np.float64)]).reshape(-1, 2),
+                   spin=np.asarray(row.get("spin", []), dtype=np.float64),
+                   overlap=np.asarray(row.get("overlap", []), dtype=np.float64),
+                   sliding=np.asarray(row.get("sliding", []), dtype=bool),
+                   grain_contacts=np.asarray(row.get("grain_contacts", []), dtype=np.int64),
+                   grain_rattler=np.asarray(row.get("grain_rattler", []), dtype=bool))
 
 
 @dataclass

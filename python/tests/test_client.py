@@ -168,6 +168,11 @@ def test_snapshot_and_histograms(finished_sweep):
 
     state = job.rows("state", int(sn.index))[0]
     assert (sn.group == 0).sum() // sn.particles_per_body == state["grains"]
+    # Format 2: what an export needs, per particle, contact and grain, as the state counts them.
+    assert sn.format == 2 and sn.velocities.shape == (n, 2) and sn.spin.shape == (n,)
+    assert sn.overlap.shape == (m,) and sn.sliding.dtype == bool and (sn.overlap >= 0).all()
+    assert len(sn.grain_contacts) == state["grains"] and sn.grain_rattler.sum() == state["rattlers"]
+    assert math.isclose(sn.grain_contacts.mean(), state["coordination"], rel_tol=1e-12)
     h = job.histograms(int(sn.index))
     assert len(h.angle_counts) == job.scene["angle_bins"] and len(h.overlap_counts) == job.scene["overlap_bins"]
     assert h.angle_counts.sum() == state["contacts"]
