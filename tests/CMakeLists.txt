@@ -17,7 +17,8 @@ endfunction()
 file(GLOB_RECURSE CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cc)
 # Long physics runs carry the label "long" via their test name prefix Long*.
 granlab_gtest(core_tests LIB granlab_dem SOURCES ${CORE_TEST_SOURCES} DISCOVER PROPERTIES TIMEOUT 900)
-target_compile_definitions(core_tests PRIVATE GRANLAB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/dem/data")
+target_compile_definitions(core_tests PRIVATE GRANLAB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/dem/data"
+                                              GRANLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # CLI units (argument parsing, table formatting, exit codes, progress bars).
 # The tiny end-to-end accuracy study runs the real CLI and workers.
