@@ -199,20 +199,22 @@ CREATE TABLE snapshots (
 ) WITHOUT ROWID;
 )SQL";
 
-// The CLI's `table states` and `table cycles` (and the dashboard's and the
-// Python reader's): one definition of their columns, booleans as text.
-static const std::string kV5 = std::string("\nCREATE VIEW v_state_table AS") + kStateTableSelect +
-                               "\nFROM v_states;\n" + R"SQL(
-CREATE VIEW v_cycle_table AS
+// v_cycle_table's columns as migration 5 made them (migration 8 adds to them).
+static const char* const kCycleTableSelect = R"SQL(
 SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity,
        j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation,
        j.seed AS seed, c.mu_m AS mu_m,
        c.cohesion_mpa AS cohesion_mpa, c.mu_m_c0 AS mu_m_c0, c.k_final_mpa AS k_final_mpa, c.k0_mpa AS k0_mpa,
        c.a_mpa AS a_mpa, c.alpha AS alpha, c.coordination AS coordination, c.porosity AS porosity,
        c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete,
-       CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary
-FROM cycles c JOIN jobs j ON j.id = c.job_id;
-)SQL";
+       CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary)SQL";
+static const char* const kCycleTableFrom = "\nFROM cycles c JOIN jobs j ON j.id = c.job_id;\n";
+
+// The CLI's `table states` and `table cycles` (and the dashboard's and the
+// Python reader's): one definition of their columns, booleans as text.
+static const std::string kV5 = std::string("\nCREATE VIEW v_state_table AS") + kStateTableSelect +
+                               "\nFROM v_states;\n\nCREATE VIEW v_cycle_table AS" + kCycleTableSelect +
+                               kCycleTableFrom;
 
 
 // Jobs keyed by their physics version (common/physics_key.cmake) instead of
@@ -223,7 +225,22 @@ FROM cycles c JOIN jobs j ON j.id = c.job_id;
 // their physics version, so workers of that build still find them. A table
 // rebuild because the UNIQUE constraint changes; the views that read jobs are
 // dropped first and recreated unchanged (v_job_summary gains the two columns).
-static const char* kV6 = R"SQL(
+// v_job_summary's columns as migration 6 made them (migration 8 adds to them).
+static const char* const kJobSummarySelect = R"SQL(
+SELECT j.id AS job_id, j.status AS status,
+       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
+       j.seed AS seed, j.scene_hash AS scene_hash, j.code_version AS code_version,
+       c.cycle AS summary_cycle,
+       c.mu_m AS mu_m, c.cohesion_mpa AS cohesion_mpa, c.k_final_mpa AS k_final_mpa, c.alpha AS alpha,
+       c.coordination AS coordination, c.porosity AS porosity, c.entropy AS entropy,
+       j.limit_cycle AS limit_cycle, j.physics_version AS physics_version, j.worker_build AS worker_build)SQL";
+static const char* const kJobSummaryFrom = R"SQL(
+FROM jobs j
+LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
+  j.limit_cycle, (SELECT MAX(c2.cycle) FROM cycles c2 WHERE c2.job_id = j.id));
+)SQL";
+
+static const std::string kV6 = std::string(R"SQL(
 DROP VIEW v_cycle_table;
 DROP VIEW v_state_table;
 DROP VIEW v_states;
@@ -273,19 +290,7 @@ INSERT INTO jobs_v6 SELECT *, code_version, '' FROM jobs;
 DROP TABLE jobs;
 ALTER TABLE jobs_v6 RENAME TO jobs;
 CREATE INDEX jobs_status ON jobs(status, physics_version, id);
-
-CREATE VIEW v_job_summary AS
-SELECT j.id AS job_id, j.status AS status,
-       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
-       j.seed AS seed, j.scene_hash AS scene_hash, j.code_version AS code_version,
-       c.cycle AS summary_cycle,
-       c.mu_m AS mu_m, c.cohesion_mpa AS cohesion_mpa, c.k_final_mpa AS k_final_mpa, c.alpha AS alpha,
-       c.coordination AS coordination, c.porosity AS porosity, c.entropy AS entropy,
-       j.limit_cycle AS limit_cycle, j.physics_version AS physics_version, j.worker_build AS worker_build
-FROM jobs j
-LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
-  j.limit_cycle, (SELECT MAX(c2.cycle) FROM cycles c2 WHERE c2.job_id = j.id));
-)SQL";
+)SQL") + "\nCREATE VIEW v_job_summary AS" + kJobSummarySelect + kJobSummaryFrom;
 
 // The fabric and force anisotropies and the measures beside them
 // (docs/physics.md, Measurements) as columns of v_states and of the states
@@ -294,7 +299,7 @@ static const std::vector<const char*> kStateExtras = {
     "sigma_xy_lw_mpa", "k0",  "mechanical_coordination", "rattler_fraction", "a_c",          "theta_c_deg",
     "a_n",             "theta_n_deg", "a_t",             "theta_t_deg",      "a_l",          "theta_l_deg",
     "q_over_p_sff",    "q_over_p_lw", "sliding_fraction", "strong_share"};
-// The columns migration 8's v_cycle_table adds (its SQL spells them).
+// The columns migration 8 adds to v_cycle_table.
 static const std::vector<const char*> kCycleExtras = {"a_c", "a_n", "a_t", "q_over_p_sff", "loop_work_mj_m3",
                                                        "strain_ratchet"};
 static const std::string kV7 = [] {
@@ -311,36 +316,16 @@ static const std::string kV7 = [] {
 // The cycle's path (loop work, strain ratchet) and the final loading state's
 // anisotropies as columns of the cycles table, and the anisotropies in the
 // job summary, read from each cycle row's JSON (NULL for rows stored before).
-static const char* const kV8 = R"SQL(
-DROP VIEW v_cycle_table;
-DROP VIEW v_job_summary;
-CREATE VIEW v_cycle_table AS
-SELECT c.job_id AS job_id, c.cycle AS cycle, j.mu AS mu, j.polydispersity AS polydispersity,
-       j.angularity AS angularity, CASE WHEN j.rotation THEN 'true' ELSE 'false' END AS rotation,
-       j.seed AS seed, c.mu_m AS mu_m,
-       c.cohesion_mpa AS cohesion_mpa, c.mu_m_c0 AS mu_m_c0, c.k_final_mpa AS k_final_mpa, c.k0_mpa AS k0_mpa,
-       c.a_mpa AS a_mpa, c.alpha AS alpha, c.coordination AS coordination, c.porosity AS porosity,
-       c.entropy AS entropy, CASE WHEN c.complete THEN 'true' ELSE 'false' END AS complete,
-       CASE WHEN c.stationary THEN 'true' ELSE 'false' END AS stationary,
-       json_extract(c.json, '$.a_c') AS a_c, json_extract(c.json, '$.a_n') AS a_n,
-       json_extract(c.json, '$.a_t') AS a_t, json_extract(c.json, '$.q_over_p_sff') AS q_over_p_sff,
-       json_extract(c.json, '$.loop_work_mj_m3') AS loop_work_mj_m3,
-       json_extract(c.json, '$.strain_ratchet') AS strain_ratchet
-FROM cycles c JOIN jobs j ON j.id = c.job_id;
-CREATE VIEW v_job_summary AS
-SELECT j.id AS job_id, j.status AS status,
-       j.mu AS mu, j.polydispersity AS polydispersity, j.angularity AS angularity, j.rotation AS rotation,
-       j.seed AS seed, j.scene_hash AS scene_hash, j.code_version AS code_version,
-       c.cycle AS summary_cycle,
-       c.mu_m AS mu_m, c.cohesion_mpa AS cohesion_mpa, c.k_final_mpa AS k_final_mpa, c.alpha AS alpha,
-       c.coordination AS coordination, c.porosity AS porosity, c.entropy AS entropy,
-       j.limit_cycle AS limit_cycle, j.physics_version AS physics_version, j.worker_build AS worker_build,
-       json_extract(c.json, '$.a_c') AS a_c, json_extract(c.json, '$.a_n') AS a_n,
-       json_extract(c.json, '$.a_t') AS a_t
-FROM jobs j
-LEFT JOIN cycles c ON c.job_id = j.id AND c.cycle = COALESCE(
-  j.limit_cycle, (SELECT MAX(c2.cycle) FROM cycles c2 WHERE c2.job_id = j.id));
-)SQL";
+static const std::string kV8 = [] {
+  auto extracts = [](const std::vector<const char*>& keys, const char* table) {
+    std::string out;
+    for (const char* k : keys) out += std::string(",\n       json_extract(") + table + ".json, '$." + k + "') AS " + k;
+    return out;
+  };
+  return std::string("DROP VIEW v_cycle_table;\nDROP VIEW v_job_summary;\nCREATE VIEW v_cycle_table AS") +
+         kCycleTableSelect + extracts(kCycleExtras, "c") + kCycleTableFrom + "CREATE VIEW v_job_summary AS" +
+         kJobSummarySelect + extracts({"a_c", "a_n", "a_t"}, "c") + kJobSummaryFrom;
+}();
 
 static const std::string kV1 = std::string(kV1Tables) + kStatesView;
 // The views below read jobs too; migration 6 recreates them as they were.
@@ -370,7 +355,7 @@ const std::vector<Migration>& migrations() {
       {7, "v_states and v_state_table: the fabric and force anisotropies, Z_m, K0, sigma_xy and the sliding fraction",
        kV7.c_str()},
       {8, "v_cycle_table and v_job_summary: loop work, strain ratchet and the final loading state's a_c, a_n, a_t",
-       kV8},
+       kV8.c_str()},
   };
   return kAll;
 }
