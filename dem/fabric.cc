@@ -68,7 +68,7 @@ void FabricAccumulator::add(double nx, double ny, double fn, double ft, double b
   w_ += weight;
   cos2_ += weight * c2;
   sin2_ += weight * s2;
-  if (std::fabs(ft) >= (1 - 1e-9) * mu_ * fn) sliding_ += weight;
+  if (at_coulomb_limit(fn, ft, mu_)) sliding_ += weight;
   bin_w_[b] += weight;
   bin_fn_[b] += weight * fn;
   bin_ft_[b] += weight * ft;

@@ -22,10 +22,18 @@
 // contact: clump_contacts.h); every sum is weighted.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
 namespace granlab {
+
+// A contact at its Coulomb limit, to round-off: what the sliding fraction
+// counts and a snapshot's sliding flag marks. A contact without normal force
+// (a tangency) never slides; at mu = 0 every loaded contact is at the limit.
+inline bool at_coulomb_limit(double fn, double ft, double mu) {
+  return fn > 0 && std::fabs(ft) >= (1 - 1e-9) * mu * fn;
+}
 
 struct Anisotropy {
   double a = 0;      // amplitude, >= 0
@@ -38,7 +46,7 @@ struct Fabric {
   double contacts = 0;  // weighted count of the force-carrying sample-sample contacts
   Anisotropy contact, normal_force, tangential_force, branch;
   double sff_q_over_p = 0;     // half the sum of the four along_y()
-  double sliding_fraction = 0; // contacts with |ft| >= (1 - 1e-9) mu fn
+  double sliding_fraction = 0; // contacts at_coulomb_limit()
   double strong_share = 0;     // share of sum fn l (the stress's trace) carried by fn > <fn>
   double mean_fn = 0;          // N
   // P(fn / <fn>) in bins of kFnBinWidth from 0; beyond the last: fn_overflow.

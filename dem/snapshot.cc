@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "dem/fabric.h"
+
 namespace granlab {
 
 SnapshotRecord take_snapshot(const System& sys, const StateMeasure& m, int cycle, std::int64_t index, bool load,
@@ -48,9 +50,9 @@ SnapshotRecord take_snapshot(const System& sys, const StateMeasure& m, int cycle
     out.fn.push_back(c.fn);
     out.ft.push_back(c.f);
     out.overlap.push_back(c.xi);
-    // The same test as the sliding fraction (fabric.h), on unweighted forces:
-    // a clump's member weight scales f_n and f_t alike.
-    out.sliding.push_back(sc.mu > 0 && c.fn > 0 && std::fabs(c.f) >= (1 - 1e-9) * sc.mu * c.fn);
+    // The sliding fraction's test, on unweighted forces: a clump's member
+    // weight scales f_n and f_t alike.
+    out.sliding.push_back(at_coulomb_limit(c.fn, c.f, sc.mu));
   }
   return out;
 }

@@ -46,7 +46,7 @@ struct SnapshotRecord {
   std::vector<std::int32_t> ci, cj;
   std::vector<double> fn, ft;         // N: normal force magnitude and tangential f (F_s on j = -f t)
   std::vector<double> overlap;        // m, R_i + R_j - d; 0 for a tangency (format 2)
-  std::vector<std::uint8_t> sliding;  // 1: |f_t| >= (1 - 1e-9) mu f_n > 0 (format 2)
+  std::vector<std::uint8_t> sliding;  // 1: at_coulomb_limit(f_n, f_t, mu), fabric.h (format 2)
 };
 
 // `m` is the measure of the same state: its per-grain contact counts and
