@@ -115,7 +115,7 @@ Status System::restore(std::string_view bytes) {
   refresh_caches();
   size_dt(dto);
   dt_ = dt;
-  fctx_.dt = ictx_.dt = dt_;
+  ictx_.dt = dt_;
   t_c_ = tc;
   return Status::Ok();
 }

@@ -1,8 +1,10 @@
 // The study's contact law (docs/physics.md, Contact law; Eqs. 1–3) as stateless
-// inline arithmetic: the one place where it is written. The scalar force
-// loop (forces.h), the vector pass (forces_simd.h), the measurements and the
-// guards call these, so every path evaluates the same expressions in the
-// same order and gives the same bits (tests/dem/test_force_kernels.cc).
+// inline arithmetic: the one place where its terms are written. The model
+// types of contact_model.h compose them into one evaluator, which the scalar
+// force loop (forces.h), the vector pass (forces_simd.h) and the measurements
+// call, so every path evaluates the same expressions in the same order and
+// gives the same bits (tests/dem/test_force_kernels.cc); the guards and
+// energies call the elastic terms directly.
 //
 // Every function is always inlined: the vector pass is compiled for a wider
 // ISA (AVX-512) than the rest, and an out-of-line copy of an inline function
@@ -36,9 +38,6 @@ GRANLAB_KERNEL double normal_force_study(double sq, double xi, double xidot, dou
   const double f = sq * (kn * xi + gamma_n * xidot);
   return f > 0.0 ? f : 0.0;
 }
-GRANLAB_KERNEL double normal_force_study(double sq, double xi, double xidot, const ContactParams& p) {
-  return normal_force_study(sq, xi, xidot, p.kn, p.gamma_n);
-}
 
 // Same elastic term with restitution damping of Tsuji form, eta xi^(1/4) xidot,
 // whose coefficient of restitution is independent of impact speed for Hertz
@@ -58,29 +57,6 @@ GRANLAB_KERNEL double hertz_force(double sq, double xi, double kn) { return sq *
 GRANLAB_KERNEL double tangential_damping_study(double sq, double gamma_s, double xsdot) { return sq * gamma_s * xsdot; }
 GRANLAB_KERNEL double tangential_damping_tsuji(double ratio, double eta, double q, double xsdot) {
   return ratio * eta * q * xsdot;
-}
-
-// The two above by the scene's damping form, as both force kernels call
-// them: the normal force, with `q` = xi^(1/4) set for Tsuji's tangential
-// damping; then that damping.
-template <bool kTsuji>
-GRANLAB_KERNEL double normal_force_of(double sq, double xi, double xidot, double eta, double kn, double gamma_n,
-                                      double& q) {
-  if constexpr (kTsuji) {
-    q = tsuji_q(xi);
-    return normal_force_tsuji(sq, xi, q, xidot, eta, kn);
-  } else {
-    return normal_force_study(sq, xi, xidot, kn, gamma_n);
-  }
-}
-template <bool kTsuji>
-GRANLAB_KERNEL double tangential_damping_of(double sq, double gamma_s, double ratio, double eta, double q,
-                                            double xsdot) {
-  if constexpr (kTsuji) {
-    return tangential_damping_tsuji(ratio, eta, q, xsdot);
-  } else {
-    return tangential_damping_study(sq, gamma_s, xsdot);
-  }
 }
 
 // Tangential update (docs/physics.md, Contact law): advances the spring `xs`

@@ -7,9 +7,9 @@
 //   so P = F.v + tau omega and the mixing treats a turn like a slide. The
 //   mixing is capped so that it never raises the kinetic energy.
 // - The Mindlin springs are loaded by the force kernel with the relative
-//   velocity the drift just used times the step the drift just used (fctx_.dt
-//   is set to FIRE's dt around the force call), which is the relative move
-//   itself, whatever dt FIRE has chosen.
+//   velocity the drift just used times the step the drift just used (the
+//   force evaluation is given FIRE's step), which is the relative move itself,
+//   whatever dt FIRE has chosen.
 // - The step back moves the grains through System::displace, which loads
 //   (here: unloads) every spring by the relative move, as for any move made
 //   outside the integrator; the Coulomb limit holds after it.
@@ -228,9 +228,7 @@ unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
       ++profile_.rebuilds;
     }
     const auto t2 = Clock::now();
-    fctx_.dt = h;  // the springs take the relative move of this step
-    const unsigned flags = compute_forces();
-    fctx_.dt = dt_;
+    const unsigned flags = compute_forces(h);  // the springs take the relative move of this step
     const auto t3 = Clock::now();
     profile_.integrate_s += seconds(t0, t1);
     profile_.neighbour_s += seconds(t1, t2);

@@ -7,54 +7,22 @@
 #include <cmath>
 #include <cstdint>
 
-#include "dem/contact_kernel.h"
+#include "dem/contact_model.h"
 #include "dem/forces_args.h"
 #include "dem/state.h"
 
 namespace granlab {
 
-struct ForceCtx {
-  ContactParams cp;
+// The kernels' arguments: the law, the step the springs advance by (0:
+// evaluate without advancing) and the overlap the step is sized for (a guard).
+struct ForceCtx : ContactLaw {
   double dt = 0;
-  double tsuji_tangential_ratio = 1.0;  // eta_s / eta_n
-  double overlap_limit = 0;             // guard: xi/(R_i+R_j) the step is sized for
+  double overlap_limit = 0;  // guard: xi/(R_i+R_j) the step is sized for
 };
-
-// One contact's force on j (docs/physics.md, Contact law) and its signed
-// tangential magnitude f (torques are f R): n = (nx, ny) from i to j, `sq` =
-// sqrt(xi R_eff), (dvx, dvy) = v_j - v_i, `spin_i` = R_i omega_i, *omj and *rj
-// are j's omega and R.
-// Loads the spring *xs. `wk` weights a clump's sub-contact.
-struct PairForce {
-  double fx, fy, f;
-};
-template <Features F>
-[[gnu::always_inline]] inline PairForce contact_force(const ForceCtx& c, double nx, double ny, double xi, double sq,
-                                                      double dvx, double dvy, double spin_i, const double* omj,
-                                                      const double* rj, double* xs, double eta, double wk) {
-  const double xidot = -(dvx * nx + dvy * ny);
-  [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
-  const double fn = normal_force_of<F.tsuji>(sq, xi, xidot, eta, c.cp.kn, c.cp.gamma_n, q);
-  PairForce out{fn * nx, fn * ny, 0.0};
-  if constexpr (F.weighted) {
-    out.fx *= wk;
-    out.fy *= wk;
-  }
-  if constexpr (F.tangential) {
-    const double tx = -ny, ty = nx;
-    double xsdot = dvx * tx + dvy * ty;
-    if constexpr (F.rotation) xsdot -= spin_i + *omj * *rj;
-    const double damp = tangential_damping_of<F.tsuji>(sq, c.cp.gamma_s, c.tsuji_tangential_ratio, eta, q, xsdot);
-    out.f = tangential_force(*xs, xsdot, c.dt, sq, damp, fn, c.cp.ks, c.cp.mu);
-    if constexpr (F.weighted) out.f *= wk;
-    out.fx -= out.f * tx;
-    out.fy -= out.f * ty;
-  }
-  return out;
-}
 
 template <Features F>
 unsigned compute_pair_forces(State& s, const ForceCtx& c) {
+  using M = ModelFor<F>;
   ParticleArrays& p = s.p;
   const double* __restrict x = p.x.data();
   const double* __restrict y = p.y.data();
@@ -103,10 +71,11 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
       const double nx = dx * inv_d, ny = dy * inv_d;
       const double xi = pr.sumr - d;
       if (xi > lim_ratio * pr.sumr) [[unlikely]] flags |= kOverlapExceeded;
-      const PairForce pf = contact_force<F>(cc, nx, ny, xi, std::sqrt(xi) * pr.sqrt_reff, vx[j] - vxi, vy[j] - vyi,
-                                            spin_i, F.rotation ? &om[j] : nullptr, F.rotation ? &r[j] : nullptr,
-                                            F.tangential ? &hist[k] : nullptr, F.tsuji ? eta[k] : 0.0,
-                                            F.weighted ? pw[k] : 1.0);
+      const ContactKinematics kin{nx, ny, xi, std::sqrt(xi) * pr.sqrt_reff, vx[j] - vxi, vy[j] - vyi,
+                                  F.rotation ? spin_i + om[j] * r[j] : 0.0};
+      [[maybe_unused]] double xs_none = 0.0;
+      const PairForce pf = M::evaluate(cc, cc.dt, kin, F.tangential ? hist[k] : xs_none, F.tsuji ? eta[k] : 0.0,
+                                       F.weighted ? pw[k] : 1.0);
       const double Fx = pf.fx, Fy = pf.fy;
       if constexpr (F.rotation && F.tangential) {
         tqi += pf.f * ri;
@@ -122,11 +91,6 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
     if constexpr (F.rotation) tq[i] += tqi;
   }
   return flags;
-}
-
-constexpr unsigned kernel_bits(Features f) {
-  return (f.rotation ? kKernelRotation : 0u) | (f.tangential ? kKernelTangential : 0u) | (f.tsuji ? kKernelTsuji : 0u) |
-         (f.weighted ? kKernelWeighted : 0u);
 }
 
 // Pass 2 of the two-pass kernel (forces_simd.h): adds the per-pair forces in
@@ -196,15 +160,10 @@ unsigned compute_pair_forces_two_pass(State& s, const ForceCtx& c, unsigned (*pa
   a.out_fx = s.pair_fx.data();
   a.out_fy = s.pair_fy.data();
   a.out_ft = kTorque ? s.pair_ft.data() : nullptr;
-  a.kn = c.cp.kn;
-  a.ks = c.cp.ks;
-  a.gamma_n = c.cp.gamma_n;
-  a.gamma_s = c.cp.gamma_s;
-  a.mu = c.cp.mu;
+  a.law = c;
   a.dt = c.dt;
-  a.tsuji_tangential_ratio = c.tsuji_tangential_ratio;
   a.overlap_limit = c.overlap_limit;
-  const unsigned flags = pass1(kernel_bits(F), a);
+  const unsigned flags = pass1(feature_bits(F), a);
   pair_forces_pass2<F>(s, a.out_fx, a.out_fy, a.out_ft);
   return flags;
 }

@@ -1,22 +1,17 @@
 // What the ISA-specific force pass sees: raw pointers and scalars only (see
-// forces_simd.h for why), and the scene's Features as bits.
+// forces_simd.h for why), and the scene's Features as bits (feature_bits).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+
+#include "dem/contact_model.h"
 
 namespace granlab {
 
 enum ForceFlags : unsigned {
   kOverlapExceeded = 1u,
   kCoincidentCentres = 2u,
-};
-
-enum KernelBits : unsigned {
-  kKernelRotation = 1u,
-  kKernelTangential = 2u,
-  kKernelTsuji = 4u,
-  kKernelWeighted = 8u,
 };
 
 struct PairKernelArgs {
@@ -29,7 +24,8 @@ struct PairKernelArgs {
   double* out_fx;  // per pair: force on j
   double* out_fy;
   double* out_ft;  // per pair: tangential force f (rotation with tangential only)
-  double kn, ks, gamma_n, gamma_s, mu, dt, tsuji_tangential_ratio, overlap_limit;
+  ContactLaw law;
+  double dt, overlap_limit;
 };
 
 // Pass 1 compiled for x86-64-v4 with 512-bit vectors (forces_avx512.cc).

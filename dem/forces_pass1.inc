@@ -6,8 +6,6 @@
 #include "dem/forces_args.h"
 
 #if defined(GRANLAB_PASS1_VECTOR)
-#include <utility>
-
 #include "dem/forces_simd.h"
 #endif
 
@@ -15,7 +13,7 @@ namespace granlab {
 
 #if defined(GRANLAB_PASS1_VECTOR)
 unsigned GRANLAB_PASS1_NAME(unsigned bits, const PairKernelArgs& a) {
-  return pass1_dispatch(bits, a, std::make_integer_sequence<unsigned, 16>{});
+  return pass1_dispatch(bits, a);
 }
 #else
 unsigned GRANLAB_PASS1_NAME(unsigned, const PairKernelArgs&) { return 0; }

@@ -6,7 +6,7 @@
 //   pass 2 (pair_forces_pass2, forces.h): per-pair forces added to the grains
 //     row by row in exactly the order of the fused loop.
 //
-// The contact law comes from contact_kernel.h, as in compute_pair_forces,
+// The contact law is the model's (contact_model.h), as in compute_pair_forces,
 // with the same summation order and no FMA contraction (-ffp-contract=off), so both kernels give the same bits
 // (tests/dem/test_force_kernels.cc). This header is included only by the
 // ISA-specific translation units (forces_avx512.cc, forces_avx2.cc); its template sits in an
@@ -18,14 +18,15 @@
 #include <cmath>
 #include <cstdint>
 
-#include "dem/contact_kernel.h"
+#include "dem/contact_model.h"
 #include "dem/forces_args.h"
 
 namespace granlab {
 namespace {
 
-template <bool kRot, bool kTan, bool kTsuji, bool kWeighted>
+template <Features F>
 unsigned pair_forces_pass1(const PairKernelArgs& a) {
+  using M = ModelFor<F, CoulombSelect>;  // no lane may branch
   const double* __restrict x = a.x;
   const double* __restrict y = a.y;
   const double* __restrict vx = a.vx;
@@ -43,9 +44,8 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
   double* __restrict ofx = a.out_fx;
   double* __restrict ofy = a.out_fy;
   [[maybe_unused]] double* __restrict oft = a.out_ft;
-  const double kn = a.kn, gn = a.gamma_n;
-  [[maybe_unused]] const double ks = a.ks, gs = a.gamma_s, mu = a.mu, dt = a.dt;
-  [[maybe_unused]] const double ts_ratio = a.tsuji_tangential_ratio;
+  const ContactLaw law = a.law;
+  const double dt = a.dt;
   const double lim_ratio = a.overlap_limit;
   const std::size_t m = a.pair_count;
   unsigned over = 0, coincident = 0;
@@ -64,49 +64,23 @@ unsigned pair_forces_pass1(const PairKernelArgs& a) {
     const double nx = dx * inv_d, ny = dy * inv_d;
     const double xi = sumr - d;
     over |= xi > lim_ratio * sumr ? 1u : 0u;
-    const double dvx = vx[j] - vx[i], dvy = vy[j] - vy[i];
-    const double xidot = -(dvx * nx + dvy * ny);
-    const double sq = std::sqrt(xi) * psqrt_reff[k];  // sqrt(xi R_eff)
-    [[maybe_unused]] double q = 0.0;  // xi^(1/4), Tsuji only
-    const double fn = normal_force_of<kTsuji>(sq, xi, xidot, kTsuji ? eta[k] : 0.0, kn, gn, q);
-    [[maybe_unused]] const double wk = kWeighted ? pw[k] : 1.0;
-    double Fx = fn * nx, Fy = fn * ny;  // on j
-    if constexpr (kWeighted) {
-      Fx *= wk;
-      Fy *= wk;
-    }
-    if constexpr (kTan) {
-      const double tx = -ny, ty = nx;
-      double xsdot = dvx * tx + dvy * ty;
-      if constexpr (kRot) xsdot -= om[i] * r[i] + om[j] * r[j];
-      const double damp = tangential_damping_of<kTsuji>(sq, gs, ts_ratio, kTsuji ? eta[k] : 0.0, q, xsdot);
-      double xs = hist[k];
-      double f = tangential_force_select(xs, xsdot, dt, sq, damp, fn, ks, mu);
-      hist[k] = touch ? xs : 0.0;  // contact open: history is removed
-      if constexpr (kWeighted) f *= wk;
-      Fx -= f * tx;
-      Fy -= f * ty;
-      if constexpr (kRot) oft[k] = touch ? f : 0.0;
-    }
-    ofx[k] = touch ? Fx : 0.0;
-    ofy[k] = touch ? Fy : 0.0;
+    const ContactKinematics kin{nx, ny, xi, std::sqrt(xi) * psqrt_reff[k], vx[j] - vx[i], vy[j] - vy[i],
+                                F.rotation ? om[i] * r[i] + om[j] * r[j] : 0.0};
+    double xs = F.tangential ? hist[k] : 0.0;
+    const PairForce pf = M::evaluate(law, dt, kin, xs, F.tsuji ? eta[k] : 0.0, F.weighted ? pw[k] : 1.0);
+    if constexpr (F.tangential) hist[k] = touch ? xs : 0.0;  // contact open: history is removed
+    if constexpr (F.rotation && F.tangential) oft[k] = touch ? pf.f : 0.0;
+    ofx[k] = touch ? pf.fx : 0.0;
+    ofy[k] = touch ? pf.fy : 0.0;
   }
   return (over ? 1u : 0u) | (coincident ? 2u : 0u);
 }
 
-// Features as bits (forces_args.h), so the dispatch below needs no inline
-// member function of a type shared with other translation units.
-template <unsigned kBits>
-unsigned pass1_entry(const PairKernelArgs& a) {
-  return pair_forces_pass1<(kBits & kKernelRotation) != 0, (kBits & kKernelTangential) != 0,
-                           (kBits & kKernelTsuji) != 0, (kBits & kKernelWeighted) != 0>(a);
-}
-
-template <unsigned... kBits>
-unsigned pass1_dispatch(unsigned bits, const PairKernelArgs& a, std::integer_sequence<unsigned, kBits...>) {
-  unsigned flags = 0;
-  ((bits == kBits ? (flags = pass1_entry<kBits>(a), true) : false) || ...);
-  return flags;
+// The entry for a scene's Features as bits (feature_bits), so that the
+// dispatch needs no inline function of a type shared with other translation
+// units.
+inline unsigned pass1_dispatch(unsigned bits, const PairKernelArgs& a) {
+  return visit_feature_bits(bits, [&]<Features F>() { return pair_forces_pass1<F>(a); });
 }
 
 }  // namespace

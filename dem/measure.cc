@@ -6,7 +6,7 @@
 #include <mutex>
 
 #include "dem/clump_contacts.h"
-#include "dem/contact_kernel.h"
+#include "dem/contact_model.h"
 #include "dem/entropy.h"
 #include "dem/math_constants.h"
 
@@ -22,9 +22,8 @@ double disk_area_below(double yc, double r, double y) {
 
 }  // namespace
 
-ContactForce contact_force(const System& sys, std::size_t k) {
+ContactForce contact_at(const System& sys, std::size_t k) {
   const State& s = sys.state();
-  const Scene& sc = sys.scene();
   const Pair& pr = s.pairs[k];
   const ParticleArrays& p = s.p;
   ContactForce c{};
@@ -39,22 +38,22 @@ ContactForce contact_force(const System& sys, std::size_t k) {
     c.xi = 0.0;
     return c;
   }
-  const double dvx = p.vx[pr.j] - p.vx[pr.i], dvy = p.vy[pr.j] - p.vy[pr.i];
-  const double xidot = -(dvx * c.nx + dvy * c.ny);
-  const double sq = std::sqrt(c.xi) * pr.sqrt_reff;
-  const bool tsuji = sys.features().tsuji;
-  const double q = tsuji_q(c.xi);
-  c.fn = tsuji ? normal_force_tsuji(sq, c.xi, q, xidot, s.eta[k], sc.kn)
-               : normal_force_study(sq, c.xi, xidot, sc.kn, sc.gamma_n);
-  if (sys.features().tangential) {
-    const double tx = -c.ny, ty = c.nx;
-    double xsdot = dvx * tx + dvy * ty;
-    if (sys.features().rotation) xsdot -= p.omega[pr.i] * p.r[pr.i] + p.omega[pr.j] * p.r[pr.j];
-    const double damp = tsuji ? tangential_damping_tsuji(sc.tangential_damping_ratio, s.eta[k], q, xsdot)
-                              : tangential_damping_study(sq, sc.gamma_s, xsdot);
-    double xs = s.history[k];
-    c.f = tangential_force(xs, xsdot, 0.0, sq, damp, c.fn, sc.ks, sc.mu);
-  }
+  Features f = sys.features();
+  f.weighted = false;  // the contact's own force; a clump's weight is the caller's to apply
+  const ContactKinematics kin{c.nx,
+                              c.ny,
+                              c.xi,
+                              std::sqrt(c.xi) * pr.sqrt_reff,
+                              p.vx[pr.j] - p.vx[pr.i],
+                              p.vy[pr.j] - p.vy[pr.i],
+                              f.rotation ? p.omega[pr.i] * p.r[pr.i] + p.omega[pr.j] * p.r[pr.j] : 0.0};
+  double xs = f.tangential ? s.history[k] : 0.0;  // a copy: dt = 0 leaves it, but it is not ours to write
+  const double eta = f.tsuji ? s.eta[k] : 0.0;
+  const PairForce pf = visit_features(f, [&]<Features F>() {
+    return ModelFor<F>::evaluate(sys.contact_law(), 0.0, kin, xs, eta, 1.0);
+  });
+  c.fn = pf.fn;
+  c.f = pf.f;
   return c;
 }
 
@@ -311,7 +310,7 @@ Status pass_over_contacts(const System& sys, const MeasureParams& prm, StateMeas
     const Pair& pr = s.pairs[k];
     const bool i_s = static_cast<std::size_t>(pr.i) < s.n_sample, j_s = static_cast<std::size_t>(pr.j) < s.n_sample;
     if (!i_s && !j_s) continue;
-    ContactForce c = contact_force(sys, k);
+    ContactForce c = contact_at(sys, k);
     if (!c.touching) continue;
     if (i_s && j_s && c.xi > 0.0) {
       // Branch: centre to centre (a clump's: body to body, j's image beside i).

@@ -72,7 +72,7 @@ struct ContactForce {
 // of R_i + R_j either side of zero), far below any gap that matters. They
 // carry no force but count in Z, the contact angles and S.
 inline constexpr double kTouchTolerance = 1e-9;
-ContactForce contact_force(const System& sys, std::size_t k);
+ContactForce contact_at(const System& sys, std::size_t k);
 
 // Sample height between the piston faces (m).
 double sample_height(const System& sys, double* face_bottom = nullptr, double* face_top = nullptr);

@@ -30,7 +30,7 @@ void System::displace(double max_disp, Move&& move) {
   }
   move();
   if (feat_.tangential) {
-    const double lim = fctx_.cp.mu * scene_.kn / scene_.ks;  // the law in force now (closing clumps: 0)
+    const double lim = law_.cp.mu * scene_.kn / scene_.ks;  // the law in force now (closing clumps: 0)
     // Disks turn only in a FIRE step-back (move_dth_); clumps by their angle.
     const bool spin = clumps || !move_dth_.empty();
     for (std::size_t k = 0; k < s_.pairs.size(); ++k) {

@@ -91,12 +91,12 @@ Status System::close_clump_voids() {
   // history. (With friction the closed packing holds loaded springs out of
   // balance and its first relaxation un-jams it into a gas that Cundall
   // damping, which acts on forces only, cannot stop: seen at beta = 0.9.)
-  fctx_.cp.mu = 0.0;
+  law_.cp.mu = 0.0;
   // The quick-min of quench_clumps() stops bodies; at the end all are at rest.
   struct AtRest {
     System& s;
     ~AtRest() {
-      s.fctx_.cp.mu = s.scene_.mu;
+      s.law_.cp.mu = s.scene_.mu;
       std::fill(s.s_.history.begin(), s.s_.history.end(), 0.0);
       for (std::size_t b = 0; b < s.s_.nb_sample; ++b) s.s_.b.vx[b] = s.s_.b.vy[b] = s.s_.b.omega[b] = 0.0;
       clumps_scatter(s.s_, 0, s.s_.nb_sample, false);

@@ -43,7 +43,7 @@ SnapshotRecord take_snapshot(const System& sys, const StateMeasure& m, int cycle
   out.grain_contacts = m.grain_contacts;
   out.grain_rattler = m.grain_rattler;
   for (std::size_t k = 0; k < s.pairs.size(); ++k) {
-    const ContactForce c = contact_force(sys, k);
+    const ContactForce c = contact_at(sys, k);
     if (!c.touching) continue;  // as measure(): tangencies count, with zero force
     out.ci.push_back(s.pairs[k].i);
     out.cj.push_back(s.pairs[k].j);

@@ -20,18 +20,6 @@
 
 namespace granlab {
 
-// The two axes that change the force loop's memory traffic are compile-time
-// (rotation and tangential history; docs/architecture.md, Pay only for what a
-// scene asks); restitution damping changes the arithmetic and is the third.
-// Everything else is chosen once at build time.
-struct Features {
-  bool rotation = false;     // omega/torque exist and enter the kernel
-  bool tangential = false;   // mu > 0: per-pair spring history
-  bool tsuji = false;        // restitution damping instead of the study's gamma
-  bool weighted = false;     // clumps: member contacts scaled by s.pair_w
-  constexpr bool operator==(const Features&) const = default;
-};
-
 struct ParticleArrays {
   std::vector<double> x, y, vx, vy, fx, fy, r;
   std::vector<double> omega, torque;      // rotation only

@@ -21,8 +21,10 @@ constexpr int kMaxRetries = 8;
 using Clock = std::chrono::steady_clock;
 double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
+using ForceFn = unsigned (*)(State&, const ForceCtx&);
+
 template <Features F>
-unsigned force_entry(State& s, const ForceCtx& c) {
+unsigned force_entry_scalar(State& s, const ForceCtx& c) {
   return compute_pair_forces<F>(s, c);
 }
 template <Features F>
@@ -34,38 +36,15 @@ unsigned force_entry_avx2(State& s, const ForceCtx& c) {
   return compute_pair_forces_two_pass<F>(s, c, &pair_forces_pass1_avx2);
 }
 
-using ForceFn = unsigned (*)(State&, const ForceCtx&);
-
-template <Features F>
-ForceFn force_entry_for(ForceKernel k) {
-  switch (k) {
-    case ForceKernel::kAvx512: return &force_entry_avx512<F>;
-    case ForceKernel::kAvx2: return &force_entry_avx2<F>;
-    case ForceKernel::kScalar: break;
-  }
-  return &force_entry<F>;
-}
-
 ForceFn pick_forces(Features f, ForceKernel k) {
-  // Clumps always rotate (docs/physics.md, Clumps): weighted kernels exist only
-  // with rotation.
-  constexpr Features w100{true, false, false, true}, w110{true, true, false, true}, w101{true, false, true, true},
-      w111{true, true, true, true};
-  if (f == w100) return force_entry_for<w100>(k);
-  if (f == w110) return force_entry_for<w110>(k);
-  if (f == w101) return force_entry_for<w101>(k);
-  if (f == w111) return force_entry_for<w111>(k);
-  constexpr Features k000{false, false, false}, k100{true, false, false}, k010{false, true, false},
-      k110{true, true, false}, k001{false, false, true}, k101{true, false, true}, k011{false, true, true},
-      k111{true, true, true};
-  if (f == k000) return force_entry_for<k000>(k);
-  if (f == k100) return force_entry_for<k100>(k);
-  if (f == k010) return force_entry_for<k010>(k);
-  if (f == k110) return force_entry_for<k110>(k);
-  if (f == k001) return force_entry_for<k001>(k);
-  if (f == k101) return force_entry_for<k101>(k);
-  if (f == k011) return force_entry_for<k011>(k);
-  return force_entry_for<k111>(k);
+  return visit_features(f, [k]<Features F>() -> ForceFn {
+    switch (k) {
+      case ForceKernel::kAvx512: return &force_entry_avx512<F>;
+      case ForceKernel::kAvx2: return &force_entry_avx2<F>;
+      case ForceKernel::kScalar: break;
+    }
+    return &force_entry_scalar<F>;
+  });
 }
 
 template <bool kRot, BodyDamping D>
@@ -124,8 +103,8 @@ Status System::compose() {
       pick_integrator<BodyDamping::kViscous>(clumps, feat_.rotation, kick_drift_fn_, kick_fn_);
       break;
   }
-  fctx_.cp = ContactParams{sc.kn, sc.ks, sc.gamma_n, sc.gamma_s, sc.mu};
-  fctx_.tsuji_tangential_ratio = sc.tangential_damping_ratio;
+  law_.cp = ContactParams{sc.kn, sc.ks, sc.gamma_n, sc.gamma_s, sc.mu};
+  law_.tsuji_tangential_ratio = sc.tangential_damping_ratio;
   if (feat_.tsuji) c_tsuji_ = tsuji_coefficient(sc.restitution);
   ictx_.cundall_alpha = sc.cundall_alpha;
   skin_ = sc.skin_rmax * max_radius_;
@@ -163,8 +142,6 @@ void System::size_dt(double overlap_ratio) {
   const double omega = max_contact_frequency(in, scene_.kn, scene_.ks, overlap_ratio);
   t_c_ = 2.0 * kPi / omega;
   dt_ = scene_.dt_safety * t_c_;
-  fctx_.dt = dt_;
-  fctx_.overlap_limit = overlap_ratio;
   ictx_.dt = dt_;
   ictx_.viscous_eta = body_damping_ == BodyDamping::kViscous ? scene_.viscous_coeff / t_c_ : 0.0;
 }
@@ -197,24 +174,22 @@ void System::refresh_caches() {
   }
 }
 
-unsigned System::compute_forces() {
+unsigned System::compute_forces(double spring_dt) {
   ParticleArrays& p = s_.p;
   std::fill(p.fx.begin(), p.fx.end(), 0.0);
   std::fill(p.fy.begin(), p.fy.end(), 0.0);
   if (feat_.rotation) std::fill(p.torque.begin(), p.torque.end(), 0.0);
   if (feat_.weighted) clump_contact_weights(s_, width_, s_.pair_w);
-  const unsigned flags = force_fn_(s_, fctx_);
+  ForceCtx c;
+  static_cast<ContactLaw&>(c) = law_;
+  c.dt = spring_dt;
+  c.overlap_limit = dt_overlap_;
+  const unsigned flags = force_fn_(s_, c);
   if (scene_.clumps()) clumps_gather(s_);
   return flags;
 }
 
-void System::refresh_forces() {
-  ForceCtx c = fctx_;
-  c.dt = 0.0;  // evaluate without advancing the springs
-  std::swap(c, fctx_);
-  compute_forces();
-  std::swap(c, fctx_);
-}
+void System::refresh_forces() { compute_forces(0.0); }  // the springs do not advance
 
 unsigned System::steps_unguarded(std::int64_t n, std::int64_t& done) {
   const double half_skin = 0.5 * skin_;
@@ -227,7 +202,7 @@ unsigned System::steps_unguarded(std::int64_t n, std::int64_t& done) {
       ++profile_.rebuilds;
     }
     const auto t2 = Clock::now();
-    const unsigned flags = compute_forces();
+    const unsigned flags = compute_forces(dt_);
     const auto t3 = Clock::now();
     kick_fn_(s_, ictx_);
     const auto t4 = Clock::now();
@@ -331,7 +306,7 @@ Status System::run_guarded(std::int64_t steps, bool fire) {
       f.dt = std::min(f.dt, f.dt_max);
     } else if (observed == 0.0) {
       dt_ *= 0.5;
-      fctx_.dt = ictx_.dt = dt_;
+      ictx_.dt = dt_;
     }
   }
   return Status::Ok();

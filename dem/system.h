@@ -104,6 +104,7 @@ class System {
   State& mutable_state() { return s_; }
   const Scene& scene() const { return scene_; }
   Features features() const { return feat_; }
+  const ContactLaw& contact_law() const { return law_; }
   std::string pipeline() const;
   // The force kernel (best available by default; all give the same bits).
   ForceKernel force_kernel() const { return force_kernel_; }
@@ -143,7 +144,9 @@ class System {
   // it (spring_after_move), so a strain step or a piston jump keeps friction.
   template <class Move>
   void displace(double max_disp, Move&& move);
-  unsigned compute_forces();  // zero, pair loop, gather
+  // Zero, pair loop, gather; the springs advance by the slip over spring_dt
+  // (0: evaluated without advancing).
+  unsigned compute_forces(double spring_dt);
   void refresh_caches();      // StateCaches from StateCore (after a restore)
   unsigned steps_unguarded(std::int64_t n, std::int64_t& done);
   unsigned fire_steps_unguarded(std::int64_t n, std::int64_t& done);
@@ -165,7 +168,7 @@ class System {
   double dt_ = 0, t_c_ = 0, dt_overlap_ = 0;
   double c_tsuji_ = 0;
   double y_lo_ = -1e300, y_hi_ = 1e300;  // a sample particle outside has left the box
-  ForceCtx fctx_;
+  ContactLaw law_;  // the law in force (frictionless while clumps close: packing.cc)
   IntegrateCtx ictx_;
   PairListParams plp_;
   PairListScratch pair_scratch_;

@@ -135,7 +135,7 @@ void time_measure(const System& sys, Timing& t) {
     for (std::size_t k = 0; k < s.pairs.size(); ++k) {
       const Pair& pr = s.pairs[k];
       if (static_cast<std::size_t>(pr.i) >= s.n_sample || static_cast<std::size_t>(pr.j) >= s.n_sample) continue;
-      const ContactForce c = contact_force(sys, k);
+      const ContactForce c = contact_at(sys, k);
       if (c.touching && c.xi > 0) acc.add(c.nx, c.ny, c.fn, -c.f, pr.sumr - c.xi);
     }
     volatile double sink = acc.finish().sff_q_over_p;

@@ -42,7 +42,7 @@ TEST(TouchingContacts, AHandBuiltPileHasZFourAndTwoContactAngles) {
   // test is only meaningful if some of them have xi <= 0.
   int negative = 0, touching = 0;
   for (std::size_t k = 0; k < sys.state().pairs.size(); ++k) {
-    const ContactForce c = contact_force(sys, k);
+    const ContactForce c = contact_at(sys, k);
     touching += c.touching;
     const Pair& pr = sys.state().pairs[k];
     const auto& p = sys.state().p;
@@ -135,7 +135,7 @@ double boundary_term(const System& sys, double height, double t) {
     const Pair& q = st.pairs[k];
     const bool i_s = static_cast<std::size_t>(q.i) < st.n_sample, j_s = static_cast<std::size_t>(q.j) < st.n_sample;
     if (i_s == j_s) continue;  // sample-sample (or never: piston-piston)
-    const ContactForce c = contact_force(sys, k);
+    const ContactForce c = contact_at(sys, k);
     if (c.xi <= 0) continue;
     const double fx = (c.fn * c.nx + c.f * c.ny) * (clumps ? w[k] : 1.0);  // on j
     const double xc = st.p.x[q.i] + (st.p.r[q.i] - 0.5 * c.xi) * c.nx;     // i's image
