@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "dem/stepper.h"
 #include "dem/system.h"
 
 namespace granlab {
@@ -150,39 +151,52 @@ void mix_bodies(const Dofs& d, double keep, double c) {
 
 }  // namespace
 
-void System::fire_begin() {
-  FireState& f = s_.fire;
-  f.dt = dt_;
+void FireStepper::begin() {
+  const System& y = sys_;
+  FireState& f = sys_.s_.fire;
+  f.dt = y.dt_;
   // The ceiling never passes the leapfrog's stability bound for the stiffest
   // contact now present (omega dt < 2, i.e. dt < t_c / pi, with a margin):
   // a step beyond it makes FIRE restart over and over instead of converging.
   // Contact frequencies go as overlap^(1/4), so t_c at the present overlap
   // follows from the t_c the step was sized for.
-  const double xi = std::max(max_overlap_ratio(), 1e-12);
-  const double stable = scene_.fire_dt_max * t_c_ * std::pow(dt_overlap_ / xi, 0.25);
-  f.dt_max = std::max(dt_, stable);
+  const double xi = std::max(y.max_overlap_ratio(), 1e-12);
+  const double stable = y.scene_.fire_dt_max * y.t_c_ * std::pow(y.dt_overlap_ / xi, 0.25);
+  f.dt_max = std::max(y.dt_, stable);
   f.alpha = kAlphaStart;
   f.n_pos = 0;
   f.steps = 0;
 }
 
-Status System::run_fire(std::int64_t steps) { return run_guarded(steps, true); }
+// A deeper overlap re-sizes t_c (run_guarded) and the ceiling with it, by
+// begin()'s rule (fire_dt_max t_c, at least dt); any other failure halves the
+// ceiling.
+void FireStepper::after_failure(double observed) {
+  const System& y = sys_;
+  FireState& f = sys_.s_.fire;
+  f.dt_max = observed > 0.0 ? std::min(f.dt_max, std::max(y.dt_, y.scene_.fire_dt_max * y.t_c_)) : 0.5 * f.dt_max;
+  f.dt = std::min(f.dt, f.dt_max);
+}
 
-unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
-  const bool clumps = scene_.clumps();
-  ParticleArrays& p = s_.p;
-  BodyArrays& B = s_.b;
-  const bool rot = feat_.rotation;
+unsigned FireStepper::advance(std::int64_t n, std::int64_t& done) {
+  System& y = sys_;
+  State& s = y.s_;
+  Profile& prof = y.profile_;
+  const bool clumps = y.scene_.clumps();
+  ParticleArrays& p = s.p;
+  BodyArrays& B = s.b;
+  const bool rot = y.feat_.rotation;
   const Dofs d = clumps ? Dofs{B.vx.data(), B.vy.data(), B.omega.data(), B.fx.data(), B.fy.data(),
                                B.torque.data(), B.inv_mass.data(), B.inv_inertia.data(), p.r.data(),
-                               s_.nb_sample, 3, lever_}
+                               s.nb_sample, 3, y.lever_}
                         : Dofs{p.vx.data(), p.vy.data(), rot ? p.omega.data() : nullptr, p.fx.data(), p.fy.data(),
                                rot ? p.torque.data() : nullptr, p.inv_mass.data(),
-                               rot ? p.inv_inertia.data() : nullptr, p.r.data(), s_.n_sample, 1, 0.0};
-  const double half_skin = 0.5 * skin_, dt_min = kDtMinRatio * dt_;
-  FireState& f = s_.fire;
+                               rot ? p.inv_inertia.data() : nullptr, p.r.data(), s.n_sample, 1, 0.0};
+  const double half_skin = 0.5 * y.skin_, dt_min = kDtMinRatio * y.dt_;
+  FireState& f = s.fire;
   for (std::int64_t k = 0; k < n; ++k) {
     const auto t0 = Clock::now();
+    double stepped_back = 0.0;
     Sums sm = d.om ? sums<true>(d) : sums<false>(d);
     if (sm.power > 0.0) {
       if (++f.n_pos > kDelay) {
@@ -195,7 +209,9 @@ unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
         f.dt = std::max(f.dt * kDecrease, dt_min);
         f.alpha = kAlphaStart;
       }
-      step_back(0.5 * f.dt);  // the forces are now those at the corrected positions
+      const auto tb0 = Clock::now();
+      y.step_back(0.5 * f.dt);  // the forces are now those at the corrected positions
+      stepped_back += seconds(tb0, Clock::now());  // booked as a move (System::displace)
       sm = d.om ? sums<true>(d) : sums<false>(d);
     }
     const double h = f.dt;
@@ -208,35 +224,35 @@ unsigned System::fire_steps_unguarded(std::int64_t n, std::int64_t& done) {
     c *= scale;
     if (clumps) {
       mix_bodies(d, keep, c);
-      for (std::size_t b = 0; b < s_.nb_sample; ++b) {
+      for (std::size_t b = 0; b < s.nb_sample; ++b) {
         B.x[b] += h * B.vx[b];
         B.y[b] += h * B.vy[b];
         B.theta[b] += h * B.omega[b];
       }
-      clumps_scatter(s_, 0, s_.nb_sample, true);
-      s_.disp_since_build = clumps_displacement(s_, lever_);
+      clumps_scatter(s, 0, s.nb_sample, true);
+      s.disp_since_build = clumps_displacement(s, y.lever_);
     } else {
-      const double d2 = turns ? mix_drift_disks<true>(d, keep, c, h, p.x.data(), p.y.data(), s_.x_ref.data(),
-                                                      s_.y_ref.data())
-                              : mix_drift_disks<false>(d, keep, c, h, p.x.data(), p.y.data(), s_.x_ref.data(),
-                                                       s_.y_ref.data());
-      s_.disp_since_build = std::sqrt(d2) + piston_displacement(s_);
+      const double d2 = turns ? mix_drift_disks<true>(d, keep, c, h, p.x.data(), p.y.data(), s.x_ref.data(),
+                                                      s.y_ref.data())
+                              : mix_drift_disks<false>(d, keep, c, h, p.x.data(), p.y.data(), s.x_ref.data(),
+                                                       s.y_ref.data());
+      s.disp_since_build = std::sqrt(d2) + piston_displacement(s);
     }
     const auto t1 = Clock::now();
-    if (s_.disp_since_build > half_skin) {
-      rebuild();
-      ++profile_.rebuilds;
+    if (s.disp_since_build > half_skin) {
+      y.rebuild();
+      ++prof.rebuilds;
     }
     const auto t2 = Clock::now();
-    const unsigned flags = compute_forces(h);  // the springs take the relative move of this step
+    const unsigned flags = y.compute_forces(h);  // the springs take the relative move of this step
     const auto t3 = Clock::now();
-    profile_.integrate_s += seconds(t0, t1);
-    profile_.neighbour_s += seconds(t1, t2);
-    profile_.forces_s += seconds(t2, t3);
-    s_.time += h;
-    ++s_.steps;
+    prof.integrate_s += seconds(t0, t1) - stepped_back;
+    prof.neighbour_s += seconds(t1, t2);
+    prof.forces_s += seconds(t2, t3);
+    s.time += h;
+    ++s.steps;
     ++f.steps;
-    ++profile_.steps;
+    ++prof.steps;
     ++done;
     if (flags) return flags;
   }

@@ -4,6 +4,7 @@
 // relative move each pair underwent (docs/physics.md, Moves outside the
 // integrator), so none of them loses or invents friction.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "dem/contact_kernel.h"
@@ -13,7 +14,8 @@
 namespace granlab {
 
 template <class Move>
-void System::displace(double max_disp, Move&& move) {
+void System::displace(double max_disp, Move&& move, std::span<const double> disk_turns) {
+  const auto t0 = std::chrono::steady_clock::now();
   const bool clumps = scene_.clumps();
   ParticleArrays& p = s_.p;
   bool wide = false;
@@ -31,15 +33,15 @@ void System::displace(double max_disp, Move&& move) {
   move();
   if (feat_.tangential) {
     const double lim = law_.cp.mu * scene_.kn / scene_.ks;  // the law in force now (closing clumps: 0)
-    // Disks turn only in a FIRE step-back (move_dth_); clumps by their angle.
-    const bool spin = clumps || !move_dth_.empty();
+    // Disks turn only in a FIRE step-back (disk_turns); clumps by their angle.
+    const bool spin = clumps || !disk_turns.empty();
     for (std::size_t k = 0; k < s_.pairs.size(); ++k) {
       const Pair& pr = s_.pairs[k];
       const double d0x = move_x0_[pr.j] - move_x0_[pr.i] + pr.shift, d0y = move_y0_[pr.j] - move_y0_[pr.i];
       const auto [d1x, d1y] = separation(p, pr);
       double turn = 0.0;
       if (spin && !clumps) {
-        turn = p.r[pr.i] * move_dth_[pr.i] + p.r[pr.j] * move_dth_[pr.j];
+        turn = p.r[pr.i] * disk_turns[pr.i] + p.r[pr.j] * disk_turns[pr.j];
       } else if (spin) {
         const std::size_t bi = static_cast<std::size_t>(pr.i) / 3, bj = static_cast<std::size_t>(pr.j) / 3;
         turn = p.r[pr.i] * (s_.b.theta[bi] - move_th0_[bi]) + p.r[pr.j] * (s_.b.theta[bj] - move_th0_[bj]);
@@ -47,24 +49,26 @@ void System::displace(double max_disp, Move&& move) {
       s_.history[k] = spring_after_move(s_.history[k], d0x, d0y, d1x, d1y, pr.sumr, turn, lim);
     }
   }
-  move_dth_.clear();
   s_.disp_since_build = clumps ? clumps_displacement(s_, lever_) : disks_displacement(s_);
   if (wide || s_.disp_since_build > 0.5 * skin_) rebuild();
   refresh_forces();
+  profile_.moves_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void System::step_back(double h) {
   ParticleArrays& p = s_.p;
   BodyArrays& B = s_.b;
   double reach = 0.0;
+  std::span<const double> turns;
   if (scene_.clumps()) {
     for (std::size_t b = 0; b < s_.nb_sample; ++b)
       reach = std::max(reach, h * (std::hypot(B.vx[b], B.vy[b]) + std::fabs(B.omega[b]) * lever_));
   } else {
     for (std::size_t i = 0; i < s_.n_sample; ++i) reach = std::max(reach, h * std::hypot(p.vx[i], p.vy[i]));
     if (feat_.rotation && feat_.tangential) {
-      move_dth_.assign(p.size(), 0.0);
-      for (std::size_t i = 0; i < s_.n_sample; ++i) move_dth_[i] = -h * p.omega[i];
+      step_turns_.assign(p.size(), 0.0);
+      for (std::size_t i = 0; i < s_.n_sample; ++i) step_turns_[i] = -h * p.omega[i];
+      turns = step_turns_;
     }
   }
   // Stopped inside the move, so the forces displace() evaluates at the end
@@ -86,7 +90,7 @@ void System::step_back(double h) {
         if (feat_.rotation) p.omega[i] = 0.0;
       }
     }
-  });
+  }, turns);
 }
 
 void System::move_pistons(double dy_bottom, double dy_top) {

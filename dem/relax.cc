@@ -51,12 +51,17 @@ Result<Relaxed> relax(System& sys) {
   // Contacts are softer at small overlap (Hertz stiffness ~ sqrt(xi)), so the
   // unloaded end of a cycle, where the steps go, runs at a larger fixed dt.
   if (sc.dt_adapt) sys.resize_dt(std::min(0.5, std::max(sc.dt_overlap_min, 2.0 * sys.max_overlap_ratio())));
-  const bool fire = sc.relaxation == Relaxation::kFire;
-  if (fire) sys.fire_begin();
+  VerletStepper verlet(sys);
+  FireStepper fire(sys);
+  Stepper* stepper = &verlet;
+  if (sc.relaxation == Relaxation::kFire) {
+    fire.begin();
+    stepper = &fire;
+  }
   Relaxed r;
   while (r.steps < sc.relax_max_steps) {
     const std::int64_t n = std::min(sc.relax_check_every, sc.relax_max_steps - r.steps);
-    if (Status st = fire ? sys.run_fire(n) : sys.run(n); !st.ok()) return st;
+    if (Status st = stepper->run(n); !st.ok()) return st;
     r.steps += n;
     r.criterion = relax_criterion(sys);
     if (r.criterion < sc.relax_tol) {

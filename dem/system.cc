@@ -1,7 +1,6 @@
 #include "dem/system.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -10,16 +9,11 @@
 #include "dem/math_constants.h"
 #include "dem/measure.h"
 #include "dem/restitution.h"
+#include "dem/stepper.h"
 #include "dem/timestep.h"
 
 namespace granlab {
 namespace {
-
-constexpr std::int64_t kGuardEvery = 1000;  // steps between snapshots/guard checks
-constexpr int kMaxRetries = 8;
-
-using Clock = std::chrono::steady_clock;
-double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
 using ForceFn = unsigned (*)(State&, const ForceCtx&);
 
@@ -191,33 +185,6 @@ unsigned System::compute_forces(double spring_dt) {
 
 void System::refresh_forces() { compute_forces(0.0); }  // the springs do not advance
 
-unsigned System::steps_unguarded(std::int64_t n, std::int64_t& done) {
-  const double half_skin = 0.5 * skin_;
-  for (std::int64_t k = 0; k < n; ++k) {
-    const auto t0 = Clock::now();
-    kick_drift_fn_(s_, ictx_, lever_);
-    const auto t1 = Clock::now();
-    if (s_.disp_since_build > half_skin) {
-      rebuild();
-      ++profile_.rebuilds;
-    }
-    const auto t2 = Clock::now();
-    const unsigned flags = compute_forces(dt_);
-    const auto t3 = Clock::now();
-    kick_fn_(s_, ictx_);
-    const auto t4 = Clock::now();
-    profile_.integrate_s += seconds(t0, t1) + seconds(t3, t4);
-    profile_.neighbour_s += seconds(t1, t2);
-    profile_.forces_s += seconds(t2, t3);
-    s_.time += dt_;
-    ++s_.steps;
-    ++profile_.steps;
-    ++done;
-    if (flags) return flags;
-  }
-  return 0;
-}
-
 Status System::check_state(double e0, bool work_free) const {
   const ParticleArrays& p = s_.p;
   double acc = 0.0;
@@ -253,63 +220,9 @@ Status System::check_state(double e0, bool work_free) const {
   return Status::Ok();
 }
 
-Status System::run(std::int64_t steps) { return run_guarded(steps, false); }
-
-Status System::run_guarded(std::int64_t steps, bool fire) {
-  int retries = 0;
-  while (steps > 0) {
-    const std::int64_t chunk = std::min(steps, kGuardEvery);
-    const auto tg0 = Clock::now();
-    const bool work_free = s_.piston_v[0] == 0.0 && s_.piston_v[1] == 0.0;
-    const double e0 = work_free ? kinetic_energy() + elastic_energy() : 0.0;
-    StateCore saved = s_;  // caches and scratch are rebuilt from it
-    profile_.guards_s += seconds(tg0, Clock::now());
-    std::int64_t done = 0;
-    const unsigned flags = fire ? fire_steps_unguarded(chunk, done) : steps_unguarded(chunk, done);
-    const auto tg1 = Clock::now();
-    Status st;
-    double observed = 0.0;
-    if (flags & kCoincidentCentres) {
-      return Status::Numerical("two grains have coincident centres (|r_j - r_i| = 0) at step " +
-                               std::to_string(s_.steps) + ": the contact normal is undefined");
-    } else if (flags & kOverlapExceeded) {
-      observed = max_overlap_ratio();
-      std::ostringstream m;
-      m << "overlap " << observed << " of R_i + R_j exceeds the " << dt_overlap_ << " the time step was sized for";
-      st = Status::Numerical(m.str());
-    } else {
-      st = check_state(e0, work_free);
-    }
-    profile_.guards_s += seconds(tg1, Clock::now());
-    if (st.ok()) {
-      steps -= chunk;
-      retries = 0;
-      continue;
-    }
-    if (++retries > kMaxRetries) {
-      std::ostringstream m;
-      m << st.message() << " (still after " << kMaxRetries << " retries from the last good state, dt = " << dt_
-        << " s)";
-      return Status::Numerical(m.str());
-    }
-    ++profile_.retries;
-    static_cast<StateCore&>(s_) = std::move(saved);
-    refresh_caches();
-    if (observed >= 0.5) return Status::Numerical(st.message() + ": beyond the Hertz law's range");
-    if (observed > 0.0) size_dt(std::min(0.5, 1.25 * observed));
-    if (fire) {
-      // A deeper overlap re-sizes t_c (above) and FIRE's ceiling with it, by
-      // fire_begin's rule (fire_dt_max t_c, at least dt); any other failure
-      // halves the ceiling.
-      FireState& f = s_.fire;
-      f.dt_max = observed > 0.0 ? std::min(f.dt_max, std::max(dt_, scene_.fire_dt_max * t_c_)) : 0.5 * f.dt_max;
-      f.dt = std::min(f.dt, f.dt_max);
-    } else if (observed == 0.0) {
-      dt_ *= 0.5;
-      ictx_.dt = dt_;
-    }
-  }
-  return Status::Ok();
+Status System::run(std::int64_t steps) {
+  VerletStepper verlet(*this);
+  return verlet.run(steps);
 }
 
 System::OverlapStats System::overlap_stats() const {

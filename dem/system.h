@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,7 @@
 #include "dem/pair_list.h"
 #include "dem/scene.h"
 #include "dem/state.h"
+#include "dem/stepper.h"
 #include "common/status.h"
 
 namespace granlab {
@@ -40,8 +42,12 @@ std::vector<ForceKernel> available_force_kernels();  // scalar first, best last
 ForceKernel best_force_kernel();
 const char* force_kernel_name(ForceKernel k);
 
+// Where a System's time goes (s): the neighbour list, the force loop, the
+// integrator, the guards (snapshots and checks), and moves made outside the
+// integrator (strain steps, piston jumps, FIRE's step back; each with the
+// force evaluation at its end).
 struct Profile {
-  double neighbour_s = 0, forces_s = 0, integrate_s = 0, guards_s = 0;
+  double neighbour_s = 0, forces_s = 0, integrate_s = 0, guards_s = 0, moves_s = 0;
   std::int64_t steps = 0, rebuilds = 0, retries = 0;
 };
 
@@ -53,17 +59,9 @@ class System {
   // A given configuration; the scene supplies material, damping, numerics.
   static Result<System> from_layout(const Scene& scene, const Layout& layout);
 
-  // Advances `steps` steps of dt, guarding them (see class comment).
+  // Advances `steps` Verlet steps of dt, guarding them (stepper.h; FIRE is
+  // FireStepper's).
   Status run(std::int64_t steps);
-
-  // FIRE relaxation (fire.cc; docs/physics.md, FIRE): fire_begin starts one
-  // (FIRE's step at dt, its ceiling at fire_dt_max * t_c at the largest
-  // overlap present, never below dt; mixing at its start value); run_fire
-  // advances `steps` FIRE steps under the same guards, a failed chunk being
-  // retried with half the ceiling. Body damping is not
-  // applied: FIRE's velocity zeroing is the dissipation.
-  void fire_begin();
-  Status run_fire(std::int64_t steps);
 
   // Rigid piston displacement now (stepwise loading) and piston velocities
   // (continuous loading), along y; positive = upwards.
@@ -139,18 +137,20 @@ class System {
   void rebuild(double skin);
   void rebuild() { rebuild(skin_); }
   // Moves grains outside the integrator: `move` changes positions only (no
-  // displacement above max_disp, m). Every touching pair's spring is loaded
+  // displacement above max_disp, m), and turns disks by disk_turns (rad per
+  // particle; empty: no disk turns). Every touching pair's spring is loaded
   // with the relative displacement the move imposed, as dynamics would load
   // it (spring_after_move), so a strain step or a piston jump keeps friction.
   template <class Move>
-  void displace(double max_disp, Move&& move);
+  void displace(double max_disp, Move&& move, std::span<const double> disk_turns = {});
   // Zero, pair loop, gather; the springs advance by the slip over spring_dt
   // (0: evaluated without advancing).
   unsigned compute_forces(double spring_dt);
   void refresh_caches();      // StateCaches from StateCore (after a restore)
-  unsigned steps_unguarded(std::int64_t n, std::int64_t& done);
-  unsigned fire_steps_unguarded(std::int64_t n, std::int64_t& done);
-  Status run_guarded(std::int64_t steps, bool fire);
+  // The steppers and the guarded run take the steps (stepper.h).
+  friend class VerletStepper;
+  friend class FireStepper;
+  friend Status run_guarded(System& sys, Stepper& stepper, std::int64_t steps);
   // FIRE's correction on P <= 0: every sample unit goes back by h v and
   // turns back by h omega, through displace (so the springs unload by the
   // relative move), and stops.
@@ -179,7 +179,7 @@ class System {
   void (*kick_fn_)(State&, const IntegrateCtx&) = nullptr;
   Profile profile_;
   std::vector<double> move_x0_, move_y0_, move_th0_;  // displace(): positions before the move (scratch)
-  std::vector<double> move_dth_;  // displace(): turn of each disk in the move (rotating disks; else empty)
+  std::vector<double> step_turns_;  // step_back(): each disk's turn (scratch)
 };
 
 }  // namespace granlab

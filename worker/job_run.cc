@@ -241,6 +241,7 @@ class JobRun {
         {"forces_s", p.forces_s},
         {"integrate_s", p.integrate_s},
         {"guards_s", p.guards_s},
+        {"moves_s", p.moves_s},
         {"steps", p.steps},
         {"rebuilds", p.rebuilds},
         {"retries", p.retries},

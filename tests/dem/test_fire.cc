@@ -112,7 +112,8 @@ TEST(Fire, SpringIsTheOneItsPathLoadsUnderDynamics) {
     ForceCtx fc;
     fc.cp = ContactParams{sc.kn, sc.ks, 0.0, 0.0, sc.mu};
     fc.overlap_limit = 0.5;
-    sys.fire_begin();
+    FireStepper fire(sys);
+    fire.begin();
     int step_backs = 0;
     double dt_lo = 1e300, dt_hi = 0, xs_max = 0;
     // A step of either integrator loads its spring with the tangent at the
@@ -125,7 +126,7 @@ TEST(Fire, SpringIsTheOneItsPathLoadsUnderDynamics) {
     for (int k = 0; k < 600; ++k) {
       const double x0 = s.p.x[0], y0 = s.p.y[0], vx0 = s.p.vx[0], vy0 = s.p.vy[0];
       const double w0 = rotation ? s.p.omega[0] : 0.0;
-      ASSERT_TRUE(sys.run_fire(1).ok());
+      ASSERT_TRUE(fire.run(1).ok());
       const double h = s.fire.dt;
       if (s.fire.n_pos == 0) {  // this step began with a step back
         ++step_backs;
@@ -162,10 +163,11 @@ TEST(Fire, SlidingContactStopsAtTheCoulombLimit) {
   sc.gamma_n = sc.gamma_s = 0.0;
   sc.relax_tol = 1e-8;
   System sys = make(sc, sandwich_layout(50.0, 1.0, 0.0));
-  sys.fire_begin();
+  FireStepper fire(sys);
+  fire.begin();
   int at_limit = 0;
   for (int k = 0; k < 2000; ++k) {
-    ASSERT_TRUE(sys.run_fire(1).ok());
+    ASSERT_TRUE(fire.run(1).ok());
     const State& s = sys.state();
     for (std::size_t q = 0; q < s.pairs.size(); ++q) {
       const double xi = separation(s.p, s.pairs[q]).overlap(s.pairs[q].sumr);
@@ -192,13 +194,15 @@ TEST(Fire, CheckpointInsideARelaxationResumesBitForBit) {
   sc.polydispersity = 0.3;
   System a = make(sc, l);
   a.strain_y(2e-3, 4e-3);
-  a.fire_begin();
-  ASSERT_TRUE(a.run_fire(137).ok());
+  FireStepper fire_a(a);
+  fire_a.begin();
+  ASSERT_TRUE(fire_a.run(137).ok());
   const std::string saved = a.save();
   System b = make(sc, l);
   ASSERT_TRUE(b.restore(saved).ok());
-  ASSERT_TRUE(a.run_fire(2500).ok());
-  ASSERT_TRUE(b.run_fire(2500).ok());
+  FireStepper fire_b(b);  // no begin(): it continues the relaxation in b's state
+  ASSERT_TRUE(fire_a.run(2500).ok());
+  ASSERT_TRUE(fire_b.run(2500).ok());
   EXPECT_EQ(a.state_hash(), b.state_hash());
   EXPECT_EQ(a.state().fire.dt, b.state().fire.dt);
   EXPECT_EQ(a.state().fire.alpha, b.state().fire.alpha);
