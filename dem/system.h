@@ -53,8 +53,8 @@ struct Profile {
 
 class System {
  public:
-  // Deposition (docs/physics.md, Packing and pistons) and piston selection for
-  // a validated scene.
+  // The study's packing for a validated scene (packing.h: deposition,
+  // pistons, the clumps' closing; docs/physics.md, Packing and pistons).
   static Result<System> build(const Scene& scene);
   // A given configuration; the scene supplies material, damping, numerics.
   static Result<System> from_layout(const Scene& scene, const Layout& layout);
@@ -102,7 +102,10 @@ class System {
   State& mutable_state() { return s_; }
   const Scene& scene() const { return scene_; }
   Features features() const { return feat_; }
+  // The contact law in force: the scene's, but frictionless while a clump
+  // deposit is closed (packing.cc). Set it only between steps.
   const ContactLaw& contact_law() const { return law_; }
+  void set_contact_law(const ContactLaw& law) { law_ = law; }
   std::string pipeline() const;
   // The force kernel (best available by default; all give the same bits).
   ForceKernel force_kernel() const { return force_kernel_; }
@@ -158,8 +161,6 @@ class System {
   Status check_state(double e0, bool work_free) const;
   void size_dt(double overlap_ratio);
   void shift_pistons(const double dy[2]);
-  Status close_clump_voids();
-  void quench_clumps();
 
   Scene scene_;
   Features feat_;
@@ -168,7 +169,7 @@ class System {
   double dt_ = 0, t_c_ = 0, dt_overlap_ = 0;
   double c_tsuji_ = 0;
   double y_lo_ = -1e300, y_hi_ = 1e300;  // a sample particle outside has left the box
-  ContactLaw law_;  // the law in force (frictionless while clumps close: packing.cc)
+  ContactLaw law_;
   IntegrateCtx ictx_;
   PairListParams plp_;
   PairListScratch pair_scratch_;
