@@ -18,8 +18,11 @@ constexpr std::uint32_t kOldestStateVersion = 2;
 // Every checkpointed field of a state, in the order of the bytes, then the
 // step sizes (System members, passed in). Vectors, scalars and the four
 // range ends (stored as 64-bit) are told apart by the visitor's overloads.
+// The pair list is visited as `pair_rows`, a list of Pair structs (the bytes
+// of every version), which the caller fills from or into s.pairs.
 template <class V>
-void checkpointed_fields(StateCore& s, double& dt, double& t_c, double& dt_overlap, V&& v) {
+void checkpointed_fields(StateCore& s, std::vector<Pair>& pair_rows, double& dt, double& t_c, double& dt_overlap,
+                         V&& v) {
   ParticleArrays& p = s.p;
   for (auto* x : {&p.x, &p.y, &p.vx, &p.vy, &p.fx, &p.fy, &p.r, &p.omega, &p.torque, &p.inv_mass, &p.inv_inertia,
                   &p.lx, &p.ly})
@@ -31,7 +34,7 @@ void checkpointed_fields(StateCore& s, double& dt, double& t_c, double& dt_overl
     v(*x);
   v(b.id);
   for (std::size_t* n : {&s.n_sample, &s.n_bottom, &s.nb_sample, &s.nb_bottom}) v(*n);
-  v(s.pairs);
+  v(pair_rows);
   v(s.history);
   v(s.eta);
   v(s.piston_y);
@@ -68,7 +71,8 @@ std::string System::save() const {
   // The visitor takes non-const references; saving modifies nothing.
   StateCore& s = const_cast<State&>(s_);
   double dt = dt_, tc = t_c_, dto = dt_overlap_;
-  checkpointed_fields(s, dt, tc, dto, [&w](auto& x) { w.put(x); });
+  std::vector<Pair> pair_rows = s_.pairs.rows();
+  checkpointed_fields(s, pair_rows, dt, tc, dto, [&w](auto& x) { w.put(x); });
   fire_fields(s.fire, [&w](auto& x) { w.put(x); });
   return w.take();
 }
@@ -100,7 +104,9 @@ Status System::restore(std::string_view bytes) {
   if (Status st = read_saved_header(r, scene_.hash(), version); !st.ok()) return st;
   StateCore s;
   double dt = 0, tc = 0, dto = 0;
-  checkpointed_fields(s, dt, tc, dto, [&r](auto& x) { r.get(x); });
+  std::vector<Pair> pair_rows;
+  checkpointed_fields(s, pair_rows, dt, tc, dto, [&r](auto& x) { r.get(x); });
+  s.pairs.assign(pair_rows);
   if (version >= 3) fire_fields(s.fire, [&r](auto& x) { r.get(x); });
   if (!r.ok()) return Status::InvalidArgument("checkpoint: truncated state");
   const std::size_t n = s.p.x.size();

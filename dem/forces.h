@@ -36,7 +36,10 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
   [[maybe_unused]] double* __restrict hist = F.tangential ? s.history.data() : nullptr;
   [[maybe_unused]] const double* __restrict eta = F.tsuji ? s.eta.data() : nullptr;
   [[maybe_unused]] const double* __restrict pw = F.weighted ? s.pair_w.data() : nullptr;
-  const Pair* __restrict pairs = s.pairs.data();
+  const std::int32_t* __restrict pj = s.pairs.j_data();
+  const double* __restrict pshift = s.pairs.shift_data();
+  const double* __restrict psumr = s.pairs.sumr_data();
+  const double* __restrict psqrt_reff = s.pairs.sqrt_reff_data();
   const double lim_ratio = c.overlap_limit;
   const ForceCtx cc = c;  // a local copy, which stores to fx/fy cannot alias
   unsigned flags = 0;
@@ -53,12 +56,12 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
     double fxi = 0, fyi = 0;
     [[maybe_unused]] double tqi = 0;
     for (std::int32_t k = b; k < e; ++k) {
-      const Pair pr = pairs[k];
-      const std::int32_t j = pr.j;
-      const double dx = x[j] - xi_ + pr.shift;
+      const std::int32_t j = pj[k];
+      const double sumr = psumr[k];
+      const double dx = x[j] - xi_ + pshift[k];
       const double dy = y[j] - yi;
       const double d2 = dx * dx + dy * dy;
-      if (d2 >= pr.sumr * pr.sumr) {
+      if (d2 >= sumr * sumr) {
         if constexpr (F.tangential) hist[k] = 0.0;  // contact open: history is removed
         continue;
       }
@@ -69,9 +72,9 @@ unsigned compute_pair_forces(State& s, const ForceCtx& c) {
       const double d = std::sqrt(d2);
       const double inv_d = 1.0 / d;
       const double nx = dx * inv_d, ny = dy * inv_d;
-      const double xi = pr.sumr - d;
-      if (xi > lim_ratio * pr.sumr) [[unlikely]] flags |= kOverlapExceeded;
-      const ContactKinematics kin{nx, ny, xi, std::sqrt(xi) * pr.sqrt_reff, vx[j] - vxi, vy[j] - vyi,
+      const double xi = sumr - d;
+      if (xi > lim_ratio * sumr) [[unlikely]] flags |= kOverlapExceeded;
+      const ContactKinematics kin{nx, ny, xi, std::sqrt(xi) * psqrt_reff[k], vx[j] - vxi, vy[j] - vyi,
                                   F.rotation ? spin_i + om[j] * r[j] : 0.0};
       [[maybe_unused]] double xs_none = 0.0;
       const PairForce pf = M::evaluate(cc, cc.dt, kin, F.tangential ? hist[k] : xs_none, F.tsuji ? eta[k] : 0.0,
@@ -103,7 +106,7 @@ void pair_forces_pass2(State& s, const double* __restrict ofx, const double* __r
   double* __restrict fy = p.fy.data();
   [[maybe_unused]] const double* __restrict r = p.r.data();
   [[maybe_unused]] double* __restrict tq = F.rotation ? p.torque.data() : nullptr;
-  const std::int32_t* __restrict pj = s.pc_j.data();
+  const std::int32_t* __restrict pj = s.pairs.j_data();
   const std::int32_t* __restrict row = s.row_start.data();
   constexpr bool kTorque = F.rotation && F.tangential;
   const std::size_t n = p.size();
@@ -151,11 +154,11 @@ unsigned compute_pair_forces_two_pass(State& s, const ForceCtx& c, unsigned (*pa
   a.history = F.tangential ? s.history.data() : nullptr;
   a.eta = F.tsuji ? s.eta.data() : nullptr;
   a.pair_w = F.weighted ? s.pair_w.data() : nullptr;
-  a.pair_i = s.pc_i.data();
-  a.pair_j = s.pc_j.data();
-  a.pair_shift = s.pc_shift.data();
-  a.pair_sumr = s.pc_sumr.data();
-  a.pair_sqrt_reff = s.pc_sqrt_reff.data();
+  a.pair_i = s.pairs.i_data();
+  a.pair_j = s.pairs.j_data();
+  a.pair_shift = s.pairs.shift_data();
+  a.pair_sumr = s.pairs.sumr_data();
+  a.pair_sqrt_reff = s.pairs.sqrt_reff_data();
   a.pair_count = m;
   a.out_fx = s.pair_fx.data();
   a.out_fy = s.pair_fy.data();

@@ -18,7 +18,7 @@ struct PairKernelArgs {
   const double *x, *y, *vx, *vy, *r, *omega;  // omega: rotation only
   double* history;                            // tangential only
   const double *eta, *pair_w;                 // tsuji / weighted only
-  const std::int32_t *pair_i, *pair_j;  // State::pc_* columns
+  const std::int32_t *pair_i, *pair_j;  // State::pairs' columns
   const double *pair_shift, *pair_sumr, *pair_sqrt_reff;
   std::size_t pair_count;
   double* out_fx;  // per pair: force on j

@@ -48,23 +48,6 @@ void index_rows(State& s) {
   for (std::size_t i = 0; i < n; ++i) s.row_start[i + 1] += s.row_start[i];
 }
 
-void pair_columns(State& s) {
-  const std::size_t m = s.pairs.size();
-  s.pc_i.resize(m);
-  s.pc_j.resize(m);
-  s.pc_shift.resize(m);
-  s.pc_sumr.resize(m);
-  s.pc_sqrt_reff.resize(m);
-  for (std::size_t k = 0; k < m; ++k) {
-    const Pair& pr = s.pairs[k];
-    s.pc_i[k] = pr.i;
-    s.pc_j[k] = pr.j;
-    s.pc_shift[k] = pr.shift;
-    s.pc_sumr[k] = pr.sumr;
-    s.pc_sqrt_reff[k] = pr.sqrt_reff;
-  }
-}
-
 namespace {
 
 // 1. Contacts whose history must survive, by current index (mapped through
@@ -217,7 +200,7 @@ void half_list(State& s, const PairListParams& prm, PairListScratch& w, const Ce
       }
     }
     std::sort(w.row.begin(), w.row.end(), [](const Pair& a, const Pair& b) { return a.j < b.j; });
-    s.pairs.insert(s.pairs.end(), w.row.begin(), w.row.end());
+    for (const Pair& pr : w.row) s.pairs.push_back(pr);
     s.row_start[i + 1] = static_cast<std::int32_t>(s.pairs.size());
   }
 }

@@ -44,7 +44,4 @@ void rebuild_pairs(State& s, const PairListParams& prm, PairListScratch& scratch
 // Recomputes s.row_start from s.pairs (after a restore).
 void index_rows(State& s);
 
-// Copies s.pairs into the columns s.pc_* (for the two-pass force kernel).
-void pair_columns(State& s);
-
 }  // namespace granlab

@@ -56,7 +56,7 @@ struct StateCore {
   std::size_t n_sample = 0, n_bottom = 0;  // particle range ends (see above)
   std::size_t nb_sample = 0, nb_bottom = 0;  // body range ends (clumps)
 
-  std::vector<Pair> pairs;      // sorted by i, then j
+  PairList pairs;               // sorted by i, then j
   std::vector<double> history;  // tangential spring per pair (tangential only)
   std::vector<double> eta;      // Tsuji damping coefficient per pair (tsuji only)
 
@@ -82,10 +82,6 @@ struct StateCaches {
   // forces.
   std::vector<std::int32_t> group_start, group_entry;
   std::vector<double> pair_w;
-  // Two-pass kernel only: `pairs` as columns (contiguous vector loads instead
-  // of strided gathers), refreshed whenever `pairs` changes (pair_columns).
-  std::vector<std::int32_t> pc_i, pc_j;
-  std::vector<double> pc_shift, pc_sumr, pc_sqrt_reff;
 };
 
 struct StateScratch {

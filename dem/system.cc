@@ -144,7 +144,6 @@ void System::rebuild(double skin) {
   PairListParams prm = plp_;
   prm.skin = skin;
   rebuild_pairs(s_, prm, pair_scratch_);
-  if (force_kernel_ != ForceKernel::kScalar) pair_columns(s_);
   if (feat_.weighted) group_clump_pairs(s_);
   if (feat_.tsuji) {
     // eta = c(e) sqrt(m_eff k_n sqrt(R_eff)), m_eff from the bodies' inverse masses.
@@ -161,7 +160,6 @@ void System::rebuild(double skin) {
 
 void System::refresh_caches() {
   index_rows(s_);
-  if (force_kernel_ != ForceKernel::kScalar) pair_columns(s_);
   if (feat_.weighted) {
     group_clump_pairs(s_);
     clump_contact_weights(s_, width_, s_.pair_w);
@@ -366,7 +364,6 @@ Status System::set_force_kernel(ForceKernel k) {
                                       " is not available on this CPU or in this build");
   force_kernel_ = k;
   force_fn_ = pick_forces(feat_, k);
-  if (k != ForceKernel::kScalar) pair_columns(s_);
   return Status::Ok();
 }
 

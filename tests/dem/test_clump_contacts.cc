@@ -77,7 +77,7 @@ TEST(ClumpContacts, PeriodicImagesOfContactPointsAreCompared) {
   // stored in the other image than members 0 and 2: its contact points lie
   // a box width away and must be compared with the minimum image.
   State s = two_bodies({{9.95, 0}, {-0.05, 0}, {9.95, 0}, {1.85, 0}, {1.85, 0}, {1.85, 0}});
-  for (Pair& pr : s.pairs) pr.shift = pr.i == 1 ? 0.0 : 10.0;  // x_j + shift - x_i = 1.9 for all
+  for (std::size_t k = 0; k < s.pairs.size(); ++k) s.pairs.set_shift(k, s.pairs[k].i == 1 ? 0.0 : 10.0);  // x_j + shift - x_i = 1.9 for all
   std::vector<double> w;
   clump_contact_weights(s, 10.0, w);
   for (std::size_t k = 0; k < 9; ++k) EXPECT_NEAR(w[k], 1.0 / 9.0, 1e-12) << k;
