@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 #include <cmath>
 
@@ -303,7 +304,12 @@ void Protocol::checkpointed_fields(P& p, std::uint32_t version, V&& v) {
                     &p.cycle_tally_.a_t, &p.cycle_tally_.q_over_p_sff})
       v(*x);
   } else if constexpr (!std::is_const_v<P>) {
+    // Unknown until the cycle's next loading state, if it has one: null in
+    // the cycle's row, not the zeros of a measure never taken.
     p.cycle_path_known_ = false;
+    const double unknown = std::numeric_limits<double>::quiet_NaN();
+    for (double* x : {&p.cycle_tally_.a_c, &p.cycle_tally_.a_n, &p.cycle_tally_.a_t, &p.cycle_tally_.q_over_p_sff})
+      *x = unknown;
   }
 }
 

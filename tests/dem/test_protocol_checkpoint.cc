@@ -229,5 +229,45 @@ TEST(ProtocolCheckpoint, AVersion3CheckpointResumesWithTheSameRows) {
   EXPECT_EQ(protocol_test::dumps_without_wall(got_rows), protocol_test::dumps_without_wall(tail));
 }
 
+
+// The same scene's version 3 checkpoint stopped after 400 states, in cycle
+// 2's unloading (28fdae3 again): the cycle's final loading state came before
+// it, and version 3 did not keep that state's anisotropies. They are null in
+// the cycle's row, with the path's loop work and ratchet; every other field
+// and every other row is the uninterrupted run's.
+TEST(ProtocolCheckpoint, AVersion3CheckpointInUnloadingLeavesTheCyclesAnisotropiesUnknown) {
+  const std::string dir = GRANLAB_TEST_DATA_DIR;
+  const Scene sc = protocol_test::parse_or_die(read_file(dir + "/protocol-v3-cycle2.scene.json"));
+  auto resumed = Protocol::resume(sc, read_file(dir + "/protocol-v3-cycle2-unloading.ckpt"));
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  ASSERT_EQ(resumed->next_index(), 400);
+  protocol_test::Collector got;
+  ASSERT_TRUE(resumed->run(got).ok());
+  auto full = Protocol::create(sc);
+  ASSERT_TRUE(full.ok());
+  protocol_test::Collector ref;
+  ASSERT_TRUE(full->run(ref).ok());
+  std::vector<json> tail, got_rows;
+  for (const json& r : ref.rows)
+    if ((r["type"] == "state" && r["index"].get<std::int64_t>() >= 400) || (r["type"] == "cycle" && r["cycle"] >= 2) ||
+        r["type"] == "job")
+      tail.push_back(r);
+  for (const json& r : got.rows)
+    if (r["type"] != "snapshot") got_rows.push_back(r);
+  std::erase_if(tail, [](const json& r) { return r["type"] == "snapshot"; });
+  const char* unknown[] = {"loop_work_mj_m3", "strain_ratchet", "a_c", "a_n", "a_t", "q_over_p_sff"};
+  bool seen = false;
+  for (json& r : tail)
+    if (r["type"] == "cycle" && r["cycle"] == 2) {
+      seen = true;
+      for (const char* k : unknown) {
+        EXPECT_TRUE(r[k].is_number()) << k;
+        r[k] = nullptr;
+      }
+    }
+  ASSERT_TRUE(seen);
+  EXPECT_EQ(protocol_test::dumps_without_wall(got_rows), protocol_test::dumps_without_wall(tail));
+}
+
 }  // namespace
 }  // namespace granlab
