@@ -193,6 +193,49 @@ std::string read_file(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
+// The rows a checkpoint of the 10 x 20 test scene gives when resumed, beside
+// the uninterrupted run's from the same state and cycle on (snapshots left
+// out: the resumed run has no earlier states to picture).
+struct ResumedRows {
+  std::vector<json> got, tail;
+};
+ResumedRows resume_beside_full(const std::string& checkpoint, std::int64_t index, int cycle) {
+  const std::string dir = GRANLAB_TEST_DATA_DIR;
+  const Scene sc = protocol_test::parse_or_die(read_file(dir + "/protocol-v3-cycle2.scene.json"));
+  ResumedRows out;
+  auto resumed = Protocol::resume(sc, read_file(dir + "/" + checkpoint));
+  EXPECT_TRUE(resumed.ok()) << resumed.status().ToString();
+  if (!resumed.ok()) return out;
+  EXPECT_EQ(resumed->next_index(), index);
+  protocol_test::Collector got, ref;
+  EXPECT_TRUE(resumed->run(got).ok());
+  auto full = Protocol::create(sc);
+  EXPECT_TRUE(full.ok());
+  EXPECT_TRUE(full->run(ref).ok());
+  for (const json& r : ref.rows)
+    if ((r["type"] == "state" && r["index"].get<std::int64_t>() >= index) ||
+        (r["type"] == "cycle" && r["cycle"] >= cycle) || r["type"] == "job")
+      out.tail.push_back(r);
+  for (const json& r : got.rows)
+    if (r["type"] != "snapshot") out.got.push_back(r);
+  return out;
+}
+
+// Nulls the fields of cycle `cycle` that a resumed run cannot know, after
+// checking that the uninterrupted run has numbers there.
+bool null_in_cycle(std::vector<json>& rows, int cycle, std::initializer_list<const char*> keys) {
+  bool seen = false;
+  for (json& r : rows)
+    if (r["type"] == "cycle" && r["cycle"] == cycle) {
+      seen = true;
+      for (const char* k : keys) {
+        EXPECT_TRUE(r[k].is_number()) << k;
+        r[k] = nullptr;
+      }
+    }
+  return seen;
+}
+
 // A checkpoint written by the build before the stationarity history (protocol
 // version 3, commit 28fdae3, stopped after 300 states, in cycle 2) resumes:
 // its states are the uninterrupted run's, and its cycle rows too, since
@@ -201,34 +244,10 @@ std::string read_file(const std::string& path) {
 // kept from version 5) is unknown: null in that cycle's row, not a number
 // from half a path.
 TEST(ProtocolCheckpoint, AVersion3CheckpointResumesWithTheSameRows) {
-  const std::string dir = GRANLAB_TEST_DATA_DIR;
-  const Scene sc = protocol_test::parse_or_die(read_file(dir + "/protocol-v3-cycle2.scene.json"));
-  auto resumed = Protocol::resume(sc, read_file(dir + "/protocol-v3-cycle2.ckpt"));
-  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
-  EXPECT_EQ(resumed->next_index(), 300);
-  protocol_test::Collector got;
-  ASSERT_TRUE(resumed->run(got).ok());
-  auto full = Protocol::create(sc);
-  ASSERT_TRUE(full.ok());
-  protocol_test::Collector ref;
-  ASSERT_TRUE(full->run(ref).ok());
-  std::vector<json> tail;
-  for (const json& r : ref.rows)
-    if ((r["type"] == "state" && r["index"].get<std::int64_t>() >= 300) || (r["type"] == "cycle" && r["cycle"] >= 2) ||
-        r["type"] == "job")
-      tail.push_back(r);
-  std::vector<json> got_rows;
-  for (const json& r : got.rows)
-    if (r["type"] != "snapshot") got_rows.push_back(r);
-  std::erase_if(tail, [](const json& r) { return r["type"] == "snapshot"; });
-  for (json& r : tail)
-    if (r["type"] == "cycle" && r["cycle"] == 2) {
-      EXPECT_TRUE(r["loop_work_mj_m3"].is_number());
-      r["loop_work_mj_m3"] = r["strain_ratchet"] = nullptr;
-    }
-  EXPECT_EQ(protocol_test::dumps_without_wall(got_rows), protocol_test::dumps_without_wall(tail));
+  ResumedRows r = resume_beside_full("protocol-v3-cycle2.ckpt", 300, 2);
+  ASSERT_TRUE(null_in_cycle(r.tail, 2, {"loop_work_mj_m3", "strain_ratchet"}));
+  EXPECT_EQ(protocol_test::dumps_without_wall(r.got), protocol_test::dumps_without_wall(r.tail));
 }
-
 
 // The same scene's version 3 checkpoint stopped after 400 states, in cycle
 // 2's unloading (28fdae3 again): the cycle's final loading state came before
@@ -236,37 +255,9 @@ TEST(ProtocolCheckpoint, AVersion3CheckpointResumesWithTheSameRows) {
 // the cycle's row, with the path's loop work and ratchet; every other field
 // and every other row is the uninterrupted run's.
 TEST(ProtocolCheckpoint, AVersion3CheckpointInUnloadingLeavesTheCyclesAnisotropiesUnknown) {
-  const std::string dir = GRANLAB_TEST_DATA_DIR;
-  const Scene sc = protocol_test::parse_or_die(read_file(dir + "/protocol-v3-cycle2.scene.json"));
-  auto resumed = Protocol::resume(sc, read_file(dir + "/protocol-v3-cycle2-unloading.ckpt"));
-  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
-  ASSERT_EQ(resumed->next_index(), 400);
-  protocol_test::Collector got;
-  ASSERT_TRUE(resumed->run(got).ok());
-  auto full = Protocol::create(sc);
-  ASSERT_TRUE(full.ok());
-  protocol_test::Collector ref;
-  ASSERT_TRUE(full->run(ref).ok());
-  std::vector<json> tail, got_rows;
-  for (const json& r : ref.rows)
-    if ((r["type"] == "state" && r["index"].get<std::int64_t>() >= 400) || (r["type"] == "cycle" && r["cycle"] >= 2) ||
-        r["type"] == "job")
-      tail.push_back(r);
-  for (const json& r : got.rows)
-    if (r["type"] != "snapshot") got_rows.push_back(r);
-  std::erase_if(tail, [](const json& r) { return r["type"] == "snapshot"; });
-  const char* unknown[] = {"loop_work_mj_m3", "strain_ratchet", "a_c", "a_n", "a_t", "q_over_p_sff"};
-  bool seen = false;
-  for (json& r : tail)
-    if (r["type"] == "cycle" && r["cycle"] == 2) {
-      seen = true;
-      for (const char* k : unknown) {
-        EXPECT_TRUE(r[k].is_number()) << k;
-        r[k] = nullptr;
-      }
-    }
-  ASSERT_TRUE(seen);
-  EXPECT_EQ(protocol_test::dumps_without_wall(got_rows), protocol_test::dumps_without_wall(tail));
+  ResumedRows r = resume_beside_full("protocol-v3-cycle2-unloading.ckpt", 400, 2);
+  ASSERT_TRUE(null_in_cycle(r.tail, 2, {"loop_work_mj_m3", "strain_ratchet", "a_c", "a_n", "a_t", "q_over_p_sff"}));
+  EXPECT_EQ(protocol_test::dumps_without_wall(r.got), protocol_test::dumps_without_wall(r.tail));
 }
 
 }  // namespace
