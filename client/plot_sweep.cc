@@ -172,40 +172,58 @@ bool theory_series(const std::vector<const SweepJob*>& members, const ByX& at, c
   return true;
 }
 
+// A series' name: the parameters that vary across the sweep, other than the
+// x axis (only those tell the series apart).
+class SeriesNamer {
+ public:
+  SeriesNamer(const std::vector<SweepJob>& jobs, const SweepPlot& p) : p_(p) {
+    for (const auto& j : jobs) {
+      mus_.insert(j.mu);
+      deltas_.insert(j.delta);
+      betas_.insert(j.beta);
+      rots_.insert(j.rotation);
+    }
+  }
+  std::string operator()(const SweepJob& j) const {
+    const bool by_mu = p_.x == SweepAxis::kMu;
+    std::vector<std::string> parts;
+    auto other = [&] {
+      if (by_mu && deltas_.size() > 1) parts.push_back("{/Symbol d} = " + g(j.delta));
+      if (!by_mu && mus_.size() > 1) parts.push_back("{/Symbol m} = " + g(j.mu));
+    };
+    auto beta = [&] {
+      if (betas_.size() > 1 || p_.angularity_first) parts.push_back("{/Symbol b} = " + g(j.beta));
+    };
+    if (p_.angularity_first) {
+      beta();
+      other();
+    } else {
+      other();
+      beta();
+    }
+    if (rots_.size() > 1) parts.push_back(j.rotation ? "rotating" : "not rotating");
+    std::string s;
+    for (const auto& q : parts) s += (s.empty() ? "" : ", ") + q;
+    return s.empty() ? std::string("simulation") : s;
+  }
+
+ private:
+  const SweepPlot& p_;
+  std::set<double> mus_, deltas_, betas_;
+  std::set<bool> rots_;
+};
+
 }  // namespace
 
 Result<Figure> sweep_figure(const std::vector<SweepJob>& jobs, const SweepPlot& p) {
   if (jobs.empty()) return Status::FailedPrecondition("the sweep has no finished job with a cycle yet");
   const bool by_mu = p.x == SweepAxis::kMu;
-  // Which of the other parameters vary: only those name a series.
-  std::set<double> mus, deltas, betas;
-  std::set<bool> rots;
-  for (const auto& j : jobs) {
-    mus.insert(j.mu);
-    deltas.insert(j.delta);
-    betas.insert(j.beta);
-    rots.insert(j.rotation);
-  }
   using Key = std::tuple<double, double, double, bool>;  // (other axis or beta first, ...)
   auto key_of = [&](const SweepJob& j) {
     const double other = by_mu ? j.delta : j.mu;
     return p.angularity_first ? Key{j.beta, other, 0, j.rotation} : Key{other, j.beta, 0, j.rotation};
   };
-  auto name_of = [&](const SweepJob& j) {
-    std::vector<std::string> parts;
-    auto other = [&] {
-      if (by_mu && deltas.size() > 1) parts.push_back("{/Symbol d} = " + g(j.delta));
-      if (!by_mu && mus.size() > 1) parts.push_back("{/Symbol m} = " + g(j.mu));
-    };
-    auto beta = [&] {
-      if (betas.size() > 1 || p.angularity_first) parts.push_back("{/Symbol b} = " + g(j.beta));
-    };
-    if (p.angularity_first) { beta(); other(); } else { other(); beta(); }
-    if (rots.size() > 1) parts.push_back(j.rotation ? "rotating" : "not rotating");
-    std::string s;
-    for (const auto& q : parts) s += (s.empty() ? "" : ", ") + q;
-    return s.empty() ? std::string("simulation") : s;
-  };
+  const SeriesNamer name_of(jobs, p);
   std::map<Key, std::vector<const SweepJob*>> groups;
   for (const auto& j : jobs) groups[key_of(j)].push_back(&j);
 
