@@ -2,6 +2,7 @@
 // store keeps and scripts read. Stresses in MPa, angles in degrees.
 // A fit that failed is null with a "<name>_error" reason, never a number.
 // Wall-time fields are named wall_s so comparisons can drop them.
+// Every key is one of dem/row_fields.h's table, which says what it means.
 #pragma once
 
 #include <nlohmann/json.hpp>

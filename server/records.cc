@@ -6,12 +6,16 @@
 #include <nlohmann/json.hpp>
 
 #include "dem/json_guard.h"
+#include "dem/row_fields.h"
 #include "dem/snapshot_json.h"
 
 namespace granlab::server {
 namespace {
 
 using nlohmann::json;
+using rows::cycle_key;
+using rows::job_key;
+using rows::state_key;
 
 Status bad(const std::string& key, const std::string& why) {
   return Status::InvalidArgument("key '" + key + "' " + why);
@@ -113,36 +117,48 @@ Status get_index(const json& j, const char* key, std::int64_t& v, std::int64_t l
 const struct {
   const char* key;
   std::optional<double> StateColumns::*m;
-} kStateNums[] = {{"eps_yy", &StateColumns::eps_yy},
-                  {"sigma_yy_mpa", &StateColumns::sigma_yy_mpa},
-                  {"sigma_xx_mpa", &StateColumns::sigma_xx_mpa},
-                  {"sigma_xx_lw_mpa", &StateColumns::sigma_xx_lw_mpa},
-                  {"coordination", &StateColumns::coordination},
-                  {"coordination_no_rattlers", &StateColumns::coordination_no_rattlers},
-                  {"porosity", &StateColumns::porosity},
-                  {"entropy", &StateColumns::entropy},
-                  {"mean_overlap", &StateColumns::mean_overlap},
-                  {"max_overlap", &StateColumns::max_overlap}};
+} kStateNums[] = {{state_key("eps_yy"), &StateColumns::eps_yy},
+                  {state_key("sigma_yy_mpa"), &StateColumns::sigma_yy_mpa},
+                  {state_key("sigma_xx_mpa"), &StateColumns::sigma_xx_mpa},
+                  {state_key("sigma_xx_lw_mpa"), &StateColumns::sigma_xx_lw_mpa},
+                  {state_key("coordination"), &StateColumns::coordination},
+                  {state_key("coordination_no_rattlers"), &StateColumns::coordination_no_rattlers},
+                  {state_key("porosity"), &StateColumns::porosity},
+                  {state_key("entropy"), &StateColumns::entropy},
+                  {state_key("mean_overlap"), &StateColumns::mean_overlap},
+                  {state_key("max_overlap"), &StateColumns::max_overlap}};
+
+// The cycles table's numbers.
+const struct {
+  const char* key;
+  std::optional<double> CycleColumns::*m;
+} kCycleNums[] = {
+    {cycle_key("mu_m"), &CycleColumns::mu_m},       {cycle_key("cohesion_mpa"), &CycleColumns::cohesion_mpa},
+    {cycle_key("mu_m_c0"), &CycleColumns::mu_m_c0}, {cycle_key("k_final_mpa"), &CycleColumns::k_final_mpa},
+    {cycle_key("k0_mpa"), &CycleColumns::k0_mpa},   {cycle_key("a_mpa"), &CycleColumns::a_mpa},
+    {cycle_key("alpha"), &CycleColumns::alpha},     {cycle_key("coordination"), &CycleColumns::coordination},
+    {cycle_key("porosity"), &CycleColumns::porosity}, {cycle_key("entropy"), &CycleColumns::entropy}};
 
 Result<StateColumns> parse_state_row(std::string_view text, std::int64_t expected_index) {
   GL_ASSIGN(const json j, parse_object(text, "state"));
   StateColumns c;
   std::int64_t v = 0;
-  if (Status s = get_index(j, "index", c.idx, 0, kMaxIndex, expected_index); !s.ok()) return s;
-  if (Status s = get_int(j, "cycle", v, 1, 100000); !s.ok()) return s;
+  if (Status s = get_index(j, state_key("index"), c.idx, 0, kMaxIndex, expected_index); !s.ok()) return s;
+  if (Status s = get_int(j, state_key("cycle"), v, 1, 100000); !s.ok()) return s;
   c.cycle = static_cast<int>(v);
-  auto ph = j.find("phase");
+  auto ph = j.find(state_key("phase"));
   if (ph == j.end() || !ph->is_string() || (*ph != "load" && *ph != "unload"))
-    return bad("phase", "must be \"load\" or \"unload\"");
+    return bad(state_key("phase"), "must be \"load\" or \"unload\"");
   c.phase = ph->get<std::string>();
   for (const auto& n : kStateNums)
     if (Status s = get_num(j, n.key, c.*(n.m)); !s.ok()) return s;
-  if (Status s = get_int(j, "steps", c.steps, 0, std::numeric_limits<std::int64_t>::max()); !s.ok()) return s;
-  if (Status s = get_bool(j, "converged", c.converged); !s.ok()) return s;
-  if (Status s = get_req_num(j, "wall_s", c.wall_s); !s.ok()) return s;
-  if (c.wall_s < 0) return bad("wall_s", "must be >= 0");
-  if (Status s = get_counts(j, "angle_counts", c.angle_counts_json); !s.ok()) return s;
-  if (Status s = get_counts(j, "overlap_counts", c.overlap_counts_json); !s.ok()) return s;
+  constexpr auto kMaxSteps = std::numeric_limits<std::int64_t>::max();
+  if (Status s = get_int(j, state_key("steps"), c.steps, 0, kMaxSteps); !s.ok()) return s;
+  if (Status s = get_bool(j, state_key("converged"), c.converged); !s.ok()) return s;
+  if (Status s = get_req_num(j, state_key("wall_s"), c.wall_s); !s.ok()) return s;
+  if (c.wall_s < 0) return bad(state_key("wall_s"), "must be >= 0");
+  if (Status s = get_counts(j, state_key("angle_counts"), c.angle_counts_json); !s.ok()) return s;
+  if (Status s = get_counts(j, state_key("overlap_counts"), c.overlap_counts_json); !s.ok()) return s;
   return c;
 }
 
@@ -150,20 +166,12 @@ Result<CycleColumns> parse_cycle_row(std::string_view text, std::int64_t expecte
   GL_ASSIGN(const json j, parse_object(text, "cycle"));
   CycleColumns c;
   std::int64_t v = 0;
-  if (Status s = get_index(j, "cycle", v, 1, 100000, expected_index); !s.ok()) return s;
+  if (Status s = get_index(j, cycle_key("cycle"), v, 1, 100000, expected_index); !s.ok()) return s;
   c.cycle = static_cast<int>(v);
-  struct {
-    const char* key;
-    std::optional<double> CycleColumns::*m;
-  } nums[] = {{"mu_m", &CycleColumns::mu_m},         {"cohesion_mpa", &CycleColumns::cohesion_mpa},
-              {"mu_m_c0", &CycleColumns::mu_m_c0},   {"k_final_mpa", &CycleColumns::k_final_mpa},
-              {"k0_mpa", &CycleColumns::k0_mpa},     {"a_mpa", &CycleColumns::a_mpa},
-              {"alpha", &CycleColumns::alpha},       {"coordination", &CycleColumns::coordination},
-              {"porosity", &CycleColumns::porosity}, {"entropy", &CycleColumns::entropy}};
-  for (const auto& n : nums)
+  for (const auto& n : kCycleNums)
     if (Status s = get_num(j, n.key, c.*(n.m)); !s.ok()) return s;
-  if (Status s = get_bool(j, "complete", c.complete); !s.ok()) return s;
-  if (Status s = get_bool(j, "stationary", c.stationary); !s.ok()) return s;
+  if (Status s = get_bool(j, cycle_key("complete"), c.complete); !s.ok()) return s;
+  if (Status s = get_bool(j, cycle_key("stationary"), c.stationary); !s.ok()) return s;
   return c;
 }
 
@@ -171,30 +179,30 @@ Result<JobColumns> parse_job_row(std::string_view text) {
   GL_ASSIGN(const json j, parse_object(text, "job"));
   JobColumns c;
   std::int64_t v = 0;
-  if (Status s = get_int(j, "cycles", v, 0, 100000); !s.ok()) return s;
+  if (Status s = get_int(j, job_key("cycles"), v, 0, 100000); !s.ok()) return s;
   c.cycles = static_cast<int>(v);
-  auto lc = j.find("limit_cycle");
-  if (lc == j.end()) return bad("limit_cycle", "is missing");
+  auto lc = j.find(job_key("limit_cycle"));
+  if (lc == j.end()) return bad(job_key("limit_cycle"), "is missing");
   if (!lc->is_null()) {
-    if (Status s = get_int(j, "limit_cycle", v, 1, 100000); !s.ok()) return s;
+    if (Status s = get_int(j, job_key("limit_cycle"), v, 1, 100000); !s.ok()) return s;
     c.limit_cycle = v;
   }
-  if (Status s = get_int(j, "states", c.states, 0, kMaxIndex); !s.ok()) return s;
-  if (Status s = get_req_num(j, "wall_s", c.wall_s); !s.ok()) return s;
+  if (Status s = get_int(j, job_key("states"), c.states, 0, kMaxIndex); !s.ok()) return s;
+  if (Status s = get_req_num(j, job_key("wall_s"), c.wall_s); !s.ok()) return s;
   return c;
 }
 
 std::string state_columns_json(const StateColumns& c) {
   auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
-  json j = {{"type", "state"},
-            {"index", c.idx},
-            {"cycle", c.cycle},
-            {"phase", c.phase},
-            {"steps", c.steps},
-            {"converged", c.converged},
-            {"wall_s", c.wall_s},
-            {"angle_counts", json::parse(c.angle_counts_json.empty() ? "[]" : c.angle_counts_json)},
-            {"overlap_counts", json::parse(c.overlap_counts_json.empty() ? "[]" : c.overlap_counts_json)}};
+  json j = {{state_key("type"), "state"},
+            {state_key("index"), c.idx},
+            {state_key("cycle"), c.cycle},
+            {state_key("phase"), c.phase},
+            {state_key("steps"), c.steps},
+            {state_key("converged"), c.converged},
+            {state_key("wall_s"), c.wall_s},
+            {state_key("angle_counts"), json::parse(c.angle_counts_json.empty() ? "[]" : c.angle_counts_json)},
+            {state_key("overlap_counts"), json::parse(c.overlap_counts_json.empty() ? "[]" : c.overlap_counts_json)}};
   for (const auto& n : kStateNums) j[n.key] = opt(c.*(n.m));
   return j.dump();
 }

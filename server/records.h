@@ -4,7 +4,8 @@
 // Worker reports arrive as the JSON rows of the protocol's output contract
 // (dem/records_json.h). Before anything is stored, each row is parsed
 // and checked here: the right "type", an index matching the request, every
-// column the store keeps present with the right JSON type. A malformed or
+// column the store keeps (dem/row_fields.h's kColumn keys) present with the
+// right JSON type. A malformed or
 // truncated row is rejected with a message naming the key, so it can never
 // half-land in the store.
 #pragma once
