@@ -10,6 +10,16 @@ import pandas as pd
 
 from ._json import json_object
 
+# The keys of the worker's rows this module reads, by row type. Each is a key
+# of the row contract's table (dem/row_fields.h); tests/dem/test_row_contract.cc
+# checks that, and that no row key is read here without being listed.
+ROW_KEYS = {
+    "state": ("index", "angle_counts", "overlap_counts", "overlap_overflow"),
+    "snapshot": ("format", "cycle", "index", "phase", "label", "length_unit_m", "width", "face_bottom", "face_top",
+                 "particles_per_body", "x", "y", "r", "group", "vx", "vy", "spin", "grain_contacts",
+                 "grain_rattler", "force_unit_n", "ci", "cj", "fn", "ft", "overlap", "sliding"),
+}
+
 # The overlap histogram covers [0, OVERLAP_HIST_MAX) of xi / (R_i + R_j);
 # larger overlaps are counted in `overlap_overflow` (dem/measure.h).
 OVERLAP_HIST_MAX = 0.3

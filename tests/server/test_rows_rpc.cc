@@ -1,12 +1,19 @@
 // GetRows over gRPC: a job's stored JSON rows, snapshots listed
 // without their bulk, and the worker's SNAPSHOT reports; errors name the field.
+// The store's side of the row contract (dem/row_fields.h): the columns of its
+// tables and views, and the keys the parser requires.
 #include <gtest/gtest.h>
+
+#include <set>
 
 #include <nlohmann/json.hpp>
 
 #include "dem/protocol.h"
+#include "dem/row_fields.h"
 #include "dem/scene.h"
 #include "dem/snapshot_json.h"
+#include "server/records.h"
+#include "server/schema.h"
 #include "server_test_util.h"
 
 namespace granlab::server {
@@ -74,6 +81,72 @@ TEST(RowsRpc, JobRowsAndSnapshotsComeBackAsStored) {
   other.set_kind("state");
   other.set_index(-1);
   EXPECT_EQ(srv.user().GetRows(LiveServer::ctx().get(), other, &got).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+std::set<std::string> keys(std::span<const rows::Field> row, rows::Kept kept) {
+  std::set<std::string> out;
+  for (const rows::Field& f : row)
+    if (f.kept == kept) out.insert(std::string(f.key));
+  return out;
+}
+
+// The columns of a table or view of a fresh store but those it adds itself.
+std::set<std::string> sql_columns(Store& store, const std::string& table) {
+  auto t = store.query("SELECT name FROM pragma_table_info('" + table + "')");
+  EXPECT_TRUE(t.ok()) << t.status().ToString();
+  std::set<std::string> out;
+  if (!t.ok()) return out;
+  for (const auto& r : t->rows) out.insert(r[0]);
+  for (const char* own : {"job_id", "json", "seq"}) out.erase(own);
+  return out;
+}
+
+// kColumn keys are the states and cycles tables' columns ("index" is idx,
+// the histograms table keeps the counts, "type" picks the table), and kView
+// keys are schema.cc's JSON columns, which the views have. schema.cc keeps
+// its own list because a released migration must not change with the table.
+TEST(RowContract, TheStoresColumnsAreTheTablesKeptKeys) {
+  testing::TempDir dir;
+  auto store = testing::open_store(dir.file("granlab.db"));
+  ASSERT_TRUE(store);
+  std::set<std::string> state_cols = keys(rows::kStateRow, rows::kColumn);
+  for (const char* k : {"type", "index", "angle_counts", "overlap_counts"}) ASSERT_EQ(state_cols.erase(k), 1u) << k;
+  state_cols.insert("idx");
+  EXPECT_EQ(sql_columns(*store, "states"), state_cols);
+  std::set<std::string> cycle_cols = keys(rows::kCycleRow, rows::kColumn);
+  ASSERT_EQ(cycle_cols.erase("type"), 1u);
+  EXPECT_EQ(sql_columns(*store, "cycles"), cycle_cols);
+
+  const auto& sv = state_json_columns();
+  const auto& cv = cycle_json_columns();
+  EXPECT_EQ(std::set<std::string>(sv.begin(), sv.end()), keys(rows::kStateRow, rows::kView));
+  EXPECT_EQ(std::set<std::string>(cv.begin(), cv.end()), keys(rows::kCycleRow, rows::kView));
+  const std::set<std::string> v_states = sql_columns(*store, "v_states"),
+                              v_cycles = sql_columns(*store, "v_cycle_table");
+  for (const char* k : sv) EXPECT_TRUE(v_states.count(k)) << "v_states lacks " << k;
+  for (const char* k : cv) EXPECT_TRUE(v_cycles.count(k)) << "v_cycle_table lacks " << k;
+}
+
+// Removing a kColumn key from a valid row makes the parser reject it, naming
+// the key; removing any other key does not.
+TEST(RowContract, TheParserRequiresExactlyTheTablesColumnKeys) {
+  auto check = [](std::span<const rows::Field> fields, const std::string& text, auto parse) {
+    ASSERT_TRUE(parse(text).ok()) << parse(text).status().ToString();
+    for (const rows::Field& f : fields) {
+      json row = json::parse(text);
+      row.erase(std::string(f.key));
+      const Status s = parse(row.dump()).status();
+      if (f.kept == rows::kColumn) {
+        EXPECT_FALSE(s.ok()) << "a row without '" << f.key << "' was accepted";
+        EXPECT_NE(s.ToString().find("key '" + std::string(f.key) + "'"), std::string::npos) << s.ToString();
+      } else {
+        EXPECT_TRUE(s.ok()) << "a row without '" << f.key << "', which the store does not keep: " << s.ToString();
+      }
+    }
+  };
+  check(rows::kStateRow, testing::state_json(3), [](const std::string& t) { return parse_state_row(t, 3); });
+  check(rows::kCycleRow, testing::cycle_json(2), [](const std::string& t) { return parse_cycle_row(t, 2); });
+  check(rows::kJobRow, testing::job_json(4), [](const std::string& t) { return parse_job_row(t); });
 }
 
 }  // namespace
