@@ -34,9 +34,8 @@ std::string read_source(const std::string& path) {
 // The table's keys of each row type written as `when`, or all of them.
 Keys table_keys(std::optional<rows::Written> when = std::nullopt) {
   Keys out;
-  for (const rows::Row& row : rows::kRows)
-    for (const rows::Field& f : row.fields)
-      if (!when || f.written == *when) out[std::string(row.type)].insert(std::string(f.key));
+  for (const rows::Field& f : rows::kFields)
+    if (!when || f.written == *when) out[std::string(f.row)].insert(std::string(f.key));
   return out;
 }
 
@@ -73,10 +72,8 @@ void docs_keys(Keys& rows, std::set<std::string>& reasons) {
 }
 
 const rows::Field* field(std::string_view type, std::string_view key) {
-  for (const rows::Row& row : rows::kRows)
-    if (row.type == type)
-      for (const rows::Field& f : row.fields)
-        if (f.key == key) return &f;
+  for (const rows::Field& f : rows::row_fields(type))
+    if (f.key == key) return &f;
   return nullptr;
 }
 
@@ -143,8 +140,8 @@ TEST(RowContract, TheDocsListEveryKeyTheWorkerWrites) {
   for (const auto& k : doc_reasons)
     EXPECT_TRUE(reason_keys.count(k) || dropped.count(k))
         << "docs/architecture.md names '" << k << "' as written only on a failure or a success; the table does not";
-  for (const rows::Row& row : rows::kRows) {
-    const std::string type(row.type);
+  for (std::string_view t : rows::kRowTypes) {
+    const std::string type(t);
     std::set<std::string> expected;
     std::set_difference(table[type].begin(), table[type].end(), reasons[type].begin(), reasons[type].end(),
                         std::inserter(expected, expected.end()));
@@ -164,12 +161,11 @@ TEST(RowContract, TheDocsListEveryKeyTheWorkerWrites) {
   }
   // A key the table keeps that no row ever has is a stale key (failure
   // reasons excepted: a tiny run's fits succeed).
-  for (const rows::Row& row : rows::kRows)
-    for (const rows::Field& f : row.fields)
-      if (f.written != rows::kReason) {
-        EXPECT_TRUE(written[std::string(row.type)].count(std::string(f.key)))
-            << "dem/row_fields.h lists '" << f.key << "' in the " << row.type << " row, which no row of a run has";
-      }
+  for (const rows::Field& f : rows::kFields)
+    if (f.written != rows::kReason) {
+      EXPECT_TRUE(written[std::string(f.row)].count(std::string(f.key)))
+          << "dem/row_fields.h lists '" << f.key << "' in the " << f.row << " row, which no row of a run has";
+    }
 }
 
 std::set<std::string> keys_of(const json& j) {

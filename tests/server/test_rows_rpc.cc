@@ -109,18 +109,18 @@ TEST(RowContract, TheStoresColumnsAreTheTablesKeptKeys) {
   testing::TempDir dir;
   auto store = testing::open_store(dir.file("granlab.db"));
   ASSERT_TRUE(store);
-  std::set<std::string> state_cols = keys(rows::kStateRow, rows::kColumn);
+  std::set<std::string> state_cols = keys(rows::row_fields("state"), rows::kColumn);
   for (const char* k : {"type", "index", "angle_counts", "overlap_counts"}) ASSERT_EQ(state_cols.erase(k), 1u) << k;
   state_cols.insert("idx");
   EXPECT_EQ(sql_columns(*store, "states"), state_cols);
-  std::set<std::string> cycle_cols = keys(rows::kCycleRow, rows::kColumn);
+  std::set<std::string> cycle_cols = keys(rows::row_fields("cycle"), rows::kColumn);
   ASSERT_EQ(cycle_cols.erase("type"), 1u);
   EXPECT_EQ(sql_columns(*store, "cycles"), cycle_cols);
 
   const auto& sv = state_json_columns();
   const auto& cv = cycle_json_columns();
-  EXPECT_EQ(std::set<std::string>(sv.begin(), sv.end()), keys(rows::kStateRow, rows::kView));
-  EXPECT_EQ(std::set<std::string>(cv.begin(), cv.end()), keys(rows::kCycleRow, rows::kView));
+  EXPECT_EQ(std::set<std::string>(sv.begin(), sv.end()), keys(rows::row_fields("state"), rows::kView));
+  EXPECT_EQ(std::set<std::string>(cv.begin(), cv.end()), keys(rows::row_fields("cycle"), rows::kView));
   const std::set<std::string> v_states = sql_columns(*store, "v_states"),
                               v_cycles = sql_columns(*store, "v_cycle_table");
   for (const char* k : sv) EXPECT_TRUE(v_states.count(k)) << "v_states lacks " << k;
@@ -144,9 +144,9 @@ TEST(RowContract, TheParserRequiresExactlyTheTablesColumnKeys) {
       }
     }
   };
-  check(rows::kStateRow, testing::state_json(3), [](const std::string& t) { return parse_state_row(t, 3); });
-  check(rows::kCycleRow, testing::cycle_json(2), [](const std::string& t) { return parse_cycle_row(t, 2); });
-  check(rows::kJobRow, testing::job_json(4), [](const std::string& t) { return parse_job_row(t); });
+  check(rows::row_fields("state"), testing::state_json(3), [](const std::string& t) { return parse_state_row(t, 3); });
+  check(rows::row_fields("cycle"), testing::cycle_json(2), [](const std::string& t) { return parse_cycle_row(t, 2); });
+  check(rows::row_fields("job"), testing::job_json(4), [](const std::string& t) { return parse_job_row(t); });
 }
 
 }  // namespace
