@@ -13,6 +13,7 @@ add_library(granlab_server_lib STATIC
   server.cc
   sqlite.cc
   store.cc
+  store_db.cc
   store_fault.cc
   store_lease.cc
   store_reports.cc

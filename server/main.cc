@@ -130,10 +130,10 @@ struct Running {
     if (dashboard) dashboard->stop();
     if (pool) {
       pool->stop();
-      auto released = store->release_leases(kPoolUser);
+      auto released = server->queue().release_leases(kPoolUser);
       if (released.ok() && *released > 0)
         spdlog::info("requeued {} job(s) of the local pool from their last checkpoints", *released);
-      (void)store->delete_tokens_of(kPoolUser);
+      (void)store->tokens().delete_tokens_of(kPoolUser);
     }
     if (server) server->shutdown();
   }
@@ -145,8 +145,8 @@ Status start_pool(const ServeArgs& a, Running& r) {
     return Status::Ok();
   }
   // A fresh worker credential per start; the previous run's is dead.
-  GL_TRY(r.store->delete_tokens_of(kPoolUser).status());
-  GL_ASSIGN(std::string token, r.store->create_token(kPoolUser, Role::kWorker));
+  GL_TRY(r.store->tokens().delete_tokens_of(kPoolUser).status());
+  GL_ASSIGN(std::string token, r.store->tokens().create_token(kPoolUser, Role::kWorker));
   PoolOptions po;
   po.workers = a.workers;
   po.worker_bin = a.worker_bin.empty() ? default_worker_bin() : a.worker_bin;
@@ -251,7 +251,7 @@ int token_add(const std::string& db, const std::string& name, bool admin, bool w
   auto store = Store::open(db);
   if (!store.ok()) return fail(exit_code(store.status()), store.status().message());
   const Role role = admin ? Role::kAdmin : worker ? Role::kWorker : Role::kUser;
-  auto tok = (*store)->create_token(name, role);
+  auto tok = (*store)->tokens().create_token(name, role);
   if (!tok.ok()) return fail(exit_code(tok.status()), tok.status().message());
   std::fprintf(stderr, "granlab-server: new %s token for '%s' (shown once; only its SHA-256 is stored):\n",
                role_name(role), name.c_str());
@@ -262,7 +262,7 @@ int token_add(const std::string& db, const std::string& name, bool admin, bool w
 int token_list(const std::string& db) {
   auto store = Store::open(db);
   if (!store.ok()) return fail(exit_code(store.status()), store.status().message());
-  auto list = (*store)->list_tokens();
+  auto list = (*store)->tokens().list_tokens();
   if (!list.ok()) return fail(1, list.status().message());
   std::printf("%-5s %-24s %-7s %-21s %-21s %s\n", "id", "name", "role", "created", "last used", "sha256");
   for (const TokenInfo& t : *list)
@@ -275,7 +275,7 @@ int token_list(const std::string& db) {
 int token_revoke(const std::string& db, const std::string& name) {
   auto store = Store::open(db);
   if (!store.ok()) return fail(exit_code(store.status()), store.status().message());
-  auto n = (*store)->delete_tokens_of(name);
+  auto n = (*store)->tokens().delete_tokens_of(name);
   if (!n.ok()) return fail(1, n.status().message());
   std::fprintf(stderr, "granlab-server: revoked %d token(s) of '%s'\n", *n, name.c_str());
   return *n > 0 ? 0 : 1;

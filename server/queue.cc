@@ -10,15 +10,6 @@
 
 namespace granlab::server {
 
-double wall_clock() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-Queue::Queue(Store& store, QueueOptions opt, std::function<double()> clock)
-    : store_(store), opt_(opt), clock_(std::move(clock)) {
-  store_.set_lease_clock(clock_);
-}
-
 Queue::~Queue() { stop_reaper(); }
 
 void Queue::start_reaper() {
@@ -49,7 +40,7 @@ void Queue::reaper_loop() {
 }
 
 Result<ExpiryResult> Queue::expire_now() {
-  auto r = store_.expire_leases(clock_(), opt_.max_attempts);
+  auto r = expire(db_.now());
   if (r.ok() && (r->requeued || r->failed))
     spdlog::warn("leases expired: {} job(s) requeued from their last checkpoint, {} failed after {} attempts",
                  r->requeued, r->failed, opt_.max_attempts);
@@ -94,13 +85,7 @@ Result<LeaseGrant> Queue::lease(const std::string& worker_host, const std::strin
   GL_TRY(check_size("worker_host", worker_host, opt_.max_host_bytes));
   GL_TRY(check_size("worker_id", worker_id, opt_.max_host_bytes));
   GL_ASSIGN(const std::int64_t lease_id, new_lease_id());
-  return store_.lease({worker_host, worker_id, leased_by, physics_version, worker_build, opt_.inline_checkpoint_bytes},
-                      lease_id,
-                      opt_.lease_seconds, clock_());
-}
-
-Result<bool> Queue::heartbeat(std::int64_t job_id, std::int64_t lease_id) {
-  return store_.heartbeat(job_id, lease_id, opt_.lease_seconds, clock_());
+  return grant({worker_host, worker_id, leased_by, physics_version, worker_build}, lease_id);
 }
 
 namespace {
@@ -128,7 +113,7 @@ const char* kind_name(ReportKind k) {
 Status Queue::report(std::int64_t job_id, std::int64_t lease_id, ReportKind kind, std::int64_t index,
                      const std::string& json) {
   GL_ASSIGN(ReportRow row, parse_row(opt_, kind, index, json));
-  return store_.report_batch(job_id, lease_id, {row});
+  return reports_.report_batch(job_id, lease_id, {row});
 }
 
 Status Queue::report_batch(std::int64_t job_id, std::int64_t lease_id, const std::vector<BatchRow>& rows) {
@@ -145,7 +130,7 @@ Status Queue::report_batch(std::int64_t job_id, std::int64_t lease_id, const std
                                                      std::to_string(rows[i].index) + "): " + r.status().message());
     parsed.push_back(std::move(*r));
   }
-  return store_.report_batch(job_id, lease_id, parsed);
+  return reports_.report_batch(job_id, lease_id, parsed);
 }
 
 Status Queue::checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index,
@@ -155,7 +140,7 @@ Status Queue::checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_
     return Status::InvalidArgument("data: checkpoint of " + std::to_string(data.size()) + " bytes, at most " +
                                    std::to_string(opt_.max_checkpoint_bytes));
   if (next_index < 0) return Status::InvalidArgument("next_index = " + std::to_string(next_index) + ": must be >= 0");
-  return store_.store_checkpoint(job_id, lease_id, next_index, data, clock_());
+  return reports_.store_checkpoint(job_id, lease_id, next_index, data);
 }
 
 Status Queue::complete(std::int64_t job_id, std::int64_t lease_id, const std::string& job_json,
@@ -166,13 +151,12 @@ Status Queue::complete(std::int64_t job_id, std::int64_t lease_id, const std::st
   if (!c.ok()) return Status::InvalidArgument("job_json: " + c.status().message());
   if (!profile_json.empty() && !nlohmann::json::accept(profile_json))
     return Status::InvalidArgument("profile_json: not valid JSON");
-  return store_.complete(job_id, lease_id, *c, job_json, profile_json, clock_());
+  return reports_.complete(job_id, lease_id, *c, job_json, profile_json);
 }
 
 Status Queue::fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error) {
   GL_TRY(check_size("error", error, opt_.max_error_bytes));
-  return store_.fail(job_id, lease_id, error.empty() ? "worker reported a failure without a message" : error,
-                     clock_());
+  return reports_.fail(job_id, lease_id, error.empty() ? "worker reported a failure without a message" : error);
 }
 
 }  // namespace granlab::server

@@ -133,12 +133,12 @@ grpc::Status Core::authenticate(ServerContext* ctx, Identity& out) {
               "`granlab-server token add NAME`)"};
     }
     if (auto s = local_peer(ctx); !s.ok()) return s;
-    auto local = store.local_admin();
+    auto local = store.tokens().local_admin();
     if (!local.ok()) return to_grpc(local.status());
     out = *local;
     return grpc::Status::OK;
   }
-  auto id = store.identify(*tok);
+  auto id = store.tokens().identify(*tok);
   if (!id.ok()) return to_grpc(id.status());
   if (!*id) {
     auth_failures.record(ctx->peer(), "rejected an unknown token");
@@ -194,7 +194,7 @@ grpc::Status lookup(const char* field, const char* what, std::int64_t id, Get ge
 
 grpc::Status Core::visible_sweep(const Identity& who, std::int64_t id, SweepRow& out) {
   std::optional<SweepRow> r;
-  if (auto s = lookup("sweep_id", "sweep", id, [&](std::int64_t i) { return store.get_sweep(i); }, r); !s.ok())
+  if (auto s = lookup("sweep_id", "sweep", id, [&](std::int64_t i) { return store.sweeps().get_sweep(i); }, r); !s.ok())
     return s;
   if (!who.is_admin() && r->owner_id != who.user_id)
     return denied("sweep " + std::to_string(id) + " belongs to another user");
@@ -204,9 +204,9 @@ grpc::Status Core::visible_sweep(const Identity& who, std::int64_t id, SweepRow&
 
 grpc::Status Core::visible_job(const Identity& who, std::int64_t id, JobRow& out) {
   std::optional<JobRow> r;
-  if (auto s = lookup("job_id", "job", id, [&](std::int64_t i) { return store.get_job(i); }, r); !s.ok()) return s;
+  if (auto s = lookup("job_id", "job", id, [&](std::int64_t i) { return store.sweeps().get_job(i); }, r); !s.ok()) return s;
   if (!who.is_admin()) {
-    auto sweeps = store.job_sweeps(id);
+    auto sweeps = store.sweeps().job_sweeps(id);
     if (!sweeps.ok()) return to_grpc(sweeps.status());
     auto mine = std::find_if(sweeps->begin(), sweeps->end(), [&](const auto& p) { return p.second == who.user_id; });
     if (mine == sweeps->end()) return denied("job " + std::to_string(id) + " belongs to another user's sweep");

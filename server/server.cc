@@ -98,14 +98,14 @@ void Server::Impl::sample_loop() {
   constexpr double kSampleS = 5;
   rpc::Core& c = *core;
   double last_log = wall_clock();
-  c.activity.sample(c.store.group_commit_stats(), last_log);
+  c.activity.sample(c.store.reports().group_commit_stats(), last_log);
   std::int64_t rows_logged = 0;
   int workers_logged = 0;
   std::unique_lock<std::mutex> lk(c.stop_mu);
   while (!c.stop_cv.wait_for(lk, std::chrono::duration<double>(kSampleS), [&] { return c.stopping; })) {
     lk.unlock();
     const double now = wall_clock();
-    c.activity.sample(c.store.group_commit_stats(), now);
+    c.activity.sample(c.store.reports().group_commit_stats(), now);
     if (c.opt.stats_every_s > 0 && now - last_log >= c.opt.stats_every_s) {
       auto v = c.activity.view(c.store, now, c.opt.stats_every_s);
       if (v.ok() && (v->workers != workers_logged || v->rows_total != rows_logged)) {
@@ -232,7 +232,7 @@ Result<std::unique_ptr<Server>> Server::start(Store& store, ServerOptions opt) {
   if (!impl->server || impl->port == 0 || (tls && opt.local_plaintext_port && impl->local_port == 0))
     return Status::Io("cannot listen on '" + opt.listen + "' (address in use, or not an address of this machine?)");
   if (impl->unix_listener) impl->unix_listener->start(impl->server.get());
-  if (auto n = store.extend_running_leases(wall_clock() + opt.queue.lease_seconds); n.ok() && *n > 0)
+  if (auto n = impl->core->queue.extend_running_leases(); n.ok() && *n > 0)
     spdlog::info("{} job(s) were running before this start; their workers have {} s to heartbeat", *n,
                  opt.queue.lease_seconds);
   impl->core->queue.start_reaper();

@@ -164,4 +164,25 @@ Status Txn::commit() {
   return Status::Ok();
 }
 
+Result<ReaderPool::Borrowed> ReaderPool::borrow() {
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    if (!idle_.empty()) {
+      auto db = std::move(idle_.back());
+      idle_.pop_back();
+      return Borrowed(*this, std::move(db));
+    }
+  }
+  GL_ASSIGN(auto db, Db::open(path_, read_only_, busy_ms_));
+  // Also for a SQLITE_OPEN_READONLY connection: query_only refuses writes
+  // through an attached database or a pragma as well.
+  GL_TRY(db->exec("PRAGMA query_only=1"));
+  return Borrowed(*this, std::move(db));
+}
+
+void ReaderPool::give_back(std::unique_ptr<Db> db) {
+  std::lock_guard<std::mutex> lk(mu_);
+  if (idle_.size() < max_idle_) idle_.push_back(std::move(db));
+}
+
 }  // namespace granlab::server

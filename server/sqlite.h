@@ -9,10 +9,12 @@
 
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <vector>
 
 #include "common/status.h"
 #include "server/store_fault.h"  // sqlite_error, is_store_busy, is_store_full
@@ -117,6 +119,45 @@ class Txn {
   explicit Txn(Db& db) : db_(db) {}
   Db& db_;
   bool open_ = true;
+};
+
+// Reader connections to one file, opened on demand with `query_only` (SQLite
+// refuses writes through them) and kept for reuse: in WAL mode a reader sees
+// the last committed snapshot and never waits for the writer. The store has
+// one (through its Database), the dashboard its own of SQLITE_OPEN_READONLY
+// connections, so that nothing served over HTTP can write.
+class ReaderPool {
+ public:
+  ReaderPool(std::string path, bool read_only, int busy_timeout_ms, std::size_t max_idle)
+      : path_(std::move(path)), read_only_(read_only), busy_ms_(busy_timeout_ms), max_idle_(max_idle) {}
+  ReaderPool(const ReaderPool&) = delete;
+  ReaderPool& operator=(const ReaderPool&) = delete;
+
+  // A connection borrowed from the pool, given back when it goes out of scope.
+  class Borrowed {
+   public:
+    Borrowed(ReaderPool& p, std::unique_ptr<Db> db) : p_(p), db_(std::move(db)) {}
+    Borrowed(Borrowed&& o) noexcept : p_(o.p_), db_(std::move(o.db_)) {}
+    ~Borrowed() {
+      if (db_) p_.give_back(std::move(db_));
+    }
+    Db& db() { return *db_; }
+
+   private:
+    ReaderPool& p_;
+    std::unique_ptr<Db> db_;
+  };
+
+  Result<Borrowed> borrow();
+
+ private:
+  void give_back(std::unique_ptr<Db> db);
+  std::string path_;
+  bool read_only_;
+  int busy_ms_;
+  std::size_t max_idle_;  // connections beyond what the callers' threads use would never be reused
+  std::mutex mu_;
+  std::vector<std::unique_ptr<Db>> idle_;
 };
 
 }  // namespace granlab::server

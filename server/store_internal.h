@@ -1,38 +1,24 @@
-// Private to the store's translation units (store*.cc): the reader-pool
-// borrow and the small helpers more than one of them uses.
+// Private to the store's translation units (store*.cc, queue.cc): the small
+// helpers more than one of them uses.
 #pragma once
 
-#include <chrono>
 #include <cstdint>
 #include <ctime>
-#include <memory>
 #include <string>
 
 #include "server/sqlite.h"
-#include "server/store.h"
+#include "server/store_db.h"
+#include "server/store_sweeps.h"
 
 namespace granlab::server {
 
-// RAII borrow of a reader connection from the pool.
-class Store::ReaderLease {
- public:
-  explicit ReaderLease(Store& s) : s_(s) {
-    auto r = s_.acquire_reader();
-    if (r.ok()) db_ = std::move(r).value();
-    else status_ = r.status();
-  }
-  ~ReaderLease() {
-    if (db_) s_.release_reader(std::move(db_));
-  }
-  bool ok() const { return db_ != nullptr; }
-  const Status& status() const { return status_; }
-  Db& db() { return *db_; }
+// The job's state if `lease_id` is its current lease and has not expired by
+// the store's clock, else FailedPrecondition (store_lease.cc).
+Result<JobState> check_lease(Database::Writer& w, std::int64_t job_id, std::int64_t lease_id);
 
- private:
-  Store& s_;
-  std::unique_ptr<Db> db_;
-  Status status_;
-};
+// Deletes a job's rows that its next run will reproduce, inside the caller's
+// write transaction: it is queued again (store_lease.cc).
+Status rewind_to_checkpoint(Database::Writer& w, std::int64_t job_id);
 
 // FailedPrecondition "job N is STATE; WHY": the answer of a call that needs
 // a running job (heartbeat, report, checkpoint, complete, fail, release).
@@ -62,10 +48,6 @@ inline std::string iso_time(double unix_s) {
   char buf[32];
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
-}
-
-inline std::string iso_now() {
-  return iso_time(std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
 }  // namespace granlab::server

@@ -1,13 +1,11 @@
-// What a leased worker sends: state, cycle and snapshot rows, checkpoints,
-// and the job's end (complete or fail). Every call checks the lease first.
+// ReportStore: rows through group commit, checkpoints, complete and fail.
+#include "server/store_reports.h"
+
 #include <algorithm>
 #include <chrono>
-#include <mutex>
 #include <type_traits>
-#include <variant>
 
 #include "server/sqlite.h"
-#include "server/store.h"
 #include "server/store_internal.h"
 
 namespace granlab::server {
@@ -47,7 +45,7 @@ std::string ReportRow::what() const {
   return "snapshot of state " + k;
 }
 
-Status Store::report_batch(std::int64_t job_id, std::int64_t lease_id, const std::vector<ReportRow>& rows) {
+Status ReportStore::report_batch(std::int64_t job_id, std::int64_t lease_id, const std::vector<ReportRow>& rows) {
   PendingBatch me{job_id, lease_id, &rows, Status::Ok()};
   std::unique_lock<std::mutex> lk(group_mu_);
   group_queue_.push_back(&me);
@@ -71,27 +69,28 @@ Status Store::report_batch(std::int64_t job_id, std::int64_t lease_id, const std
   return me.result;
 }
 
-GroupCommitStats Store::group_commit_stats() {
+GroupCommitStats ReportStore::group_commit_stats() {
   std::lock_guard<std::mutex> lk(group_mu_);
   return group_stats_;
 }
 
-void Store::commit_group(const std::vector<PendingBatch*>& group) {
+void ReportStore::commit_group(const std::vector<PendingBatch*>& group) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::lock_guard<std::mutex> lk(write_mu_);
+  Database::Writer w = db_.write();
+  Db& db = w.db();
   auto everyone = [&](const Status& st) {
     for (PendingBatch* b : group)
       if (b->result.ok()) b->result = st;
   };
-  auto txn = Txn::begin(*writer_);
+  auto txn = Txn::begin(db);
   if (!txn.ok()) return everyone(txn.status());
   std::int64_t rows = 0;
   for (PendingBatch* b : group) {
-    if (Status st = writer_->exec("SAVEPOINT batch"); !st.ok()) return everyone(st);
-    b->result = store_batch(*b);
+    if (Status st = db.exec("SAVEPOINT batch"); !st.ok()) return everyone(st);
+    b->result = store_batch(w, *b);
     // A refused batch is undone alone; the others of the group stay.
-    if (!b->result.ok() && !writer_->exec("ROLLBACK TO batch").ok()) return everyone(b->result);
-    if (Status st = writer_->exec("RELEASE batch"); !st.ok()) return everyone(st);
+    if (!b->result.ok() && !db.exec("ROLLBACK TO batch").ok()) return everyone(b->result);
+    if (Status st = db.exec("RELEASE batch"); !st.ok()) return everyone(st);
     if (b->result.ok()) rows += static_cast<std::int64_t>(b->rows->size());
   }
   if (Status st = (*txn)->commit(); !st.ok()) {
@@ -110,27 +109,27 @@ void Store::commit_group(const std::vector<PendingBatch*>& group) {
   group_stats_.max_commit_s = std::max(group_stats_.max_commit_s, s);
 }
 
-Status Store::store_batch(const PendingBatch& b) {
-  GL_ASSIGN(const JobState status, check_lease(b.job_id, b.lease_id));
+Status ReportStore::store_batch(Database::Writer& w, const PendingBatch& b) {
+  GL_ASSIGN(const JobState status, check_lease(w, b.job_id, b.lease_id));
   const std::vector<ReportRow>& rows = *b.rows;
   JobDelta delta;
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    if (Status st = store_row(b.job_id, status, rows[i], delta); !st.ok())
+    if (Status st = store_row(w, b.job_id, status, rows[i], delta); !st.ok())
       return Status::WithCode(st.code(), (rows.size() > 1 ? "rows[" + std::to_string(i) + "] (" + rows[i].what() +
                                                                 "): "
                                                           : std::string()) +
                                              st.message());
   }
-  return update_job(b.job_id, delta);
+  return update_job(w, b.job_id, delta);
 }
 
 // The job row's progress columns, once per batch: the new states' count and
 // wall time, the latest state's cycle, strain and stress when it is later
 // than the stored one (SET expressions all see the old row, so every CASE
 // compares with the previous last_idx), and a new changed_seq for Watch.
-Status Store::update_job(std::int64_t job_id, const JobDelta& d) {
+Status ReportStore::update_job(Database::Writer& w, std::int64_t job_id, const JobDelta& d) {
   if (!d.changed) return Status::Ok();
-  GL_ASSIGN(Stmt st, writer_->prepare(
+  GL_ASSIGN(Stmt st, w.db().prepare(
                          "UPDATE jobs SET states_done = states_done + ?2, state_wall_s = state_wall_s + ?3,"
                          " last_cycle = CASE WHEN ?4 > last_idx THEN ?5 ELSE last_cycle END,"
                          " last_eps_yy = CASE WHEN ?4 > last_idx THEN ?6 ELSE last_eps_yy END,"
@@ -143,11 +142,12 @@ Status Store::update_job(std::int64_t job_id, const JobDelta& d) {
       .run();
 }
 
-Status Store::store_row(std::int64_t job_id, JobState status, const ReportRow& row, JobDelta& delta) {
+Status ReportStore::store_row(Database::Writer& w, std::int64_t job_id, JobState status, const ReportRow& row,
+                             JobDelta& delta) {
   const char* stored_sql = std::holds_alternative<StateColumns>(row.columns)   ? kStateStored
                            : std::holds_alternative<CycleColumns>(row.columns) ? kCycleStored
                                                                                 : kSnapshotStored;
-  GL_ASSIGN(Stmt st, writer_->prepare(stored_sql));
+  GL_ASSIGN(Stmt st, w.db().prepare(stored_sql));
   GL_ASSIGN(bool dup, st.bind(1, job_id).bind(2, row.key()).step());
   if (dup) return Status::Ok();  // a retry of a stored row: acknowledge, change nothing
   // A retried report of a stored row is acknowledged (above); a new row for
@@ -156,31 +156,17 @@ Status Store::store_row(std::int64_t job_id, JobState status, const ReportRow& r
   return std::visit(
       [&](const auto& c) -> Status {
         using C = std::decay_t<decltype(c)>;
-        if constexpr (std::is_same_v<C, StateColumns>) return insert_state(job_id, c, *row.json, delta);
-        else if constexpr (std::is_same_v<C, CycleColumns>) return insert_cycle(job_id, c, *row.json, delta);
-        else return insert_snapshot(job_id, c, *row.json);
+        if constexpr (std::is_same_v<C, StateColumns>) return insert_state(w, job_id, c, *row.json, delta);
+        else if constexpr (std::is_same_v<C, CycleColumns>) return insert_cycle(w, job_id, c, *row.json, delta);
+        else return insert_snapshot(w, job_id, c, *row.json);
       },
       row.columns);
 }
 
-Status Store::report_state(std::int64_t job_id, std::int64_t lease_id, const StateColumns& c,
-                           const std::string& json) {
-  return report_batch(job_id, lease_id, {ReportRow{c, &json}});
-}
-
-Status Store::report_cycle(std::int64_t job_id, std::int64_t lease_id, const CycleColumns& c,
-                           const std::string& json) {
-  return report_batch(job_id, lease_id, {ReportRow{c, &json}});
-}
-
-Status Store::report_snapshot(std::int64_t job_id, std::int64_t lease_id, const SnapshotColumns& c,
-                              const std::string& json) {
-  return report_batch(job_id, lease_id, {ReportRow{c, &json}});
-}
-
-Status Store::insert_state(std::int64_t job_id, const StateColumns& c, const std::string& json, JobDelta& delta) {
-  Db& db = *writer_;
-  const std::int64_t seq = next_seq();
+Status ReportStore::insert_state(Database::Writer& w, std::int64_t job_id, const StateColumns& c,
+                                 const std::string& json, JobDelta& delta) {
+  Db& db = w.db();
+  const std::int64_t seq = w.next_seq();
   {
     GL_ASSIGN(Stmt st, db.prepare(kInsertState));
     GL_TRY(st.bind_all(job_id, c.idx, c.cycle, c.phase, c.eps_yy, c.sigma_yy_mpa, c.sigma_xx_mpa, c.sigma_xx_lw_mpa,
@@ -203,9 +189,10 @@ Status Store::insert_state(std::int64_t job_id, const StateColumns& c, const std
   return Status::Ok();
 }
 
-Status Store::insert_cycle(std::int64_t job_id, const CycleColumns& c, const std::string& json, JobDelta& delta) {
-  const std::int64_t seq = next_seq();
-  GL_ASSIGN(Stmt st, writer_->prepare(kInsertCycle));
+Status ReportStore::insert_cycle(Database::Writer& w, std::int64_t job_id, const CycleColumns& c,
+                                 const std::string& json, JobDelta& delta) {
+  const std::int64_t seq = w.next_seq();
+  GL_ASSIGN(Stmt st, w.db().prepare(kInsertCycle));
   GL_TRY(st.bind_all(job_id, c.cycle, c.mu_m, c.cohesion_mpa, c.mu_m_c0, c.k_final_mpa, c.k0_mpa, c.a_mpa, c.alpha,
                      c.coordination, c.porosity, c.entropy, c.complete, c.stationary, json, seq).run());
   delta.changed = true;
@@ -213,8 +200,9 @@ Status Store::insert_cycle(std::int64_t job_id, const CycleColumns& c, const std
   return Status::Ok();
 }
 
-Status Store::insert_snapshot(std::int64_t job_id, const SnapshotColumns& c, const std::string& json) {
-  Db& db = *writer_;
+Status ReportStore::insert_snapshot(Database::Writer& w, std::int64_t job_id, const SnapshotColumns& c,
+                                    const std::string& json) {
+  Db& db = w.db();
   {
     GL_ASSIGN(Stmt st, db.prepare("SELECT cycle FROM states WHERE job_id = ? AND idx = ?"));
     GL_ASSIGN(bool have, st.bind(1, job_id).bind(2, c.idx).step());
@@ -226,15 +214,15 @@ Status Store::insert_snapshot(std::int64_t job_id, const SnapshotColumns& c, con
                                      std::to_string(c.idx) + " is in cycle " + std::to_string(st.i64(0)));
   }
   GL_ASSIGN(Stmt st, db.prepare("INSERT INTO snapshots(job_id, idx, cycle, label, json, seq) VALUES (?, ?, ?, ?, ?, ?)"));
-  return st.bind_all(job_id, c.idx, c.cycle, c.label, json, next_seq()).run();
+  return st.bind_all(job_id, c.idx, c.cycle, c.label, json, w.next_seq()).run();
 }
 
-Status Store::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index,
-                               const std::string& data, double now) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
+Status ReportStore::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::int64_t next_index,
+                                     const std::string& data) {
+  Database::Writer w = db_.write();
+  Db& db = w.db();
   GL_ASSIGN(auto txn, Txn::begin(db));
-  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+  GL_ASSIGN(const JobState status, check_lease(w, job_id, lease_id));
   if (status != JobState::kRunning) return job_not_running(job_id, status, "it takes no checkpoint");
   {
     // A checkpoint promises that states 0..next_index-1 are stored: a resumed
@@ -253,21 +241,22 @@ Status Store::store_checkpoint(std::int64_t job_id, std::int64_t lease_id, std::
                            "INSERT INTO checkpoints(job_id, next_index, data, seq, created_at) VALUES (?, ?, ?, ?, ?) "
                            "ON CONFLICT(job_id) DO UPDATE SET next_index = excluded.next_index, "
                            "data = excluded.data, seq = excluded.seq, created_at = excluded.created_at"));
-    GL_TRY(st.bind(1, job_id).bind(2, next_index).bind_blob(3, data).bind(4, next_seq()).bind(5, now).run());
+    GL_TRY(st.bind(1, job_id).bind(2, next_index).bind_blob(3, data).bind(4, w.next_seq()).bind(5, w.now()).run());
   }
   return txn->commit();
 }
 
-Status Store::complete(std::int64_t job_id, std::int64_t lease_id, const JobColumns& c, const std::string& job_json,
-                       const std::string& profile_json, double now) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  GL_ASSIGN(auto txn, Txn::begin(*writer_));
-  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+Status ReportStore::complete(std::int64_t job_id, std::int64_t lease_id, const JobColumns& c,
+                             const std::string& job_json, const std::string& profile_json) {
+  Database::Writer w = db_.write();
+  Db& db = w.db();
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  GL_ASSIGN(const JobState status, check_lease(w, job_id, lease_id));
   if (status == JobState::kDone) return Status::Ok();  // a retried Complete
   if (status != JobState::kRunning) return job_not_running(job_id, status, "it cannot complete");
   {
     // Nothing is lost: the job row counts its states; all must be stored.
-    GL_ASSIGN(Stmt st, writer_->prepare("SELECT COUNT(*) FROM states WHERE job_id = ?"));
+    GL_ASSIGN(Stmt st, db.prepare("SELECT COUNT(*) FROM states WHERE job_id = ?"));
     GL_ASSIGN(bool row, st.bind(1, job_id).step());
     const std::int64_t have = row ? st.i64(0) : 0;
     if (have != c.states)
@@ -276,7 +265,7 @@ Status Store::complete(std::int64_t job_id, std::int64_t lease_id, const JobColu
                                         " are stored; report every state before Complete");
   }
   {
-    GL_ASSIGN(Stmt st, writer_->prepare(
+    GL_ASSIGN(Stmt st, db.prepare(
                            "UPDATE jobs SET status = 'done', job_json = ?, profile_json = ?, limit_cycle = ?, "
                            "finished_at = ?, error = '', lease_expires = NULL, changed_seq = ? WHERE id = ?"));
     st.bind(1, job_json);
@@ -284,26 +273,27 @@ Status Store::complete(std::int64_t job_id, std::int64_t lease_id, const JobColu
     else st.bind(2, profile_json);
     if (c.limit_cycle) st.bind(3, *c.limit_cycle);
     else st.bind_null(3);
-    GL_TRY(st.bind(4, now).bind(5, next_seq()).bind(6, job_id).run());
+    GL_TRY(st.bind(4, w.now()).bind(5, w.next_seq()).bind(6, job_id).run());
   }
   {
     // A finished job is never resumed; its checkpoint would only take space.
-    GL_ASSIGN(Stmt st, writer_->prepare("DELETE FROM checkpoints WHERE job_id = ?"));
+    GL_ASSIGN(Stmt st, db.prepare("DELETE FROM checkpoints WHERE job_id = ?"));
     GL_TRY(st.bind(1, job_id).run());
   }
   return txn->commit();
 }
 
-Status Store::fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error, double now) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  GL_ASSIGN(auto txn, Txn::begin(*writer_));
-  GL_ASSIGN(const JobState status, check_lease(job_id, lease_id));
+Status ReportStore::fail(std::int64_t job_id, std::int64_t lease_id, const std::string& error) {
+  Database::Writer w = db_.write();
+  Db& db = w.db();
+  GL_ASSIGN(auto txn, Txn::begin(db));
+  GL_ASSIGN(const JobState status, check_lease(w, job_id, lease_id));
   if (status == JobState::kFailed) return Status::Ok();  // a retried Fail
   if (status != JobState::kRunning) return job_not_running(job_id, status, "it cannot fail");
-  GL_ASSIGN(Stmt st, writer_->prepare(
+  GL_ASSIGN(Stmt st, db.prepare(
                          "UPDATE jobs SET status = 'failed', error = ?, finished_at = ?, lease_expires = NULL, "
                          "changed_seq = ? WHERE id = ?"));
-  GL_TRY(st.bind(1, error).bind(2, now).bind(3, next_seq()).bind(4, job_id).run());
+  GL_TRY(st.bind(1, error).bind(2, w.now()).bind(3, w.next_seq()).bind(4, job_id).run());
   return txn->commit();
 }
 }  // namespace granlab::server

@@ -1,11 +1,10 @@
 // Sweeps and jobs: submit, read, list, cancel.
-#include <mutex>
+#include "server/store_sweeps.h"
 
 #include <nlohmann/json.hpp>
 
 #include "common/remaining_time.h"
 #include "server/sqlite.h"
-#include "server/store.h"
 #include "server/store_internal.h"
 
 namespace granlab::server {
@@ -102,11 +101,12 @@ SweepRow read_sweep(const Stmt& st) {
 
 }  // namespace
 
-Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::string& name, const std::string& spec_json,
-                                         const std::string& physics_version, const std::vector<NewJob>& jobs,
-                                         double now, const std::string& build) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
+Result<SubmitResult> SweepStore::submit_sweep(std::int64_t owner_id, const std::string& name,
+                                              const std::string& spec_json, const std::string& physics_version,
+                                              const std::vector<NewJob>& jobs, const std::string& build) {
+  Database::Writer w = db_.write();
+  Db& db = w.db();
+  const double now = w.now();
   GL_ASSIGN(auto txn, Txn::begin(db));
   SubmitResult res;
   {
@@ -127,7 +127,7 @@ Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::strin
                              "ON CONFLICT(scene_hash, physics_version) DO NOTHING"));
       GL_TRY(st.bind_all(j.scene_json, j.scene_hash, j.seed, build, physics_version, j.mu, j.polydispersity,
                          j.angularity, j.rotation, j.cycles_planned, j.until_stationary, j.states_per_cycle,
-                         next_seq()).run());
+                         w.next_seq()).run());
     }
     if (db.changes() == 1) {
       job_id = db.last_insert_rowid();
@@ -143,11 +143,11 @@ Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::strin
       if (status == "failed" || status == "cancelled") {
         // Asking again for a job that did not finish means "run it": requeue
         // it from its last checkpoint with a fresh attempt budget.
-        GL_TRY(rewind_to_checkpoint(job_id));
+        GL_TRY(rewind_to_checkpoint(w, job_id));
         GL_ASSIGN(Stmt st, db.prepare(
                                "UPDATE jobs SET status = 'queued', attempts = 0, unheard_leases = 0, error = '', lease_id = NULL, "
                                "lease_expires = NULL, finished_at = NULL, changed_seq = ? WHERE id = ?"));
-        GL_TRY(st.bind(1, next_seq()).bind(2, job_id).run());
+        GL_TRY(st.bind(1, w.next_seq()).bind(2, job_id).run());
         ++res.revived;
       } else {
         ++res.known;
@@ -161,19 +161,17 @@ Result<SubmitResult> Store::submit_sweep(std::int64_t owner_id, const std::strin
   return res;
 }
 
-Result<std::optional<SweepRow>> Store::get_sweep(std::int64_t id) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::optional<SweepRow>> SweepStore::get_sweep(std::int64_t id) {
+  GL_ASSIGN(auto rd, db_.read());
   GL_ASSIGN(Stmt st, rd.db().prepare(std::string(kSweepSelect) + "WHERE s.id = ? GROUP BY s.id"));
   GL_ASSIGN(bool row, st.bind(1, id).step());
   if (!row) return std::optional<SweepRow>();
   return std::optional<SweepRow>(read_sweep(st));
 }
 
-Result<std::vector<SweepRow>> Store::list_sweeps(std::optional<std::int64_t> owner_id, const PageRequest& page,
+Result<std::vector<SweepRow>> SweepStore::list_sweeps(std::optional<std::int64_t> owner_id, const PageRequest& page,
                                                   PageEnd* end) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(auto rd, db_.read());
   std::string sql = kSweepSelect;
   sql += "WHERE s.id > ?1 ";
   if (owner_id) sql += "AND s.owner_id = ?2 ";
@@ -190,9 +188,8 @@ Result<std::vector<SweepRow>> Store::list_sweeps(std::optional<std::int64_t> own
   return out;
 }
 
-Result<std::optional<JobRow>> Store::get_job(std::int64_t id, std::int64_t context_sweep) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::optional<JobRow>> SweepStore::get_job(std::int64_t id, std::int64_t context_sweep) {
+  GL_ASSIGN(auto rd, db_.read());
   GL_ASSIGN(Stmt st, rd.db().prepare(std::string("SELECT ") + kJobCols + " FROM jobs j WHERE j.id = ?"));
   GL_ASSIGN(bool row, st.bind(1, id).step());
   if (!row) return std::optional<JobRow>();
@@ -202,9 +199,8 @@ Result<std::optional<JobRow>> Store::get_job(std::int64_t id, std::int64_t conte
   return std::optional<JobRow>(std::move(r));
 }
 
-Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f, const PageRequest& page, PageEnd* end) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::vector<JobRow>> SweepStore::list_jobs(const JobFilter& f, const PageRequest& page, PageEnd* end) {
+  GL_ASSIGN(auto rd, db_.read());
   std::string sql = std::string("SELECT ") + kJobCols + " FROM jobs j WHERE j.id > :after";
   if (f.sweep_id > 0) sql += " AND j.id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = :sweep)";
   if (f.owner_id)
@@ -232,9 +228,8 @@ Result<std::vector<JobRow>> Store::list_jobs(const JobFilter& f, const PageReque
   return out;
 }
 
-Result<std::vector<std::pair<std::int64_t, std::int64_t>>> Store::job_sweeps(std::int64_t job_id) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::vector<std::pair<std::int64_t, std::int64_t>>> SweepStore::job_sweeps(std::int64_t job_id) {
+  GL_ASSIGN(auto rd, db_.read());
   return sweeps_of_job(rd.db(), job_id);
 }
 
@@ -267,9 +262,9 @@ Result<int> stop_unclaimed(Db& db, const std::string& claims, const std::string&
 
 }  // namespace
 
-Result<int> Store::cancel_sweep(std::int64_t sweep_id, const std::string& by, double now) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
+Result<int> SweepStore::cancel_sweep(std::int64_t sweep_id, const std::string& by) {
+  Database::Writer w = db_.write();
+  Db& db = w.db();
   GL_ASSIGN(auto txn, Txn::begin(db));
   const std::string id = std::to_string(sweep_id);
   GL_ASSIGN(Stmt st, db.prepare(
@@ -277,15 +272,16 @@ Result<int> Store::cancel_sweep(std::int64_t sweep_id, const std::string& by, do
                          "job_id IN (SELECT id FROM jobs WHERE status IN ('queued', 'running'))"));
   GL_TRY(st.bind(1, by).bind(2, sweep_id).run());
   const int withdrawn = db.changes();
-  GL_TRY(stop_unclaimed(db, "SELECT job_id FROM sweep_jobs WHERE sweep_id = " + id, by, now, next_seq()).status());
+  GL_TRY(
+      stop_unclaimed(db, "SELECT job_id FROM sweep_jobs WHERE sweep_id = " + id, by, w.now(), w.next_seq()).status());
   GL_TRY(txn->commit());
   return withdrawn;
 }
 
-Result<int> Store::cancel_job(std::int64_t job_id, std::optional<std::int64_t> owner_id, const std::string& by,
-                              double now) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
+Result<int> SweepStore::cancel_job(std::int64_t job_id, std::optional<std::int64_t> owner_id,
+                                   const std::string& by) {
+  Database::Writer w = db_.write();
+  Db& db = w.db();
   GL_ASSIGN(auto txn, Txn::begin(db));
   std::string sql =
       "UPDATE sweep_jobs SET cancelled_by = ? WHERE job_id = ? AND cancelled_by IS NULL AND "
@@ -296,7 +292,7 @@ Result<int> Store::cancel_job(std::int64_t job_id, std::optional<std::int64_t> o
   if (owner_id) st.bind(3, *owner_id);
   GL_TRY(st.run());
   const int withdrawn = db.changes() > 0 ? 1 : 0;
-  GL_TRY(stop_unclaimed(db, "SELECT " + std::to_string(job_id), by, now, next_seq()).status());
+  GL_TRY(stop_unclaimed(db, "SELECT " + std::to_string(job_id), by, w.now(), w.next_seq()).status());
   GL_TRY(txn->commit());
   return withdrawn;
 }

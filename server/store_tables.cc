@@ -1,6 +1,7 @@
 // Queries for tables, GetRows and tests.
+#include "server/store_tables.h"
+
 #include "server/sqlite.h"
-#include "server/store.h"
 #include "server/store_internal.h"
 #include "server/tables.h"
 
@@ -19,9 +20,8 @@ std::string cell(const Stmt& st, int c) {
 
 }  // namespace
 
-Result<std::vector<JobSummary>> Store::job_summaries(std::int64_t sweep_id, std::int64_t job_id) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::vector<JobSummary>> TableStore::job_summaries(std::int64_t sweep_id, std::int64_t job_id) {
+  GL_ASSIGN(auto rd, db_.read());
   std::string sql =
       "SELECT job_id, status, mu, polydispersity, angularity, rotation, seed, mu_m, cohesion_mpa, k_final_mpa, "
       "alpha, coordination, porosity, entropy, limit_cycle, a_c, a_n, a_t FROM v_job_summary WHERE ";
@@ -55,7 +55,7 @@ Result<std::vector<JobSummary>> Store::job_summaries(std::int64_t sweep_id, std:
   return out;
 }
 
-Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id,
+Result<TableData> TableStore::raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id,
                                   const PageRequest& page) {
   std::string sql;
   if (kind == "states") {
@@ -69,8 +69,7 @@ Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id
   } else {
     return Status::InvalidArgument("raw table '" + kind + "': must be states or cycles");
   }
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(auto rd, db_.read());
   GL_ASSIGN(Stmt st, rd.db().prepare(sql));
   st.bind(1, sweep_id > 0 ? sweep_id : job_id).bind(2, page.after1).bind(3, page.after2);
   TableData t;
@@ -87,8 +86,9 @@ Result<TableData> Store::raw_rows(const std::string& kind, std::int64_t sweep_id
   return t;
 }
 
-Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const std::string& kind,
-                                                     std::int64_t index, const PageRequest& page, PageEnd* end) {
+Result<std::vector<TableStore::JsonRow>> TableStore::json_rows(std::int64_t job_id, const std::string& kind,
+                                                          std::int64_t index, const PageRequest& page,
+                                                          PageEnd* end) {
   std::string sql;
   const bool all = index < 0;
   if (kind == "state") {
@@ -111,8 +111,7 @@ Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const 
   } else {
     return Status::InvalidArgument("kind = '" + kind.substr(0, 32) + "': must be state, cycle, snapshot or job");
   }
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+  GL_ASSIGN(auto rd, db_.read());
   GL_ASSIGN(Stmt st, rd.db().prepare(sql));
   st.bind(1, job_id).bind(3, page.after1);
   if (!all && kind != "job") st.bind(2, index);
@@ -125,9 +124,8 @@ Result<std::vector<Store::JsonRow>> Store::json_rows(std::int64_t job_id, const 
   return out;
 }
 
-Result<TableData> Store::query(const std::string& sql) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<TableData> TableStore::query(const std::string& sql) {
+  GL_ASSIGN(auto rd, db_.read());
   // Not cached: ad-hoc statements would fill the cache.
   sqlite3_stmt* raw = nullptr;
   if (sqlite3_prepare_v2(rd.db().raw(), sql.c_str(), -1, &raw, nullptr) != SQLITE_OK)
@@ -154,9 +152,8 @@ Result<TableData> Store::query(const std::string& sql) {
   return t;
 }
 
-Result<std::optional<std::pair<std::int64_t, std::string>>> Store::checkpoint_of(std::int64_t job_id) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::optional<std::pair<std::int64_t, std::string>>> TableStore::checkpoint_of(std::int64_t job_id) {
+  GL_ASSIGN(auto rd, db_.read());
   GL_ASSIGN(Stmt st, rd.db().prepare("SELECT next_index, data FROM checkpoints WHERE job_id = ?"));
   GL_ASSIGN(bool row, st.bind(1, job_id).step());
   using R = std::optional<std::pair<std::int64_t, std::string>>;

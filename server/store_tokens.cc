@@ -1,23 +1,22 @@
 // Users and tokens: create, identify, list, delete.
+#include "server/store_tokens.h"
+
 #include <cctype>
-#include <chrono>
-#include <mutex>
 
 #include "server/sqlite.h"
-#include "server/store.h"
 #include "server/store_internal.h"
 
 namespace granlab::server {
 
-Result<std::string> Store::create_token(const std::string& name, Role role) {
+Result<std::string> TokenStore::create_token(const std::string& name, Role role) {
   if (name.empty() || name.size() > 64)
     return Status::InvalidArgument("token name '" + name + "': must be 1 to 64 characters");
   for (char ch : name)
     if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '-' && ch != '@')
       return Status::InvalidArgument("token name '" + name + "': use letters, digits and . _ - @ only");
   GL_ASSIGN(std::string token, generate_token());
-  std::lock_guard<std::mutex> lk(write_mu_);
-  Db& db = *writer_;
+  Database::Writer w = db_.write();
+  Db& db = w.db();
   GL_ASSIGN(auto txn, Txn::begin(db));
   {
     GL_ASSIGN(Stmt st, db.prepare("INSERT INTO users(name) VALUES (?) ON CONFLICT(name) DO NOTHING"));
@@ -38,9 +37,8 @@ Result<std::string> Store::create_token(const std::string& name, Role role) {
   return token;
 }
 
-Result<std::optional<Identity>> Store::identify(std::string_view token) {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::optional<Identity>> TokenStore::identify(std::string_view token) {
+  GL_ASSIGN(auto rd, db_.read());
   Identity id;
   std::int64_t token_id = 0;
   {
@@ -57,36 +55,34 @@ Result<std::optional<Identity>> Store::identify(std::string_view token) {
   // last_used_at helps an admin retire stale tokens; writing it on every RPC
   // would double the write load of a worker's reports, so at most once a
   // minute per token.
-  const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  std::lock_guard<std::mutex> lk(write_mu_);
+  Database::Writer w = db_.write();
+  const double now = w.now();
   double& last = token_last_used_[token_id];
   if (now - last >= 60.0) {
     last = now;
-    GL_ASSIGN(Stmt up, writer_->prepare("UPDATE tokens SET last_used_at = ? WHERE id = ?"));
-    GL_TRY(up.bind(1, iso_now()).bind(2, token_id).run());
+    GL_ASSIGN(Stmt up, w.db().prepare("UPDATE tokens SET last_used_at = ? WHERE id = ?"));
+    GL_TRY(up.bind(1, iso_time(now)).bind(2, token_id).run());
   }
   return std::optional<Identity>(id);
 }
 
-Result<Identity> Store::local_admin() {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<Identity> TokenStore::local_admin() {
+  GL_ASSIGN(auto rd, db_.read());
   GL_ASSIGN(Stmt st, rd.db().prepare("SELECT id FROM users WHERE name = 'local'"));
   GL_ASSIGN(bool row, st.step());
   if (!row) return Status::Internal("the built-in user 'local' is missing from the users table");
   return Identity{st.i64(0), "local", Role::kAdmin};
 }
 
-Result<int> Store::delete_tokens_of(const std::string& name) {
-  std::lock_guard<std::mutex> lk(write_mu_);
-  GL_ASSIGN(Stmt st, writer_->prepare("DELETE FROM tokens WHERE user_id = (SELECT id FROM users WHERE name = ?)"));
+Result<int> TokenStore::delete_tokens_of(const std::string& name) {
+  Database::Writer w = db_.write();
+  GL_ASSIGN(Stmt st, w.db().prepare("DELETE FROM tokens WHERE user_id = (SELECT id FROM users WHERE name = ?)"));
   GL_TRY(st.bind(1, name).run());
-  return writer_->changes();
+  return w.db().changes();
 }
 
-Result<std::vector<TokenInfo>> Store::list_tokens() {
-  ReaderLease rd(*this);
-  if (!rd.ok()) return rd.status();
+Result<std::vector<TokenInfo>> TokenStore::list_tokens() {
+  GL_ASSIGN(auto rd, db_.read());
   GL_ASSIGN(Stmt st, rd.db().prepare(
                          "SELECT t.id, u.name, t.role, t.created_at, COALESCE(t.last_used_at, ''), t.sha256 "
                          "FROM tokens t JOIN users u ON u.id = t.user_id ORDER BY t.id"));

@@ -56,7 +56,7 @@ constexpr int kMohrOrder[kNq] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
 constexpr int kBulkOrder[kNq] = {2, 3, 0, 1, 4, 5, 6, 7, 8, 9, 10};
 
 Result<TableData> summary(Store& store, bool mohr, std::int64_t sweep_id, std::int64_t job_id) {
-  auto rows = store.job_summaries(sweep_id, job_id);
+  auto rows = store.tables().job_summaries(sweep_id, job_id);
   if (!rows.ok()) return rows.status();
   Quantity qs[kNq];
   for (int q = 0; q < kNq; ++q) qs[q] = kQuantities[(mohr ? kMohrOrder : kBulkOrder)[q]];
@@ -98,7 +98,7 @@ Result<TableData> build_table(Store& store, const std::string& table, std::int64
                               const PageRequest& page) {
   if (table == "mohr") return summary(store, true, sweep_id, job_id);
   if (table == "bulk") return summary(store, false, sweep_id, job_id);
-  if (table == "cycles" || table == "states") return store.raw_rows(table, sweep_id, job_id, page);
+  if (table == "cycles" || table == "states") return store.tables().raw_rows(table, sweep_id, job_id, page);
   return Status::InvalidArgument("table = '" + table + "': must be one of " + kTableNames);
 }
 

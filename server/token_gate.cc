@@ -21,7 +21,7 @@ grpc::Status TokenGate::Process(const InputMetadata& md, grpc::AuthContext*, Out
             "this server requires a token: send metadata 'authorization: Bearer <token>' (create one with "
             "`granlab-server token add NAME`)"};
   }
-  auto id = core_.store.identify(*tok);
+  auto id = core_.store.tokens().identify(*tok);
   if (!id.ok()) return to_grpc(id.status());
   if (!*id) return {StatusCode::UNAUTHENTICATED, "unknown or revoked token"};
   return grpc::Status::OK;

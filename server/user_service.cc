@@ -30,8 +30,7 @@ class GranlabService final : public v1::Granlab::Service {
     jo.preserve_proto_field_names = true;
     if (!google::protobuf::util::MessageToJsonString(spec, &spec_json, jo).ok())
       return {StatusCode::INTERNAL, "cannot render the spec as JSON"};
-    auto r = c_.store.submit_sweep(who.user_id, spec.name(), spec_json, c_.opt.physics_version, *jobs,
-                                   wall_clock());
+    auto r = c_.store.sweeps().submit_sweep(who.user_id, spec.name(), spec_json, c_.opt.physics_version, *jobs);
     if (!r.ok()) return to_grpc(r.status());
     spdlog::info("sweep {} '{}' by {}: {} jobs ({} known, {} requeued)", r->sweep_id, log_text(spec.name()), who.name, r->jobs,
                  r->known, r->revived);
@@ -53,7 +52,7 @@ class GranlabService final : public v1::Granlab::Service {
     PageRequest page;
     if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
     PageEnd end;
-    auto rows = c_.store.list_sweeps(req->all_users() ? std::nullopt : std::optional<std::int64_t>(who.user_id),
+    auto rows = c_.store.sweeps().list_sweeps(req->all_users() ? std::nullopt : std::optional<std::int64_t>(who.user_id),
                                      page, &end);
     if (!rows.ok()) return to_grpc(rows.status());
     for (const SweepRow& r : *rows) fill_sweep(r, resp->add_sweeps());
@@ -83,7 +82,7 @@ class GranlabService final : public v1::Granlab::Service {
     PageRequest page;
     if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
     PageEnd end;
-    auto rows = c_.store.list_jobs(f, page, &end);
+    auto rows = c_.store.sweeps().list_jobs(f, page, &end);
     if (!rows.ok()) return to_grpc(rows.status());
     for (const JobRow& r : *rows) fill_job(r, resp->add_jobs());
     resp->set_next_page_token(next_page_token(end, false));
@@ -99,12 +98,12 @@ class GranlabService final : public v1::Granlab::Service {
     if (req->sweep_id() != 0) {
       SweepRow row;
       if (auto s = c_.visible_sweep(who, req->sweep_id(), row); !s.ok()) return s;
-      n = c_.store.cancel_sweep(req->sweep_id(), who.name, wall_clock());
+      n = c_.store.sweeps().cancel_sweep(req->sweep_id(), who.name);
     } else {
       JobRow row;
       if (auto s = c_.visible_job(who, req->job_id(), row); !s.ok()) return s;
       const auto owner = who.is_admin() ? std::nullopt : std::optional<std::int64_t>(who.user_id);
-      n = c_.store.cancel_job(req->job_id(), owner, who.name, wall_clock());
+      n = c_.store.sweeps().cancel_job(req->job_id(), owner, who.name);
     }
     if (!n.ok()) return to_grpc(n.status());
     spdlog::info("{} cancelled {} job(s) of {} {}", who.name, *n, req->sweep_id() ? "sweep" : "job",
@@ -161,10 +160,10 @@ class GranlabService final : public v1::Granlab::Service {
     bool first = true;
     for (;;) {
       if (ctx->IsCancelled()) return {StatusCode::CANCELLED, "watch cancelled by the client"};
-      auto sw = c_.store.get_sweep(req->sweep_id());
+      auto sw = c_.store.sweeps().get_sweep(req->sweep_id());
       if (!sw.ok()) return to_grpc(sw.status());
       if (!*sw) return not_found("sweep " + std::to_string(req->sweep_id()) + " no longer exists");
-      auto jobs = c_.store.list_jobs({req->sweep_id(), std::nullopt, std::nullopt, seen});
+      auto jobs = c_.store.sweeps().list_jobs({req->sweep_id(), std::nullopt, std::nullopt, seen});
       if (!jobs.ok()) return to_grpc(jobs.status());
       const bool finished = (*sw)->queued + (*sw)->running == 0;
       if (first || !jobs->empty() || finished) {
@@ -226,7 +225,7 @@ class GranlabService final : public v1::Granlab::Service {
     PageRequest page;
     if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
     PageEnd end;
-    auto rows = c_.store.json_rows(req->job_id(), k, req->index(), page, &end);
+    auto rows = c_.store.tables().json_rows(req->job_id(), k, req->index(), page, &end);
     if (!rows.ok()) return to_grpc(rows.status());
     resp->set_next_page_token(next_page_token(end, false));
     if (req->index() >= 0 && k != "job" && rows->empty() && req->page_token().empty())

@@ -202,7 +202,7 @@ class WorkerService final : public v1::Worker::Service {
   // A checkpoint is stored only if the job's scene could resume from it: a
   // bad one would otherwise fail every later attempt at the job.
   grpc::Status valid_checkpoint(std::int64_t job_id, const std::string& data) {
-    auto job = c_.store.get_job(job_id);
+    auto job = c_.store.sweeps().get_job(job_id);
     if (!job.ok()) return to_grpc(job.status());
     if (!*job) return not_found("job " + std::to_string(job_id) + " does not exist");
     if (Status st = Protocol::check_checkpoint(data, (*job)->scene_hash); !st.ok()) {

@@ -36,7 +36,6 @@ add_library(granlab_dashboard STATIC
   pages.cc
   params.cc
   queries.cc
-  read_pool.cc
   reports.cc
   router.cc
   ${ASSETS_CC})

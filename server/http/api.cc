@@ -54,8 +54,8 @@ void send_csv(Context& ctx, Response& res, const std::string& filename,
         }
         Page p;
         try {
-          auto lease = ctx.db();
-          p = fetch(lease.db(), st->token);
+          auto conn = ctx.db();
+          p = fetch(conn.db(), st->token);
         } catch (const std::exception&) {
           c.failed = true;  // the client sees a truncated transfer, not a short table
           return c;
@@ -105,8 +105,8 @@ void send_list(Context& ctx, const Params& p, Response& res, Query q, const std:
   }
   q.limit = p.limit(kListDefault, kListMax);
   q.after = p.page_token(false);
-  auto lease = ctx.db();
-  send_json(res, page_json(take(list(lease.db(), q))));
+  auto conn = ctx.db();
+  send_json(res, page_json(take(list(conn.db(), q))));
 }
 
 #define GL_JOB_PARAMS "mu", "polydispersity", "delta", "angularity", "beta", "rotation", "status", \
@@ -165,8 +165,8 @@ void rows(Context& ctx, const Request& req, Response& res, std::int64_t job_id,
   const auto tok = p.text("page_token");
   p.page_token(two_part);  // validates the token's form
   q.after = after_of(tok.value_or(""), two_part);
-  auto lease = ctx.db();
-  send_json(res, page_json(take(list_rows(lease.db(), q))));
+  auto conn = ctx.db();
+  send_json(res, page_json(take(list_rows(conn.db(), q))));
 }
 
 // The CLI's typing of GetTable cells (client/table_format.cc format_json).
@@ -282,8 +282,8 @@ void add_api_routes(Router& srv, Context& ctx, const Wrap& wrap) {
     Params p(req, {});
     const std::int64_t id = path_id(req, 1, "job");
     ctx.visible_job(who, id);
-    auto lease = ctx.db();
-    send_json(res, page_json(take(list_snapshots(lease.db(), id))));
+    auto conn = ctx.db();
+    send_json(res, page_json(take(list_snapshots(conn.db(), id))));
   }));
   // One reported row, whole (the worker's JSON: a state's angle counts, a
   // cycle's K curve, a snapshot's grains and contacts).
@@ -297,8 +297,8 @@ void add_api_routes(Router& srv, Context& ctx, const Wrap& wrap) {
             std::int64_t key = -1;
             const std::string& s = req.matches[3];
             if (std::from_chars(s.data(), s.data() + s.size(), key).ec != std::errc()) key = -1;
-            auto lease = ctx.db();
-            auto row = take(row_json(lease.db(), kind, id, key));
+            auto conn = ctx.db();
+            auto row = take(row_json(conn.db(), kind, id, key));
             if (!row)
               throw HttpError(404, "job " + std::to_string(id) + " has no " +
                                        (kind == "cycles" ? "cycle " : kind == "states" ? "state " : "snapshot of state ") +

@@ -41,19 +41,19 @@ Identity Context::identify(const Request& req) {
       throw HttpError(401,
                       "this server requires a token: send 'Authorization: Bearer <token>' or log in at /login "
                       "(create one with `granlab-server token add NAME`)");
-    return take(store.local_admin());
+    return take(store.tokens().local_admin());
   }
-  auto id = take(store.identify(token));
+  auto id = take(store.tokens().identify(token));
   if (!id) throw HttpError(401, "unknown or revoked token");
   if (id->role == Role::kWorker) throw HttpError(403, "a worker token cannot read the dashboard; use a user token");
   return *id;
 }
 
-ReadPool::Lease Context::db() { return take(pool.lease()); }
+ReaderPool::Borrowed Context::db() { return take(pool.borrow()); }
 
 Json Context::visible_sweep(const Identity& who, std::int64_t id) {
-  auto lease = db();
-  auto s = take(get_sweep(lease.db(), id));
+  auto conn = db();
+  auto s = take(get_sweep(conn.db(), id));
   if (!s) throw HttpError(404, "sweep " + std::to_string(id) + " does not exist");
   if (!who.is_admin() && (*s)["owner_id"].get<std::int64_t>() != who.user_id)
     throw HttpError(403, "sweep " + std::to_string(id) + " belongs to another user");
@@ -62,19 +62,19 @@ Json Context::visible_sweep(const Identity& who, std::int64_t id) {
 }
 
 Json Context::visible_job(const Identity& who, std::int64_t id) {
-  auto lease = db();
+  auto conn = db();
   std::int64_t context = 0;
   if (!who.is_admin()) {
-    auto sweeps = take(job_sweeps(lease.db(), id));
+    auto sweeps = take(job_sweeps(conn.db(), id));
     auto mine = std::find_if(sweeps.begin(), sweeps.end(), [&](const auto& p) { return p.second == who.user_id; });
     if (mine == sweeps.end()) {
-      auto any = take(get_job(lease.db(), id));
+      auto any = take(get_job(conn.db(), id));
       if (!any) throw HttpError(404, "job " + std::to_string(id) + " does not exist");
       throw HttpError(403, "job " + std::to_string(id) + " belongs to another user's sweep");
     }
     context = mine->first;
   }
-  auto j = take(get_job(lease.db(), id, context));
+  auto j = take(get_job(conn.db(), id, context));
   if (!j) throw HttpError(404, "job " + std::to_string(id) + " does not exist");
   return *j;
 }

@@ -11,8 +11,8 @@
 
 #include "server/auth.h"
 #include "server/http/queries.h"
-#include "server/http/read_pool.h"
 #include "server/activity.h"
+#include "server/sqlite.h"
 #include "server/store.h"
 
 namespace granlab::server::http {
@@ -31,20 +31,25 @@ inline constexpr const char* kTokenCookie = "granlab_token";
 
 struct Context {
   Store& store;
-  ReadPool pool;
+  // Its own connections, apart from the Store's so that a page load never
+  // waits on the Store's pool: opened SQLITE_OPEN_READONLY, so that nothing
+  // served over HTTP can write. Every query is one short statement (paged or
+  // chunked): no read transaction stays open while a slow client drains a
+  // response. More idle connections than HTTP threads would never be used.
+  ReaderPool pool;
   bool tokens_required = false;
   bool tls = false;
   std::string reports_dir;  // serve --reports: programme reports, one folder each ("": none)
   const Activity* activity = nullptr;  // the gRPC server's operator view (null: none)
 
   Context(Store& s, const std::string& db_path, bool required, bool with_tls)
-      : store(s), pool(db_path, 5000), tokens_required(required), tls(with_tls) {}
+      : store(s), pool(db_path, /*read_only=*/true, 5000, 16), tokens_required(required), tls(with_tls) {}
 
   // The caller, from `Authorization: Bearer <token>` or the login cookie;
   // on a loopback server in --auth auto mode, none means the admin "local"
   // (the gRPC side's rule, server/auth.h). Throws 401 / 403.
   Identity identify(const Request& req);
-  ReadPool::Lease db();
+  ReaderPool::Borrowed db();
   // The sweep / job if it exists (404) and `who` may see it (403): users
   // their own sweeps' and jobs, admins everything. A job's sweep_id becomes
   // the caller's own sweep holding it.

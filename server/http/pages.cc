@@ -147,7 +147,7 @@ void log_in(Context& ctx, const Request& req, Response& res) {
   const Fields form = form_fields(req);
   const std::string token = field(form, "token");
   const std::string next = safe_next(field(form, "next"));
-  auto id = token.empty() ? std::optional<Identity>() : take(ctx.store.identify(token));
+  auto id = token.empty() ? std::optional<Identity>() : take(ctx.store.tokens().identify(token));
   if (!id || id->role == Role::kWorker) {
     res.status = 401;
     html(res, login_page(next, id ? "a worker token cannot read the dashboard" : "unknown or revoked token"));

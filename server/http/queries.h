@@ -1,5 +1,5 @@
 // The dashboard's SQL: sweeps, jobs, a job's or a sweep's states and cycles,
-// snapshots, read through a ReadPool connection and rendered as JSON with the
+// snapshots, read through a ReaderPool connection and rendered as JSON with the
 // field names of the CLI's `--format json` (`granlab show`, `granlab table`).
 //
 // Every list is keyset-paginated (ORDER BY its key, WHERE key > the last

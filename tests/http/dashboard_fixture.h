@@ -110,20 +110,20 @@ inline NewJob make_job(double mu, std::int64_t seed, bool rotation, const std::s
 inline DashboardStore fill_store(const std::string& path, bool big_snapshot = false) {
   DashboardStore out;
   auto store = open_store(path);
-  for (const char* u : {"alice", "bob"}) out.tokens[u] = *store->create_token(u, Role::kUser);
-  out.tokens["root"] = *store->create_token("root", Role::kAdmin);
-  out.tokens["w"] = *store->create_token("w", Role::kWorker);
-  auto alice = *store->identify(out.tokens["alice"]);
-  auto bob = *store->identify(out.tokens["bob"]);
+  for (const char* u : {"alice", "bob"}) out.tokens[u] = *store->tokens().create_token(u, Role::kUser);
+  out.tokens["root"] = *store->tokens().create_token("root", Role::kAdmin);
+  out.tokens["w"] = *store->tokens().create_token("w", Role::kWorker);
+  auto alice = *store->tokens().identify(out.tokens["alice"]);
+  auto bob = *store->tokens().identify(out.tokens["bob"]);
   std::vector<NewJob> jobs;
   for (double mu : {0.1, 0.3})
     for (std::int64_t seed : {1, 2}) jobs.push_back(make_job(mu, seed, true, std::to_string(mu) + "-" + std::to_string(seed)));
-  auto s1 = store->submit_sweep(alice->user_id, "friction",
+  auto s1 = store->sweeps().submit_sweep(alice->user_id, "friction",
                                 R"({"name":"friction","mu":[0.1,0.3],"polydispersity":[0.5],"seeds":2,"cycles":2})",
-                                "test-version", jobs, 1.0e9);
+                                "test-version", jobs);
   EXPECT_TRUE(s1.ok()) << s1.status().ToString();
-  auto s2 = store->submit_sweep(bob->user_id, "bobs", R"({"name":"bobs","mu":[0.5]})", "test-version",
-                                {make_job(0.5, 1, false, "bob")}, 1.0e9);
+  auto s2 = store->sweeps().submit_sweep(bob->user_id, "bobs", R"({"name":"bobs","mu":[0.5]})", "test-version",
+                                {make_job(0.5, 1, false, "bob")});
   EXPECT_TRUE(s2.ok()) << s2.status().ToString();
 
   QueueOptions qo;

@@ -444,12 +444,12 @@ TEST_F(DashboardAttack, AUserSeesOnlyTheirOwnSweepIds) {
   std::map<std::string, std::string> tokens;
   {
     auto store = open_store(db);
-    for (const char* u : {"alice", "bob"}) tokens[u] = *store->create_token(u, Role::kUser);
+    for (const char* u : {"alice", "bob"}) tokens[u] = *store->tokens().create_token(u, Role::kUser);
     const NewJob job = make_job(0.3, 1, true, "shared");
-    alice_sweep = store->submit_sweep((*store->identify(tokens["alice"]))->user_id, "a", R"({"name":"a"})", "v",
-                                      {job}, 1e9)->sweep_id;
-    bob_sweep = store->submit_sweep((*store->identify(tokens["bob"]))->user_id, "b", R"({"name":"b"})", "v",
-                                    {job}, 1e9)->sweep_id;
+    alice_sweep = store->sweeps().submit_sweep((*store->tokens().identify(tokens["alice"]))->user_id, "a", R"({"name":"a"})", "v",
+                                      {job})->sweep_id;
+    bob_sweep = store->sweeps().submit_sweep((*store->tokens().identify(tokens["bob"]))->user_id, "b", R"({"name":"b"})", "v",
+                                    {job})->sweep_id;
   }
   ASSERT_NE(alice_sweep, bob_sweep);
   DashboardProcess p(dir_, db, "127.0.0.1:0");

@@ -46,8 +46,8 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-inline std::unique_ptr<Store> open_store(const std::string& path) {
-  auto s = Store::open(path);
+inline std::unique_ptr<Store> open_store(const std::string& path, Store::Options opt = {}) {
+  auto s = Store::open(path, std::move(opt));
   EXPECT_TRUE(s.ok()) << s.status().ToString();
   return s.ok() ? std::move(s).value() : nullptr;
 }

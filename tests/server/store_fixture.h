@@ -1,4 +1,4 @@
-// The store tests' fixture: a store, a queue with a hand-moved clock, and
+// The store tests' fixture: a store with a hand-moved clock, a queue, and
 // jobs of the tiny scene (test_store.cc, test_store_leases.cc).
 #pragma once
 
@@ -35,23 +35,23 @@ inline std::vector<NewJob> make_jobs(int n, int first_seed = 1) {
   return out;
 }
 
-// A store, a queue with a hand-moved clock, and one submitted sweep.
+// A store with a hand-moved clock, a queue, and one submitted sweep.
 struct Fixture {
   TempDir dir;
-  std::unique_ptr<Store> store = open_store(dir.file("s.db"));
   double now = 1.0e9;
+  std::unique_ptr<Store> store = open_store(dir.file("s.db"), {.clock = [this] { return now; }});
   QueueOptions qopt = [] {
     QueueOptions o;
     o.lease_seconds = 30;
     o.max_attempts = 3;
     return o;
   }();
-  Queue queue{*store, qopt, [this] { return now; }};
-  std::int64_t owner = store->local_admin()->user_id;
+  Queue queue{*store, qopt};
+  std::int64_t owner = store->tokens().local_admin()->user_id;
   int workers = 0;
 
   SubmitResult submit(int n, int first_seed = 1) {
-    auto r = store->submit_sweep(owner, "t", "{}", "test-version", make_jobs(n, first_seed), now);
+    auto r = store->sweeps().submit_sweep(owner, "t", "{}", "test-version", make_jobs(n, first_seed));
     EXPECT_TRUE(r.ok()) << r.status().ToString();
     return r.ok() ? *r : SubmitResult{};
   }
@@ -65,7 +65,7 @@ struct Fixture {
   }
   // A user with a fresh token; its id.
   std::int64_t user(const std::string& name) {
-    return (*store->identify(*store->create_token(name, Role::kUser)))->user_id;
+    return (*store->tokens().identify(*store->tokens().create_token(name, Role::kUser)))->user_id;
   }
   // A leased job with state 0 stored, a checkpoint at 1 ("ck") and state 1 past it.
   LeaseGrant lease_past_a_checkpoint() {
@@ -76,7 +76,7 @@ struct Fixture {
     return g;
   }
   std::string one(const std::string& sql) {
-    auto t = store->query(sql);
+    auto t = store->tables().query(sql);
     EXPECT_TRUE(t.ok()) << t.status().ToString();
     if (!t.ok() || t->rows.empty()) return "<none>";
     return t->rows[0][0];

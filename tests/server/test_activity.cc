@@ -58,7 +58,7 @@ TEST(Activity, TheStoreCountsItsGroupCommits) {
   for (int i = 0; i < 5; ++i) b.push_back({ReportKind::kState, i, &rows[i]});
   ASSERT_TRUE(f.queue.report_batch(g.job_id, g.lease_id, b).ok());
   ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kCycle, 1, testing::cycle_json(1)).ok());
-  const GroupCommitStats s = f.store->group_commit_stats();
+  const GroupCommitStats s = f.store->reports().group_commit_stats();
   EXPECT_EQ(s.rows, 6);
   EXPECT_EQ(s.batches, 2);
   EXPECT_EQ(s.commits, 2);  // one caller at a time: a group each

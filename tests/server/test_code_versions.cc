@@ -33,7 +33,7 @@ void queue_jobs(LiveServer& srv, const std::string& version, int n, int first_se
     nj.seed = first_seed + i;
     jobs.push_back(nj);
   }
-  ASSERT_TRUE(srv.store().submit_sweep(srv.store().local_admin()->user_id, version, "{}", version, jobs, 1.0).ok());
+  ASSERT_TRUE(srv.store().sweeps().submit_sweep(srv.store().tokens().local_admin()->user_id, version, "{}", version, jobs).ok());
 }
 
 TEST(CodeVersions, AWorkerIsLeasedOnlyJobsOfItsOwnBuild) {
@@ -55,8 +55,8 @@ TEST(CodeVersions, AWorkerIsLeasedOnlyJobsOfItsOwnBuild) {
     v1::LeaseResponse a;
     ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), worker_lease("build-a"), &a).ok());
     ASSERT_TRUE(a.has_job());
-    EXPECT_EQ(srv.store().get_job(a.job_id()).value()->physics_version, "build-a");
-    EXPECT_EQ(srv.store().get_job(a.job_id()).value()->worker_build, granlab::kGitDescribe);
+    EXPECT_EQ(srv.store().sweeps().get_job(a.job_id()).value()->physics_version, "build-a");
+    EXPECT_EQ(srv.store().sweeps().get_job(a.job_id()).value()->worker_build, granlab::kGitDescribe);
   }
   v1::LeaseResponse none;
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), worker_lease("build-a"), &none).ok());
@@ -90,7 +90,7 @@ TEST(CodeVersions, AWorkerOfAnotherBuildSaysWhyItHasNoWork) {
                            "from sources and flags of that version (granlab-worker --version)";
   EXPECT_NE(out.find(said), std::string::npos) << out;
   EXPECT_EQ(out.find(said), out.rfind(said)) << "said more than once: " << out;
-  auto jobs = srv.store().get_job(1);
+  auto jobs = srv.store().sweeps().get_job(1);
   ASSERT_TRUE(jobs.ok() && *jobs);
   EXPECT_EQ((*jobs)->status, JobState::kQueued);
 }

@@ -149,8 +149,8 @@ TEST(Connections, OneUserHoldsAtMostItsShareOfTheWatchSlots) {
   ServerOptions opt;
   opt.max_watch_streams_per_user = 2;
   LiveServer srv(opt);
-  const std::string alice = *srv.store().create_token("alice", Role::kUser);
-  const std::string bob = *srv.store().create_token("bob", Role::kUser);
+  const std::string alice = *srv.store().tokens().create_token("alice", Role::kUser);
+  const std::string bob = *srv.store().tokens().create_token("bob", Role::kUser);
   const auto a = submit_as(srv, alice, "alice's").sweep_id();
   const auto b = submit_as(srv, bob, "bob's").sweep_id();
   {

@@ -53,12 +53,12 @@ void expect_rows_match_standalone(Store& store, const v1::Job& job, const testin
     if (j["type"] == "state") ref_states.push_back(without_wall(j));
     if (j["type"] == "cycle") ref_cycles.push_back(without_wall(j));
   }
-  auto states = store.query("SELECT json FROM states WHERE job_id = " + std::to_string(job.id()) + " ORDER BY idx");
+  auto states = store.tables().query("SELECT json FROM states WHERE job_id = " + std::to_string(job.id()) + " ORDER BY idx");
   ASSERT_TRUE(states.ok());
   ASSERT_EQ(states->rows.size(), ref_states.size()) << "job " << job.id();
   for (size_t i = 0; i < ref_states.size(); ++i)
     EXPECT_EQ(without_wall(json::parse(states->rows[i][0])), ref_states[i]) << "job " << job.id() << " state " << i;
-  auto cycles = store.query("SELECT json FROM cycles WHERE job_id = " + std::to_string(job.id()) + " ORDER BY cycle");
+  auto cycles = store.tables().query("SELECT json FROM cycles WHERE job_id = " + std::to_string(job.id()) + " ORDER BY cycle");
   ASSERT_TRUE(cycles.ok());
   ASSERT_EQ(cycles->rows.size(), ref_cycles.size());
   for (size_t i = 0; i < ref_cycles.size(); ++i)
@@ -114,7 +114,7 @@ TEST(EndToEnd, LocalPoolRunsASweepAndItsRowsMatchAStandaloneRun) {
   }
   // The states table shows the rows' anisotropies: the view's column is the
   // row's own number, for every loaded state that has force-carrying contacts.
-  auto aniso = store->query(
+  auto aniso = store->tables().query(
       "SELECT COUNT(*), SUM(t.a_n = json_extract(s.json, '$.a_n')), SUM(t.q_over_p_sff IS NOT NULL) "
       "FROM v_state_table t JOIN states s ON s.job_id = t.job_id AND s.idx = t.idx WHERE t.sigma_yy_mpa > 0");
   ASSERT_TRUE(aniso.ok()) << aniso.status().ToString();
@@ -131,7 +131,7 @@ TEST(EndToEnd, LocalPoolRunsASweepAndItsRowsMatchAStandaloneRun) {
   // SIGTERM: the pool stops, the server exits 0, the pool's token is gone.
   const int status = server.stop();
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << server.log();
-  auto tokens = store->query("SELECT COUNT(*) FROM tokens");
+  auto tokens = store->tables().query("SELECT COUNT(*) FROM tokens");
   EXPECT_EQ(tokens->rows[0][0], "0");
   const std::string log = server.log();
   EXPECT_EQ(log.find("glt_"), std::string::npos) << "a token reached the log";
@@ -180,11 +180,11 @@ TEST(EndToEnd, RestartMidJobResumesFromTheCheckpointWithIdenticalRows) {
   }
   {
     auto store = testing::open_store(dir.file("e2e.db"));
-    auto st = store->query("SELECT status, attempts FROM jobs WHERE id = " + std::to_string(job_id));
+    auto st = store->tables().query("SELECT status, attempts FROM jobs WHERE id = " + std::to_string(job_id));
     ASSERT_TRUE(st.ok());
     EXPECT_EQ(st->rows[0][0], "queued");
     EXPECT_EQ(st->rows[0][1], "0");  // a clean stop is not a failed attempt
-    auto ck = store->checkpoint_of(job_id);
+    auto ck = store->tables().checkpoint_of(job_id);
     ASSERT_TRUE(ck.ok() && *ck) << "no checkpoint was stored";
     EXPECT_GE((*ck)->first, 13);
   }

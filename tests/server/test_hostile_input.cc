@@ -142,7 +142,7 @@ v1::SweepSpec spec_with_scene(const std::string& scene) {
 }
 
 std::int64_t stored(LiveServer& srv) {
-  auto n = srv.store().query("SELECT (SELECT COUNT(*) FROM sweeps) + (SELECT COUNT(*) FROM jobs)");
+  auto n = srv.store().tables().query("SELECT (SELECT COUNT(*) FROM sweeps) + (SELECT COUNT(*) FROM jobs)");
   return std::atoll(n->rows[0][0].c_str());
 }
 
@@ -310,7 +310,7 @@ TEST(HostileInput, MalformedWorkerRowsAreRejectedWithoutTouchingTheStore) {
     EXPECT_LT(s.error_message().size(), 4096u) << "#" << i;
     ++i;
   }
-  auto n = srv.store().query("SELECT COUNT(*) FROM states");
+  auto n = srv.store().tables().query("SELECT COUNT(*) FROM states");
   EXPECT_EQ(n->rows[0][0], "0");
   // The good row is then stored.
   grpc::Status s = srv.report(lease, v1::ReportRequest::STATE, 0, good);

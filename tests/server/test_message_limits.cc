@@ -176,7 +176,7 @@ v1::LeaseResponse lease_one(testing::LiveServer& srv, v1::Worker::Stub& worker, 
   NewJob nj;
   nj.scene_json = sc.canonical();
   nj.scene_hash = sc.hash();
-  EXPECT_TRUE(srv.store().submit_sweep(srv.store().local_admin()->user_id, "t", "{}", granlab::kPhysicsVersion, {nj}, 1.0).ok());
+  EXPECT_TRUE(srv.store().sweeps().submit_sweep(srv.store().tokens().local_admin()->user_id, "t", "{}", granlab::kPhysicsVersion, {nj}).ok());
   v1::LeaseResponse lease;
   EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   EXPECT_TRUE(lease.has_job());

@@ -17,14 +17,14 @@ using testing::TempDir;
 
 TEST(PhysicsVersions, PhysicsEqualBuildsShareJobsAndEachBuildIsRecorded) {
   Fixture f;
-  auto a = f.store->submit_sweep(f.owner, "a", "{}", "p-same", make_jobs(2), f.now, "build-a");
+  auto a = f.store->sweeps().submit_sweep(f.owner, "a", "{}", "p-same", make_jobs(2), "build-a");
   ASSERT_TRUE(a.ok());
   // A server of another build (a docs commit) with the same physics.
-  auto b = f.store->submit_sweep(f.owner, "b", "{}", "p-same", make_jobs(3), f.now, "build-b");
+  auto b = f.store->sweeps().submit_sweep(f.owner, "b", "{}", "p-same", make_jobs(3), "build-b");
   ASSERT_TRUE(b.ok());
   EXPECT_EQ(b->known, 2);  // seeds 1 and 2 are the same jobs
   // A core change: the same scenes are new jobs.
-  auto c = f.store->submit_sweep(f.owner, "c", "{}", "p-other", make_jobs(1), f.now, "build-c");
+  auto c = f.store->sweeps().submit_sweep(f.owner, "c", "{}", "p-other", make_jobs(1), "build-c");
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c->known, 0);
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs"), "4");
@@ -36,7 +36,7 @@ TEST(PhysicsVersions, PhysicsEqualBuildsShareJobsAndEachBuildIsRecorded) {
   auto g = f.queue.lease("h", "w1", "local", "p-same", "build-d");
   ASSERT_TRUE(g.ok());
   ASSERT_TRUE(g->has_job);
-  auto job = f.store->get_job(g->job_id);
+  auto job = f.store->sweeps().get_job(g->job_id);
   ASSERT_TRUE(job.ok() && *job);
   EXPECT_EQ((*job)->physics_version, "p-same");
   EXPECT_EQ((*job)->code_version, "build-a");
@@ -78,12 +78,12 @@ TEST(PhysicsVersions, AStoreFromBeforePhysicsVersionsKeepsItsJobsAndOldWorkers) 
   TempDir dir;
   const std::string path = dir.file("old.db");
   make_schema5_store(path);
-  auto store = Store::open(path);
+  auto store = Store::open(path, {.clock = [] { return 1.0e9; }});
   ASSERT_TRUE(store.ok()) << store.status().ToString();
   Store& s = **store;
   EXPECT_EQ(*s.schema_version(), Store::latest_schema_version());
   auto one = [&](const std::string& sql) {
-    auto t = s.query(sql);
+    auto t = s.tables().query(sql);
     EXPECT_TRUE(t.ok()) << sql << ": " << t.status().ToString();
     return t.ok() && !t->rows.empty() ? t->rows[0][0] : std::string("?");
   };
@@ -96,7 +96,7 @@ TEST(PhysicsVersions, AStoreFromBeforePhysicsVersionsKeepsItsJobsAndOldWorkers) 
   EXPECT_EQ(one("SELECT COUNT(*) FROM v_cycle_table"), "1");
   // Every row still refers to a job of the rebuilt table.
   EXPECT_EQ(one("SELECT COUNT(*) FROM pragma_foreign_key_check"), "0");
-  Queue q{s, QueueOptions{}, [] { return 1.0e9; }};
+  Queue q{s, QueueOptions{}};
   auto mine = q.lease("h", "w", "local", granlab::kPhysicsVersion, granlab::kGitDescribe);
   ASSERT_TRUE(mine.ok());
   EXPECT_FALSE(mine->has_job) << "a new build must not run an old build's queued job";
@@ -109,7 +109,7 @@ TEST(PhysicsVersions, AStoreFromBeforePhysicsVersionsKeepsItsJobsAndOldWorkers) 
   nj.scene_json = "{}";
   nj.scene_hash = "h-done";
   nj.cycles_planned = 1;
-  auto r = s.submit_sweep(1, "new", "{}", granlab::kPhysicsVersion, {nj}, 1.0e9);
+  auto r = s.sweeps().submit_sweep(1, "new", "{}", granlab::kPhysicsVersion, {nj});
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->known, 0);
   EXPECT_EQ(one("SELECT COUNT(*) FROM jobs WHERE scene_hash = 'h-done'"), "2");

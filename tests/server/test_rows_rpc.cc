@@ -22,7 +22,7 @@ TEST(RowsRpc, JobRowsAndSnapshotsComeBackAsStored) {
   NewJob nj;
   nj.scene_json = sc->canonical();
   nj.scene_hash = sc->hash();
-  ASSERT_TRUE(srv.store().submit_sweep(srv.store().local_admin()->user_id, "t", "{}", granlab::kPhysicsVersion, {nj}, 1.0).ok());
+  ASSERT_TRUE(srv.store().sweeps().submit_sweep(srv.store().tokens().local_admin()->user_id, "t", "{}", granlab::kPhysicsVersion, {nj}).ok());
   v1::LeaseResponse lease;
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   ASSERT_TRUE(lease.has_job());

@@ -100,7 +100,7 @@ TEST(Rpc, SubmitValidatesEveryClassOfBadInputAndStoresNothing) {
     EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
     EXPECT_EQ(st.error_message(), "spec: missing");
   }
-  auto n = srv.store().query("SELECT (SELECT COUNT(*) FROM sweeps) + (SELECT COUNT(*) FROM jobs)");
+  auto n = srv.store().tables().query("SELECT (SELECT COUNT(*) FROM sweeps) + (SELECT COUNT(*) FROM jobs)");
   EXPECT_EQ(n->rows[0][0], "0") << "a rejected sweep left rows behind";
 }
 
@@ -144,10 +144,10 @@ struct AuthFixture {
     o.auth = AuthMode::kRequired;
     return o;
   }()};
-  std::string alice = *srv.store().create_token("alice", Role::kUser);
-  std::string bob = *srv.store().create_token("bob", Role::kUser);
-  std::string admin = *srv.store().create_token("root", Role::kAdmin);
-  std::string worker = *srv.store().create_token("node1", Role::kWorker);
+  std::string alice = *srv.store().tokens().create_token("alice", Role::kUser);
+  std::string bob = *srv.store().tokens().create_token("bob", Role::kUser);
+  std::string admin = *srv.store().tokens().create_token("root", Role::kAdmin);
+  std::string worker = *srv.store().tokens().create_token("node1", Role::kWorker);
 };
 
 TEST(Rpc, RequiredAuthRejectsMissingAndWrongTokens) {
@@ -292,8 +292,8 @@ TEST(Rpc, TlsOnANonLoopbackAddressRequiresTokens) {
   LiveServer srv(o);
   ASSERT_GT(srv.port(), 0);
   EXPECT_TRUE(srv.server().tokens_required());
-  const std::string user_tok = *srv.store().create_token("carol", Role::kUser);
-  const std::string worker_tok = *srv.store().create_token("pool", Role::kWorker);
+  const std::string user_tok = *srv.store().tokens().create_token("carol", Role::kUser);
+  const std::string worker_tok = *srv.store().tokens().create_token("pool", Role::kWorker);
 
   std::ifstream in(cert);
   std::stringstream pem;

@@ -35,9 +35,9 @@ std::string snapshot_json(std::int64_t index, int cycle = 1) {
 
 struct Fixture {
   TempDir dir;
-  std::unique_ptr<Store> store = testing::open_store(dir.file("s.db"));
   double now = 1.0e9;
-  Queue queue{*store, QueueOptions{}, [this] { return now; }};
+  std::unique_ptr<Store> store = testing::open_store(dir.file("s.db"), {.clock = [this] { return now; }});
+  Queue queue{*store, QueueOptions{}};
   LeaseGrant g;
   Fixture() {
     auto sc = Scene::from_json(json::parse(testing::tiny_scene()));
@@ -45,7 +45,7 @@ struct Fixture {
     nj.scene_json = sc->canonical();
     nj.scene_hash = sc->hash();
     nj.mu = sc->mu;
-    auto r = store->submit_sweep(store->local_admin()->user_id, "t", "{}", granlab::kGitDescribe, {nj}, now);
+    auto r = store->sweeps().submit_sweep(store->tokens().local_admin()->user_id, "t", "{}", granlab::kGitDescribe, {nj});
     EXPECT_TRUE(r.ok());
     auto l = queue.lease("h", "w", "local", granlab::kGitDescribe);
     EXPECT_TRUE(l.ok() && l->has_job);
@@ -53,7 +53,7 @@ struct Fixture {
   }
   Status report(ReportKind k, std::int64_t i, const std::string& j) { return queue.report(g.job_id, g.lease_id, k, i, j); }
   std::string one(const std::string& sql) {
-    auto t = store->query(sql);
+    auto t = store->tables().query(sql);
     return t.ok() && !t->rows.empty() ? t->rows[0][0] : "<none>";
   }
 };
@@ -88,19 +88,19 @@ TEST(SnapshotStore, ListedWithoutTheirBulkAndFetchedWhole) {
   Fixture f;
   ASSERT_TRUE(f.report(ReportKind::kState, 0, testing::state_json(0)).ok());
   ASSERT_TRUE(f.report(ReportKind::kSnapshot, 0, snapshot_json(0)).ok());
-  auto list = f.store->json_rows(f.g.job_id, "snapshot", -1);
+  auto list = f.store->tables().json_rows(f.g.job_id, "snapshot", -1);
   ASSERT_TRUE(list.ok());
   ASSERT_EQ(list->size(), 1u);
   EXPECT_EQ((*list)[0].label, "start");
   EXPECT_TRUE((*list)[0].json.empty());
-  auto one = f.store->json_rows(f.g.job_id, "snapshot", 0);
+  auto one = f.store->tables().json_rows(f.g.job_id, "snapshot", 0);
   ASSERT_TRUE(one.ok());
   ASSERT_EQ(one->size(), 1u);
   EXPECT_EQ((*one)[0].json, snapshot_json(0));
-  auto states = f.store->json_rows(f.g.job_id, "state", -1);
+  auto states = f.store->tables().json_rows(f.g.job_id, "state", -1);
   ASSERT_TRUE(states.ok());
   EXPECT_EQ(states->size(), 1u);
-  EXPECT_EQ(f.store->json_rows(f.g.job_id, "picture", -1).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(f.store->tables().json_rows(f.g.job_id, "picture", -1).status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST(SnapshotStore, ARewoundJobLosesTheSnapshotsOfTheStatesItLoses) {

@@ -30,10 +30,10 @@ TEST(Store, MigratesAnEmptyFileToTheLatestSchemaInWalMode) {
     auto v = s->schema_version();
     ASSERT_TRUE(v.ok());
     EXPECT_EQ(*v, Store::latest_schema_version());
-    auto mode = s->query("PRAGMA journal_mode");
+    auto mode = s->tables().query("PRAGMA journal_mode");
     ASSERT_TRUE(mode.ok());
     EXPECT_EQ(mode->rows.at(0).at(0), "wal");
-    auto tables = s->query("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') ORDER BY name");
+    auto tables = s->tables().query("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') ORDER BY name");
     ASSERT_TRUE(tables.ok());
     std::set<std::string> names;
     for (auto& r : tables->rows) names.insert(r[0]);
@@ -45,10 +45,10 @@ TEST(Store, MigratesAnEmptyFileToTheLatestSchemaInWalMode) {
   // Reopening applies nothing twice.
   auto again = testing::open_store(path);
   ASSERT_TRUE(again);
-  auto rows = again->query("SELECT COUNT(*) FROM schema_version");
+  auto rows = again->tables().query("SELECT COUNT(*) FROM schema_version");
   ASSERT_TRUE(rows.ok());
   EXPECT_EQ(rows->rows[0][0], std::to_string(Store::latest_schema_version()));
-  auto local = again->query("SELECT COUNT(*) FROM users WHERE name = 'local'");
+  auto local = again->tables().query("SELECT COUNT(*) FROM users WHERE name = 'local'");
   EXPECT_EQ(local->rows[0][0], "1");
 }
 
@@ -72,7 +72,7 @@ TEST(Store, RefusesADatabaseFromANewerServer) {
 TEST(Store, ViewsHaveTheDocumentedColumns) {
   Fixture f;
   auto cols = [&](const char* view) {
-    auto t = f.store->query(std::string("SELECT * FROM ") + view + " LIMIT 0");
+    auto t = f.store->tables().query(std::string("SELECT * FROM ") + view + " LIMIT 0");
     EXPECT_TRUE(t.ok()) << t.status().ToString();
     return t.ok() ? t->columns : std::vector<std::string>{};
   };
@@ -121,7 +121,7 @@ TEST(Store, StateRowRoundTripsThroughColumns) {
   EXPECT_EQ(f.one("SELECT json FROM states WHERE idx = 7"), text);
   // The columns hold the row's values: render them back as JSON and compare
   // key by key with the original.
-  auto t = f.store->query(
+  auto t = f.store->tables().query(
       "SELECT idx, cycle, phase, eps_yy, sigma_yy_mpa, sigma_xx_mpa, sigma_xx_lw_mpa, coordination, "
       "coordination_no_rattlers, porosity, entropy, mean_overlap, max_overlap, steps, converged, wall_s "
       "FROM states WHERE idx = 7");
@@ -153,7 +153,7 @@ TEST(Store, StateRowRoundTripsThroughColumns) {
     EXPECT_EQ(orig.at(it.key()), it.value()) << "column " << it.key();
   EXPECT_TRUE(round.at("max_overlap").is_null());  // NaN went out as null and came back as NULL
   // The job's progress columns followed.
-  auto job = f.store->get_job(g.job_id);
+  auto job = f.store->sweeps().get_job(g.job_id);
   ASSERT_TRUE(job.ok() && *job);
   EXPECT_EQ((*job)->states_done, 8);
   EXPECT_EQ((*job)->cycle, 2);
@@ -215,12 +215,12 @@ TEST(Store, IdenticalJobsAreSharedAcrossSweeps) {
   EXPECT_EQ(b.known, 3);
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs"), "4");
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM sweep_jobs"), "7");
-  auto sa = f.store->get_sweep(a.sweep_id);
-  auto sb = f.store->get_sweep(b.sweep_id);
+  auto sa = f.store->sweeps().get_sweep(a.sweep_id);
+  auto sb = f.store->sweeps().get_sweep(b.sweep_id);
   EXPECT_EQ((*sa)->jobs, 3);
   EXPECT_EQ((*sb)->jobs, 4);
   // Another code version is another computation.
-  auto c = f.store->submit_sweep(f.owner, "t", "{}", "other-version", make_jobs(3), f.now);
+  auto c = f.store->sweeps().submit_sweep(f.owner, "t", "{}", "other-version", make_jobs(3));
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c->known, 0);
 }
@@ -239,7 +239,7 @@ TEST(Store, CompleteChecksThatEveryStateIsStored) {
   ASSERT_TRUE(f.queue.complete(g.job_id, g.lease_id, testing::job_json(1), "").ok());
   ASSERT_TRUE(f.queue.complete(g.job_id, g.lease_id, testing::job_json(1), "").ok());  // a retry
   EXPECT_EQ(f.queue.fail(g.job_id, g.lease_id, "late").code(), StatusCode::kFailedPrecondition);
-  auto job = f.store->get_job(g.job_id);
+  auto job = f.store->sweeps().get_job(g.job_id);
   EXPECT_EQ((*job)->status, JobState::kDone);
   EXPECT_DOUBLE_EQ((*job)->wall_s, 2.5);  // the job row's wall time
 }
@@ -258,7 +258,7 @@ TEST(Store, RunningJobEtaFollowsThePreviousCyclesWallTimes) {
   auto jobs = make_jobs(1);
   jobs[0].cycles_planned = 3;
   jobs[0].states_per_cycle = 4;
-  ASSERT_TRUE(f.store->submit_sweep(f.owner, "eta", "{}", "test-version", jobs, f.now).ok());
+  ASSERT_TRUE(f.store->sweeps().submit_sweep(f.owner, "eta", "{}", "test-version", jobs).ok());
   auto g = f.lease();
   auto report = [&](std::int64_t idx, int cycle, double wall) {
     auto j = json::parse(testing::state_json(idx, cycle));
@@ -266,7 +266,7 @@ TEST(Store, RunningJobEtaFollowsThePreviousCyclesWallTimes) {
     ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, idx, j.dump()).ok());
   };
   auto eta = [&] {
-    auto r = f.store->get_job(g.job_id);
+    auto r = f.store->sweeps().get_job(g.job_id);
     EXPECT_TRUE(r.ok() && *r);
     return r.ok() && *r ? (**r).eta_s : -2.0;
   };
@@ -279,7 +279,7 @@ TEST(Store, RunningJobEtaFollowsThePreviousCyclesWallTimes) {
   report(5, 2, 1);
   // Cycle 2, two states in: cycle 1 from its third state (1 + 3) plus one whole cycle 1 (8).
   EXPECT_DOUBLE_EQ(eta(), 4 + 8);
-  auto listed = f.store->list_jobs(JobFilter{});
+  auto listed = f.store->sweeps().list_jobs(JobFilter{});
   ASSERT_TRUE(listed.ok());
   ASSERT_EQ(listed->size(), 1u);
   EXPECT_DOUBLE_EQ((*listed)[0].eta_s, 12);
@@ -287,21 +287,21 @@ TEST(Store, RunningJobEtaFollowsThePreviousCyclesWallTimes) {
 
 TEST(Store, TokensAreStoredAsHashesOnly) {
   Fixture f;
-  auto tok = f.store->create_token("alice", Role::kUser);
+  auto tok = f.store->tokens().create_token("alice", Role::kUser);
   ASSERT_TRUE(tok.ok());
   EXPECT_EQ(tok->rfind("glt_", 0), 0u);
-  auto id = f.store->identify(*tok);
+  auto id = f.store->tokens().identify(*tok);
   ASSERT_TRUE(id.ok() && *id);
   EXPECT_EQ((*id)->name, "alice");
   EXPECT_EQ((*id)->role, Role::kUser);
-  auto none = f.store->identify(*tok + "x");
+  auto none = f.store->tokens().identify(*tok + "x");
   ASSERT_TRUE(none.ok());
   EXPECT_FALSE(*none);
   EXPECT_EQ(f.one("SELECT sha256 FROM tokens"), token_sha256(*tok));
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM tokens WHERE sha256 LIKE '%" + tok->substr(4, 16) + "%'"), "0");
-  auto bad = f.store->create_token("no spaces", Role::kUser);
+  auto bad = f.store->tokens().create_token("no spaces", Role::kUser);
   EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
-  auto list = f.store->list_tokens();
+  auto list = f.store->tokens().list_tokens();
   ASSERT_TRUE(list.ok());
   ASSERT_EQ(list->size(), 1u);
   EXPECT_EQ((*list)[0].sha256_prefix, token_sha256(*tok).substr(0, 12));
@@ -335,42 +335,42 @@ struct TwoUsers : Fixture {
 // sweep shares with it (de-duplication makes the two sweeps one job).
 TEST(Store, CancelOfASharedJobLeavesTheOtherUsersSweepRunning) {
   TwoUsers f;
-  auto sb = f.store->submit_sweep(f.bob, "b", "{}", "test-version", make_jobs(1), f.now);
-  auto sa = f.store->submit_sweep(f.alice, "a", "{}", "test-version", make_jobs(1), f.now);
+  auto sb = f.store->sweeps().submit_sweep(f.bob, "b", "{}", "test-version", make_jobs(1));
+  auto sa = f.store->sweeps().submit_sweep(f.alice, "a", "{}", "test-version", make_jobs(1));
   ASSERT_TRUE(sa.ok() && sb.ok());
   ASSERT_EQ(sa->known, 1);  // the same job
   auto g = f.lease();
   ASSERT_TRUE(g.has_job);
 
-  EXPECT_EQ(*f.store->cancel_sweep(sa->sweep_id, "alice", f.now), 1);    // alice's claim withdrawn
-  EXPECT_EQ(*f.store->cancel_job(g.job_id, f.alice, "alice", f.now), 0);  // nothing of hers left to withdraw
+  EXPECT_EQ(*f.store->sweeps().cancel_sweep(sa->sweep_id, "alice"), 1);    // alice's claim withdrawn
+  EXPECT_EQ(*f.store->sweeps().cancel_job(g.job_id, f.alice, "alice"), 0);  // nothing of hers left to withdraw
   EXPECT_FALSE(*f.queue.heartbeat(g.job_id, g.lease_id));               // the worker keeps going for bob
-  auto job = f.store->get_job(g.job_id);
+  auto job = f.store->sweeps().get_job(g.job_id);
   EXPECT_EQ((*job)->status, JobState::kRunning);
   EXPECT_EQ((*job)->error.find("cancelled"), std::string::npos) << (*job)->error;
 
   ASSERT_TRUE(f.queue.report(g.job_id, g.lease_id, ReportKind::kState, 0, testing::state_json(0)).ok());
   ASSERT_TRUE(f.queue.complete(g.job_id, g.lease_id, testing::job_json(1), "").ok());
-  EXPECT_EQ((*f.store->get_sweep(sb->sweep_id))->done, 1);
-  EXPECT_EQ((*f.store->get_sweep(sb->sweep_id))->cancelled, 0);
+  EXPECT_EQ((*f.store->sweeps().get_sweep(sb->sweep_id))->done, 1);
+  EXPECT_EQ((*f.store->sweeps().get_sweep(sb->sweep_id))->cancelled, 0);
 }
 
 // The last claim withdrawn stops the job; an admin's cancel withdraws all.
 TEST(Store, CancelStopsAJobOnceNoSweepClaimsIt) {
   TwoUsers f;
-  auto sa = f.store->submit_sweep(f.alice, "a", "{}", "test-version", make_jobs(2), f.now);
-  auto sb = f.store->submit_sweep(f.bob, "b", "{}", "test-version", make_jobs(2), f.now);
+  auto sa = f.store->sweeps().submit_sweep(f.alice, "a", "{}", "test-version", make_jobs(2));
+  auto sb = f.store->sweeps().submit_sweep(f.bob, "b", "{}", "test-version", make_jobs(2));
   ASSERT_TRUE(sa.ok() && sb.ok());
-  EXPECT_EQ(*f.store->cancel_sweep(sa->sweep_id, "alice", f.now), 2);
+  EXPECT_EQ(*f.store->sweeps().cancel_sweep(sa->sweep_id, "alice"), 2);
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs WHERE status = 'cancelled'"), "0");
-  EXPECT_EQ(*f.store->cancel_sweep(sb->sweep_id, "bob", f.now), 2);
+  EXPECT_EQ(*f.store->sweeps().cancel_sweep(sb->sweep_id, "bob"), 2);
   EXPECT_EQ(f.one("SELECT COUNT(*) FROM jobs WHERE status = 'cancelled' AND error = 'cancelled by bob'"), "2");
   // Resubmitted, the job runs again; an admin's cancel then stops it at once.
-  auto sc = f.store->submit_sweep(f.alice, "c", "{}", "test-version", make_jobs(1), f.now);
+  auto sc = f.store->sweeps().submit_sweep(f.alice, "c", "{}", "test-version", make_jobs(1));
   ASSERT_TRUE(sc.ok());
   EXPECT_EQ(sc->revived, 1);
   const std::string id = f.one("SELECT job_id FROM sweep_jobs WHERE sweep_id = " + std::to_string(sc->sweep_id));
-  EXPECT_EQ(*f.store->cancel_job(std::stoll(id), std::nullopt, "root", f.now), 1);
+  EXPECT_EQ(*f.store->sweeps().cancel_job(std::stoll(id), std::nullopt, "root"), 1);
   EXPECT_EQ(f.one("SELECT status FROM jobs WHERE id = " + id), "cancelled");
 }
 

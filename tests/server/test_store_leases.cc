@@ -178,13 +178,13 @@ TEST(Store, AnExpiredLeaseIsRefusedBeforeTheReaperRuns) {
 TEST(Store, AnExpiryPassWithNothingToExpireDoesNotWaitForTheWriteLock) {
   testing::TempDir dir;
   const std::string path = dir.file("s.db");
-  auto store = Store::open(path, Store::Options{.busy_timeout_ms = 200});
-  ASSERT_TRUE(store.ok()) << store.status().ToString();
   double now = 1.0e9;
+  auto store = Store::open(path, Store::Options{.busy_timeout_ms = 200, .clock = [&] { return now; }});
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
   QueueOptions qopt;
   qopt.lease_seconds = 30;
-  Queue queue(**store, qopt, [&] { return now; });
-  ASSERT_TRUE((*store)->submit_sweep((*store)->local_admin()->user_id, "t", "{}", "v", make_jobs(1), now).ok());
+  Queue queue(**store, qopt);
+  ASSERT_TRUE((*store)->sweeps().submit_sweep((*store)->tokens().local_admin()->user_id, "t", "{}", "v", make_jobs(1)).ok());
   auto g = queue.lease("host-a", "w1", "local", "v");
   ASSERT_TRUE(g.ok() && g->has_job);
 
@@ -212,7 +212,7 @@ TEST(Store, AnExpiryPassWithNothingToExpireDoesNotWaitForTheWriteLock) {
 TEST(Store, ALargeCheckpointIsDownloadedByTheLeaseholderOnly) {
   Fixture f;
   f.qopt.inline_checkpoint_bytes = 8;
-  Queue q{*f.store, f.qopt, [&f] { return f.now; }};
+  Queue q{*f.store, f.qopt};
   f.submit(1);
   auto g = q.lease("h", "w1", "local", "test-version");
   ASSERT_TRUE(g.ok() && g->has_job);
@@ -234,7 +234,7 @@ TEST(Store, ReleaseRequeuesWithoutCountingAnAttempt) {
   Fixture f;
   f.submit(2);
   const LeaseGrant g = f.lease_past_a_checkpoint();
-  auto n = f.store->release_leases("local");
+  auto n = f.queue.release_leases("local");
   ASSERT_TRUE(n.ok());
   EXPECT_EQ(*n, 1);
   EXPECT_EQ(f.one("SELECT status || ' ' || attempts || ' ' || states_done FROM jobs WHERE id = " +
@@ -271,7 +271,7 @@ TEST(Store, CancelReachesTheRunningWorkerThroughItsHeartbeat) {
   Fixture f;
   auto sw = f.submit(3);
   auto g = f.lease();
-  auto n = f.store->cancel_sweep(sw.sweep_id, "tester", f.now);
+  auto n = f.store->sweeps().cancel_sweep(sw.sweep_id, "tester");
   ASSERT_TRUE(n.ok());
   EXPECT_EQ(*n, 3);
   auto hb = f.queue.heartbeat(g.job_id, g.lease_id);

@@ -61,7 +61,7 @@ TEST(UnixSocket, ForeignUidNeedsAToken) {
   v1::LeaseResponse lease;
   EXPECT_EQ(v1::Worker::NewStub(s.channel)->Lease(LiveServer::ctx().get(), worker_lease(), &lease).error_code(),
             grpc::StatusCode::UNAUTHENTICATED);
-  const std::string alice = *s.store->create_token("alice", Role::kUser);
+  const std::string alice = *s.store->tokens().create_token("alice", Role::kUser);
   EXPECT_EQ(s.list_sweeps(alice), grpc::StatusCode::OK);
 }
 
