@@ -60,7 +60,7 @@ Result<OperatorView> Activity::view(Store& store, double now, double window_s) c
     if (!samples_.empty()) v.rows_total = samples_.back().rows;
   }
   GL_ASSIGN(TableData t, store.tables().query("SELECT status, COUNT(*) FROM jobs WHERE status IN ('queued', 'running') "
-                                     "GROUP BY status"));
+                                              "GROUP BY status"));
   for (const auto& r : t.rows) (r[0] == "queued" ? v.queued : v.running) = std::atoll(r[1].c_str());
   return v;
 }

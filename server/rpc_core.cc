@@ -194,8 +194,8 @@ grpc::Status lookup(const char* field, const char* what, std::int64_t id, Get ge
 
 grpc::Status Core::visible_sweep(const Identity& who, std::int64_t id, SweepRow& out) {
   std::optional<SweepRow> r;
-  if (auto s = lookup("sweep_id", "sweep", id, [&](std::int64_t i) { return store.sweeps().get_sweep(i); }, r); !s.ok())
-    return s;
+  auto get = [&](std::int64_t i) { return store.sweeps().get_sweep(i); };
+  if (auto s = lookup("sweep_id", "sweep", id, get, r); !s.ok()) return s;
   if (!who.is_admin() && r->owner_id != who.user_id)
     return denied("sweep " + std::to_string(id) + " belongs to another user");
   out = *r;
@@ -204,7 +204,8 @@ grpc::Status Core::visible_sweep(const Identity& who, std::int64_t id, SweepRow&
 
 grpc::Status Core::visible_job(const Identity& who, std::int64_t id, JobRow& out) {
   std::optional<JobRow> r;
-  if (auto s = lookup("job_id", "job", id, [&](std::int64_t i) { return store.sweeps().get_job(i); }, r); !s.ok()) return s;
+  auto get = [&](std::int64_t i) { return store.sweeps().get_job(i); };
+  if (auto s = lookup("job_id", "job", id, get, r); !s.ok()) return s;
   if (!who.is_admin()) {
     auto sweeps = store.sweeps().job_sweeps(id);
     if (!sweeps.ok()) return to_grpc(sweeps.status());

@@ -91,8 +91,8 @@ Status migrate(Db& db, const std::string& path) {
     GL_ASSIGN(const std::int64_t have, db.query_int("SELECT COALESCE(MAX(version), 0) FROM schema_version"));
     if (have > Database::latest_schema_version())
       return Status::FailedPrecondition("database '" + path + "' has schema version " + std::to_string(have) +
-                                        ", newer than this server's " + std::to_string(Database::latest_schema_version()) +
-                                        "; upgrade granlab-server");
+                                        ", newer than this server's " +
+                                        std::to_string(Database::latest_schema_version()) + "; upgrade granlab-server");
     if (have >= m.version) continue;
     if (Status st = db.exec(m.sql); !st.ok())
       return Status::WithCode(st.code(), "migration " + std::to_string(m.version) + " (" + m.description +

@@ -143,7 +143,7 @@ Status ReportStore::update_job(Database::Writer& w, std::int64_t job_id, const J
 }
 
 Status ReportStore::store_row(Database::Writer& w, std::int64_t job_id, JobState status, const ReportRow& row,
-                             JobDelta& delta) {
+                              JobDelta& delta) {
   const char* stored_sql = std::holds_alternative<StateColumns>(row.columns)   ? kStateStored
                            : std::holds_alternative<CycleColumns>(row.columns) ? kCycleStored
                                                                                 : kSnapshotStored;

@@ -56,7 +56,7 @@ Result<std::vector<JobSummary>> TableStore::job_summaries(std::int64_t sweep_id,
 }
 
 Result<TableData> TableStore::raw_rows(const std::string& kind, std::int64_t sweep_id, std::int64_t job_id,
-                                  const PageRequest& page) {
+                                       const PageRequest& page) {
   std::string sql;
   if (kind == "states") {
     sql = "SELECT * FROM v_state_table WHERE ";
@@ -87,8 +87,8 @@ Result<TableData> TableStore::raw_rows(const std::string& kind, std::int64_t swe
 }
 
 Result<std::vector<TableStore::JsonRow>> TableStore::json_rows(std::int64_t job_id, const std::string& kind,
-                                                          std::int64_t index, const PageRequest& page,
-                                                          PageEnd* end) {
+                                                               std::int64_t index, const PageRequest& page,
+                                                               PageEnd* end) {
   std::string sql;
   const bool all = index < 0;
   if (kind == "state") {

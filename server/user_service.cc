@@ -52,8 +52,8 @@ class GranlabService final : public v1::Granlab::Service {
     PageRequest page;
     if (auto s = read_page(c_.opt, req->page_size(), req->page_token(), page); !s.ok()) return s;
     PageEnd end;
-    auto rows = c_.store.sweeps().list_sweeps(req->all_users() ? std::nullopt : std::optional<std::int64_t>(who.user_id),
-                                     page, &end);
+    auto rows = c_.store.sweeps().list_sweeps(
+        req->all_users() ? std::nullopt : std::optional<std::int64_t>(who.user_id), page, &end);
     if (!rows.ok()) return to_grpc(rows.status());
     for (const SweepRow& r : *rows) fill_sweep(r, resp->add_sweeps());
     resp->set_next_page_token(next_page_token(end, false));

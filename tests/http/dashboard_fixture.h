@@ -118,12 +118,12 @@ inline DashboardStore fill_store(const std::string& path, bool big_snapshot = fa
   std::vector<NewJob> jobs;
   for (double mu : {0.1, 0.3})
     for (std::int64_t seed : {1, 2}) jobs.push_back(make_job(mu, seed, true, std::to_string(mu) + "-" + std::to_string(seed)));
-  auto s1 = store->sweeps().submit_sweep(alice->user_id, "friction",
-                                R"({"name":"friction","mu":[0.1,0.3],"polydispersity":[0.5],"seeds":2,"cycles":2})",
-                                "test-version", jobs);
+  auto s1 = store->sweeps().submit_sweep(
+      alice->user_id, "friction", R"({"name":"friction","mu":[0.1,0.3],"polydispersity":[0.5],"seeds":2,"cycles":2})",
+      "test-version", jobs);
   EXPECT_TRUE(s1.ok()) << s1.status().ToString();
   auto s2 = store->sweeps().submit_sweep(bob->user_id, "bobs", R"({"name":"bobs","mu":[0.5]})", "test-version",
-                                {make_job(0.5, 1, false, "bob")});
+                                         {make_job(0.5, 1, false, "bob")});
   EXPECT_TRUE(s2.ok()) << s2.status().ToString();
 
   QueueOptions qo;

@@ -446,10 +446,10 @@ TEST_F(DashboardAttack, AUserSeesOnlyTheirOwnSweepIds) {
     auto store = open_store(db);
     for (const char* u : {"alice", "bob"}) tokens[u] = *store->tokens().create_token(u, Role::kUser);
     const NewJob job = make_job(0.3, 1, true, "shared");
-    alice_sweep = store->sweeps().submit_sweep((*store->tokens().identify(tokens["alice"]))->user_id, "a", R"({"name":"a"})", "v",
-                                      {job})->sweep_id;
-    bob_sweep = store->sweeps().submit_sweep((*store->tokens().identify(tokens["bob"]))->user_id, "b", R"({"name":"b"})", "v",
-                                    {job})->sweep_id;
+    const std::int64_t alice = (*store->tokens().identify(tokens["alice"]))->user_id;
+    const std::int64_t bob = (*store->tokens().identify(tokens["bob"]))->user_id;
+    alice_sweep = store->sweeps().submit_sweep(alice, "a", R"({"name":"a"})", "v", {job})->sweep_id;
+    bob_sweep = store->sweeps().submit_sweep(bob, "b", R"({"name":"b"})", "v", {job})->sweep_id;
   }
   ASSERT_NE(alice_sweep, bob_sweep);
   DashboardProcess p(dir_, db, "127.0.0.1:0");

@@ -33,7 +33,8 @@ void queue_jobs(LiveServer& srv, const std::string& version, int n, int first_se
     nj.seed = first_seed + i;
     jobs.push_back(nj);
   }
-  ASSERT_TRUE(srv.store().sweeps().submit_sweep(srv.store().tokens().local_admin()->user_id, version, "{}", version, jobs).ok());
+  Store& store = srv.store();
+  ASSERT_TRUE(store.sweeps().submit_sweep(store.tokens().local_admin()->user_id, version, "{}", version, jobs).ok());
 }
 
 TEST(CodeVersions, AWorkerIsLeasedOnlyJobsOfItsOwnBuild) {

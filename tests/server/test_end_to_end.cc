@@ -53,12 +53,14 @@ void expect_rows_match_standalone(Store& store, const v1::Job& job, const testin
     if (j["type"] == "state") ref_states.push_back(without_wall(j));
     if (j["type"] == "cycle") ref_cycles.push_back(without_wall(j));
   }
-  auto states = store.tables().query("SELECT json FROM states WHERE job_id = " + std::to_string(job.id()) + " ORDER BY idx");
+  auto states =
+      store.tables().query("SELECT json FROM states WHERE job_id = " + std::to_string(job.id()) + " ORDER BY idx");
   ASSERT_TRUE(states.ok());
   ASSERT_EQ(states->rows.size(), ref_states.size()) << "job " << job.id();
   for (size_t i = 0; i < ref_states.size(); ++i)
     EXPECT_EQ(without_wall(json::parse(states->rows[i][0])), ref_states[i]) << "job " << job.id() << " state " << i;
-  auto cycles = store.tables().query("SELECT json FROM cycles WHERE job_id = " + std::to_string(job.id()) + " ORDER BY cycle");
+  auto cycles =
+      store.tables().query("SELECT json FROM cycles WHERE job_id = " + std::to_string(job.id()) + " ORDER BY cycle");
   ASSERT_TRUE(cycles.ok());
   ASSERT_EQ(cycles->rows.size(), ref_cycles.size());
   for (size_t i = 0; i < ref_cycles.size(); ++i)

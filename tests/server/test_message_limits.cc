@@ -176,7 +176,8 @@ v1::LeaseResponse lease_one(testing::LiveServer& srv, v1::Worker::Stub& worker, 
   NewJob nj;
   nj.scene_json = sc.canonical();
   nj.scene_hash = sc.hash();
-  EXPECT_TRUE(srv.store().sweeps().submit_sweep(srv.store().tokens().local_admin()->user_id, "t", "{}", granlab::kPhysicsVersion, {nj}).ok());
+  const std::int64_t owner = srv.store().tokens().local_admin()->user_id;
+  EXPECT_TRUE(srv.store().sweeps().submit_sweep(owner, "t", "{}", granlab::kPhysicsVersion, {nj}).ok());
   v1::LeaseResponse lease;
   EXPECT_TRUE(worker.Lease(testing::LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   EXPECT_TRUE(lease.has_job());

@@ -38,7 +38,8 @@ void make_jobs(const std::string& path) {
     nj.scene_json = sc->canonical();
     nj.scene_hash = sc->hash();
     nj.seed = seed;
-    ASSERT_TRUE(store->sweeps().submit_sweep(store->tokens().local_admin()->user_id, "long", "{}", granlab::kGitDescribe, {nj}).ok());
+    const std::int64_t owner = store->tokens().local_admin()->user_id;
+    ASSERT_TRUE(store->sweeps().submit_sweep(owner, "long", "{}", granlab::kGitDescribe, {nj}).ok());
     auto g = q.lease("h", "w" + std::to_string(seed), "local", granlab::kGitDescribe);
     ASSERT_TRUE(g.ok() && g->has_job);
     const int n = seed == 1 ? kStates / 10 : kStates;

@@ -22,7 +22,8 @@ TEST(RowsRpc, JobRowsAndSnapshotsComeBackAsStored) {
   NewJob nj;
   nj.scene_json = sc->canonical();
   nj.scene_hash = sc->hash();
-  ASSERT_TRUE(srv.store().sweeps().submit_sweep(srv.store().tokens().local_admin()->user_id, "t", "{}", granlab::kPhysicsVersion, {nj}).ok());
+  const std::int64_t owner = srv.store().tokens().local_admin()->user_id;
+  ASSERT_TRUE(srv.store().sweeps().submit_sweep(owner, "t", "{}", granlab::kPhysicsVersion, {nj}).ok());
   v1::LeaseResponse lease;
   ASSERT_TRUE(srv.worker().Lease(LiveServer::ctx().get(), testing::worker_lease(), &lease).ok());
   ASSERT_TRUE(lease.has_job());

@@ -45,7 +45,8 @@ struct Fixture {
     nj.scene_json = sc->canonical();
     nj.scene_hash = sc->hash();
     nj.mu = sc->mu;
-    auto r = store->sweeps().submit_sweep(store->tokens().local_admin()->user_id, "t", "{}", granlab::kGitDescribe, {nj});
+    auto r =
+        store->sweeps().submit_sweep(store->tokens().local_admin()->user_id, "t", "{}", granlab::kGitDescribe, {nj});
     EXPECT_TRUE(r.ok());
     auto l = queue.lease("h", "w", "local", granlab::kGitDescribe);
     EXPECT_TRUE(l.ok() && l->has_job);

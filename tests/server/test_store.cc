@@ -342,7 +342,7 @@ TEST(Store, CancelOfASharedJobLeavesTheOtherUsersSweepRunning) {
   auto g = f.lease();
   ASSERT_TRUE(g.has_job);
 
-  EXPECT_EQ(*f.store->sweeps().cancel_sweep(sa->sweep_id, "alice"), 1);    // alice's claim withdrawn
+  EXPECT_EQ(*f.store->sweeps().cancel_sweep(sa->sweep_id, "alice"), 1);     // alice's claim withdrawn
   EXPECT_EQ(*f.store->sweeps().cancel_job(g.job_id, f.alice, "alice"), 0);  // nothing of hers left to withdraw
   EXPECT_FALSE(*f.queue.heartbeat(g.job_id, g.lease_id));               // the worker keeps going for bob
   auto job = f.store->sweeps().get_job(g.job_id);

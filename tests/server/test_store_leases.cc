@@ -184,7 +184,8 @@ TEST(Store, AnExpiryPassWithNothingToExpireDoesNotWaitForTheWriteLock) {
   QueueOptions qopt;
   qopt.lease_seconds = 30;
   Queue queue(**store, qopt);
-  ASSERT_TRUE((*store)->sweeps().submit_sweep((*store)->tokens().local_admin()->user_id, "t", "{}", "v", make_jobs(1)).ok());
+  ASSERT_TRUE(
+      (*store)->sweeps().submit_sweep((*store)->tokens().local_admin()->user_id, "t", "{}", "v", make_jobs(1)).ok());
   auto g = queue.lease("host-a", "w1", "local", "v");
   ASSERT_TRUE(g.ok() && g->has_job);
 
