@@ -146,7 +146,8 @@ class Queue {
   };
   Result<std::int64_t> new_lease_id();
   void reaper_loop();
-  // The lease SQL (store_lease.cc), each inside the caller's write lock.
+  // The lease SQL (store_lease.cc). The helpers that take a Writer& run
+  // inside their caller's write transaction.
   Result<LeaseGrant> grant(const Ask& ask, std::int64_t lease_id);
   Result<ExpiryResult> expire(double now);
   std::optional<bool> any_lease_expired(double now);
