@@ -93,7 +93,7 @@ std::set<std::string> keys(std::span<const rows::Field> row, rows::Kept kept) {
 
 // The columns of a table or view of a fresh store but those it adds itself.
 std::set<std::string> sql_columns(Store& store, const std::string& table) {
-  auto t = store.query("SELECT name FROM pragma_table_info('" + table + "')");
+  auto t = store.tables().query("SELECT name FROM pragma_table_info('" + table + "')");
   EXPECT_TRUE(t.ok()) << t.status().ToString();
   std::set<std::string> out;
   if (!t.ok()) return out;
