@@ -59,13 +59,7 @@ TEST(Progress, FractionsAndEta) {
 
 namespace {
 JobView eta_job(JobState state, double eta_s, double wall_s, const char* kind, int cycle = 2) {
-  JobView v;
-  v.state = state;
-  v.eta_s = eta_s;
-  v.wall_s = wall_s;
-  v.kind = kind;
-  v.cycle = cycle;
-  return v;
+  return JobView{.state = state, .cycle = cycle, .eta_s = eta_s, .wall_s = wall_s, .kind = kind};
 }
 }  // namespace
 
