@@ -217,6 +217,30 @@ void summary(Context& ctx, const Request& req, Response& res, std::int64_t sweep
   send_json(res, page_json(page));
 }
 
+// The server's load (granlab-server's 'load:' line), to admins only.
+void server_load(Context& ctx, const Request& req, Response& res) {
+  Params p(req, {});
+  const Identity who = ctx.identify(req);
+  if (!who.is_admin()) throw HttpError(403, "the server's load concerns every user's jobs: admins only");
+  if (!ctx.activity) throw HttpError(404, "no gRPC server in this process");
+  auto v = ctx.activity->view(ctx.store, granlab::server::wall_clock());
+  if (!v.ok()) throw HttpError(503, "store: " + v.status().message());
+  Json o = Json::object();
+  o["window_s"] = v->window_s;
+  o["workers"] = v->workers;
+  o["queued"] = v->queued;
+  o["running"] = v->running;
+  o["rows_per_s"] = v->rows_per_s;
+  o["batches_per_s"] = v->batches_per_s;
+  o["commits_per_s"] = v->commits_per_s;
+  o["rows_per_commit"] = v->rows_per_commit;
+  o["commit_mean_ms"] = v->commit_mean_ms;
+  o["commit_max_ms"] = v->commit_max_ms;
+  o["writer_busy"] = v->writer_busy;
+  o["rows_total"] = v->rows_total;
+  send_json(res, o);
+}
+
 }  // namespace
 
 void add_api_routes(Router& srv, Context& ctx, const Wrap& wrap) {
@@ -225,28 +249,7 @@ void add_api_routes(Router& srv, Context& ctx, const Wrap& wrap) {
     const Identity who = ctx.identify(req);
     send_json(res, Json{{"user", who.name}, {"role", role_name(who.role)}, {"tokens_required", ctx.tokens_required}});
   }));
-  srv.get("/api/v1/server", wrap([&](const Request& req, Response& res) {
-    Params p(req, {});
-    const Identity who = ctx.identify(req);
-    if (!who.is_admin()) throw HttpError(403, "the server's load concerns every user's jobs: admins only");
-    if (!ctx.activity) throw HttpError(404, "no gRPC server in this process");
-    auto v = ctx.activity->view(ctx.store, granlab::server::wall_clock());
-    if (!v.ok()) throw HttpError(503, "store: " + v.status().message());
-    Json o = Json::object();
-    o["window_s"] = v->window_s;
-    o["workers"] = v->workers;
-    o["queued"] = v->queued;
-    o["running"] = v->running;
-    o["rows_per_s"] = v->rows_per_s;
-    o["batches_per_s"] = v->batches_per_s;
-    o["commits_per_s"] = v->commits_per_s;
-    o["rows_per_commit"] = v->rows_per_commit;
-    o["commit_mean_ms"] = v->commit_mean_ms;
-    o["commit_max_ms"] = v->commit_max_ms;
-    o["writer_busy"] = v->writer_busy;
-    o["rows_total"] = v->rows_total;
-    send_json(res, o);
-  }));
+  srv.get("/api/v1/server", wrap([&](const Request& req, Response& res) { server_load(ctx, req, res); }));
   srv.get("/api/v1/sweeps", wrap([&](const Request& req, Response& res) {
     const Identity who = ctx.identify(req);
     Params p(req, {"limit", "page_token", "format"});

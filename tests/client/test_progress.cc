@@ -59,7 +59,13 @@ TEST(Progress, FractionsAndEta) {
 
 namespace {
 JobView eta_job(JobState state, double eta_s, double wall_s, const char* kind, int cycle = 2) {
-  return JobView{.state = state, .cycle = cycle, .eta_s = eta_s, .wall_s = wall_s, .kind = kind};
+  JobView v;
+  v.state = state;
+  v.eta_s = eta_s;
+  v.wall_s = wall_s;
+  v.kind = kind;
+  v.cycle = cycle;
+  return v;
 }
 }  // namespace
 

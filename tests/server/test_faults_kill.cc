@@ -63,6 +63,37 @@ std::optional<size_t> live_holder(const std::string& db, bool checkpointed, cons
   return std::nullopt;
 }
 
+// After the kills, once every job is done: each job's rows are the
+// reference run's, every kill of a running job cost its lease (or landed
+// after its Complete was sent), and some lease resumed from a checkpoint.
+void check_after_kills(const TempDir& dir, const std::string& db, const std::string& slog, KillCounts& k) {
+  const auto ids = sql_rows(db, "SELECT id FROM jobs ORDER BY id");
+  k.jobs = static_cast<int>(ids.size());
+  for (const auto& r : ids) k.rows += expect_job_matches_reference(dir, db, std::atoll(r[0].c_str()));
+  EXPECT_EQ(sql_one(db, "SELECT COUNT(*) FROM jobs WHERE status <> 'done'"), "0");
+  // A kill that lands between the lease reply and the worker's first
+  // heartbeat expires as an unheard lease, which is not an attempt.
+  const int expired =
+      std::atoi(sql_one(db, "SELECT IFNULL(SUM(attempts + unheard_leases), 0) FROM jobs").c_str());
+  // A kill that lands while the worker's Complete is already on the wire
+  // still finishes the job (the server reads the request the dead process
+  // sent): that job is done under the killed worker's id and no lease
+  // expires. Every other mid-job kill must cost its lease.
+  int completed_in_flight = 0;
+  for (const auto& [wid, job] : k.held)
+    completed_in_flight += sql_one(db, "SELECT COUNT(*) FROM jobs WHERE id = " + job + " AND status = 'done' AND "
+                                       "worker_id = '" + wid + "'") == "1";
+  EXPECT_GE(expired, k.mid_job - completed_in_flight) << "every kill of a running job costs its lease";
+  // Resumed leases, from the server's log ("job N leased ... resuming at state K").
+  int resumed = 0;
+  for (size_t p = slog.find("resuming at state"); p != std::string::npos; p = slog.find("resuming at state", p + 1))
+    ++resumed;
+  EXPECT_GE(resumed, 1) << "no lease resumed from a checkpoint";
+  std::printf("[faults] worker SIGKILL: %d kills, %d mid-job (%d of them after the job's Complete was sent), "
+              "%d expired leases, %d resumed from a checkpoint, %d jobs, %lld rows compared, 0 differing\n",
+              k.kills, k.mid_job, completed_in_flight, expired, resumed, k.jobs, static_cast<long long>(k.rows));
+}
+
 // SIGKILLs random workers until `want` kills hit a running job.
 KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   KillCounts k;
@@ -119,32 +150,7 @@ KillCounts worker_kill_trials(int want, std::uint64_t seed) {
   EXPECT_EQ(unfinished_jobs(db), 0) << server.log();
   for (auto& w : workers) w.kill9();
 
-  const auto ids = sql_rows(db, "SELECT id FROM jobs ORDER BY id");
-  k.jobs = static_cast<int>(ids.size());
-  for (const auto& r : ids) k.rows += expect_job_matches_reference(dir, db, std::atoll(r[0].c_str()));
-  EXPECT_EQ(sql_one(db, "SELECT COUNT(*) FROM jobs WHERE status <> 'done'"), "0");
-  // A kill that lands between the lease reply and the worker's first
-  // heartbeat expires as an unheard lease, which is not an attempt.
-  const int expired =
-      std::atoi(sql_one(db, "SELECT IFNULL(SUM(attempts + unheard_leases), 0) FROM jobs").c_str());
-  // A kill that lands while the worker's Complete is already on the wire
-  // still finishes the job (the server reads the request the dead process
-  // sent): that job is done under the killed worker's id and no lease
-  // expires. Every other mid-job kill must cost its lease.
-  int completed_in_flight = 0;
-  for (const auto& [wid, job] : k.held)
-    completed_in_flight += sql_one(db, "SELECT COUNT(*) FROM jobs WHERE id = " + job + " AND status = 'done' AND "
-                                       "worker_id = '" + wid + "'") == "1";
-  EXPECT_GE(expired, k.mid_job - completed_in_flight) << "every kill of a running job costs its lease";
-  // Resumed leases, from the server's log ("job N leased ... resuming at state K").
-  const std::string slog = server.log();
-  int resumed = 0;
-  for (size_t p = slog.find("resuming at state"); p != std::string::npos; p = slog.find("resuming at state", p + 1))
-    ++resumed;
-  EXPECT_GE(resumed, 1) << "no lease resumed from a checkpoint";
-  std::printf("[faults] worker SIGKILL: %d kills, %d mid-job (%d of them after the job's Complete was sent), "
-              "%d expired leases, %d resumed from a checkpoint, %d jobs, %lld rows compared, 0 differing\n",
-              k.kills, k.mid_job, completed_in_flight, expired, resumed, k.jobs, static_cast<long long>(k.rows));
+  check_after_kills(dir, db, server.log(), k);
   return k;
 }
 
